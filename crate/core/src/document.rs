@@ -1,0 +1,295 @@
+//! The treesketch document: strokes drawn under recorded cameras, settings and a seed.
+//!
+//! A document is JSON (see `docs/FORMAT.md`). Every field has a default, so the
+//! smallest valid document is `{"strokes":[{"points":[[x,y],...]}]}`: an 800×600
+//! canvas, the default front camera ([`Camera::default`]) and default [`Settings`].
+//! Loading checks the format name, the version and every number; problems come back
+//! as a [`DocumentError`] that names the stroke and point.
+
+use serde::{Deserialize, Serialize};
+
+use crate::camera::Camera;
+use crate::error::DocumentError;
+
+/// The value of the `format` field.
+pub const FORMAT: &str = "treesketch";
+/// The newest document version this build reads and the one it writes.
+pub const VERSION: u32 = 1;
+/// Most points a document may hold over all its strokes.
+pub const MAX_TOTAL_POINTS: usize = 2_000_000;
+/// Most strokes a document may hold.
+pub const MAX_STROKES: usize = 100_000;
+
+/// A whole drawing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Document {
+    /// Always `"treesketch"`.
+    pub format: String,
+    /// Format version; newer than [`VERSION`] is refused.
+    pub version: u32,
+    /// Seed for every random choice the pipeline makes.
+    pub seed: u64,
+    /// Canvas size in pixels `[width, height]` for strokes without their own camera.
+    pub canvas: [f32; 2],
+    /// Camera for strokes that carry none (the default front camera if absent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<Camera>,
+    /// Pipeline settings.
+    pub settings: Settings,
+    /// The strokes in drawing order; the first is the trunk.
+    pub strokes: Vec<Stroke>,
+}
+
+impl Default for Document {
+    fn default() -> Self {
+        Self {
+            format: FORMAT.to_owned(),
+            version: VERSION,
+            seed: 0,
+            canvas: [800.0, 600.0],
+            camera: None,
+            settings: Settings::default(),
+            strokes: Vec::new(),
+        }
+    }
+}
+
+/// Settings that shape the tree built from the strokes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// Radius at branch tips, metres.
+    pub tip_radius: f32,
+    /// Radius added per metre of branch length from tip to base.
+    pub taper: f32,
+    /// A stroke whose first point lies within this many pixels of a drawn branch
+    /// attaches to it; farther away it starts a new trunk.
+    pub snap_radius_px: f32,
+    /// Mesh detail: ring vertices on the thickest branch (thinner ones get fewer).
+    pub radial_segments: u32,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self { tip_radius: 0.012, taper: 0.03, snap_radius_px: 40.0, radial_segments: 16 }
+    }
+}
+
+/// The tool a stroke was drawn with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Tool {
+    /// A branch: lifted to 3D and meshed as a tube.
+    #[default]
+    Branch,
+}
+
+/// One freehand stroke.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Stroke {
+    /// Points in canvas pixels, x right, y down.
+    pub points: Vec<[f32; 2]>,
+    /// Pen pressure per point in `[0, 1]`, if the device reported it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<Vec<f32>>,
+    /// The tool it was drawn with.
+    pub tool: Tool,
+    /// The camera it was drawn under; `None` means the document's camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<Camera>,
+}
+
+impl Document {
+    /// Parses and validates a document.
+    pub fn from_json(text: &str) -> Result<Self, DocumentError> {
+        let doc: Document = serde_json::from_str(text).map_err(|e| json_error(text, &e))?;
+        doc.validate()?;
+        Ok(doc)
+    }
+
+    /// Pretty JSON for saving.
+    pub fn to_json(&self) -> String {
+        // Serialising plain structs of numbers and strings cannot fail.
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// The camera a stroke was drawn under, with its viewport.
+    pub fn camera_for(&self, stroke: &Stroke) -> Camera {
+        stroke
+            .camera
+            .unwrap_or_else(|| self.camera.unwrap_or_default().with_viewport(self.canvas[0], self.canvas[1]))
+    }
+
+    /// Checks the format, version and every number.
+    pub fn validate(&self) -> Result<(), DocumentError> {
+        if self.format != FORMAT {
+            return Err(DocumentError::WrongFormat { found: self.format.clone() });
+        }
+        if self.version == 0 || self.version > VERSION {
+            return Err(DocumentError::UnsupportedVersion { found: self.version, supported: VERSION });
+        }
+        if !self.canvas.iter().all(|v| v.is_finite() && *v >= 1.0) {
+            return Err(DocumentError::InvalidCanvas { width: self.canvas[0], height: self.canvas[1] });
+        }
+        if self.camera.is_some_and(|c| !c.is_valid()) {
+            return Err(DocumentError::InvalidCamera { stroke: None });
+        }
+        self.settings.validate()?;
+        if self.strokes.len() > MAX_STROKES {
+            return Err(DocumentError::TooManyStrokes { count: self.strokes.len(), limit: MAX_STROKES });
+        }
+        let total: usize = self.strokes.iter().map(|s| s.points.len()).sum();
+        if total > MAX_TOTAL_POINTS {
+            return Err(DocumentError::TooManyPoints { count: total, limit: MAX_TOTAL_POINTS });
+        }
+        for (i, s) in self.strokes.iter().enumerate() {
+            if let Some(point) = s.points.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+                return Err(DocumentError::NonFinitePoint { stroke: i, point });
+            }
+            if let Some(pressure) = &s.pressure {
+                if pressure.len() != s.points.len() {
+                    return Err(DocumentError::PressureLength {
+                        stroke: i,
+                        pressure: pressure.len(),
+                        points: s.points.len(),
+                    });
+                }
+                if let Some(point) = pressure.iter().position(|p| !(p.is_finite() && (0.0..=1.0).contains(p)))
+                {
+                    return Err(DocumentError::InvalidPressure { stroke: i, point });
+                }
+            }
+            if s.camera.is_some_and(|c| !c.is_valid()) {
+                return Err(DocumentError::InvalidCamera { stroke: Some(i) });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Settings {
+    /// Checks that every setting is finite and in range.
+    pub fn validate(&self) -> Result<(), DocumentError> {
+        let checks: [(&'static str, f32, f32, f32); 3] = [
+            ("tip_radius", self.tip_radius, 1e-4, 1.0),
+            ("taper", self.taper, 0.0, 1.0),
+            ("snap_radius_px", self.snap_radius_px, 0.0, 10_000.0),
+        ];
+        for (name, value, lo, hi) in checks {
+            if !(value.is_finite() && (lo..=hi).contains(&value)) {
+                return Err(DocumentError::InvalidSetting {
+                    name,
+                    value: value as f64,
+                    min: lo as f64,
+                    max: hi as f64,
+                });
+            }
+        }
+        if !(3..=64).contains(&self.radial_segments) {
+            return Err(DocumentError::InvalidSetting {
+                name: "radial_segments",
+                value: self.radial_segments as f64,
+                min: 3.0,
+                max: 64.0,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Turns a serde error into a [`DocumentError`], naming NaN/Infinity literals (which
+/// JSON does not allow but other tools write) as what they are.
+fn json_error(text: &str, e: &serde_json::Error) -> DocumentError {
+    let (line, column) = (e.line(), e.column());
+    if e.is_syntax() {
+        if let Some(rest) = text.lines().nth(line.saturating_sub(1)).and_then(|l| {
+            // serde_json reports the column of the offending character (1-based) or
+            // just past it; look around it for a non-finite literal.
+            let start = l.char_indices().map(|(i, _)| i).nth(column.saturating_sub(2)).unwrap_or(0);
+            l.get(start..)
+        }) {
+            let t = rest.trim_start_matches([',', '[', ' ', ':']);
+            for lit in ["NaN", "-Infinity", "Infinity", "inf", "-inf", "nan"] {
+                if t.starts_with(lit) {
+                    return DocumentError::NonFiniteLiteral { line, column, literal: lit.to_owned() };
+                }
+            }
+        }
+    }
+    DocumentError::Json { line, column, message: strip_position(&e.to_string()) }
+}
+
+/// serde_json appends " at line L column C"; we report those separately.
+fn strip_position(msg: &str) -> String {
+    match msg.rfind(" at line ") {
+        Some(i) => msg[..i].to_owned(),
+        None => msg.to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_document_gets_defaults() {
+        let d = Document::from_json(r#"{"strokes":[{"points":[[1,2],[3,4]]}]}"#).unwrap();
+        assert_eq!(d.canvas, [800.0, 600.0]);
+        assert_eq!(d.version, VERSION);
+        assert_eq!(d.strokes[0].tool, Tool::Branch);
+        let cam = d.camera_for(&d.strokes[0]);
+        assert_eq!(cam, Camera::default());
+    }
+
+    #[test]
+    fn round_trips_through_json() {
+        let mut d =
+            Document::from_json(r#"{"seed":7,"strokes":[{"points":[[1,2],[3,4]],"pressure":[0.5,1]}]}"#)
+                .unwrap();
+        d.strokes[0].camera = Some(Camera { yaw: 30.0, ..Camera::default() });
+        let back = Document::from_json(&d.to_json()).unwrap();
+        assert_eq!(back, d);
+    }
+
+    #[test]
+    fn newer_version_is_refused() {
+        let e = Document::from_json(r#"{"version":99,"strokes":[]}"#).unwrap_err();
+        assert!(matches!(e, DocumentError::UnsupportedVersion { found: 99, .. }), "{e}");
+        assert!(e.to_string().contains("99"));
+    }
+
+    #[test]
+    fn nan_literal_is_named() {
+        let e = Document::from_json("{\"strokes\":[{\"points\":[[1,2],[NaN,4]]}]}").unwrap_err();
+        assert!(matches!(e, DocumentError::NonFiniteLiteral { .. }), "{e}");
+        assert!(e.to_string().contains("NaN"), "{e}");
+    }
+
+    #[test]
+    fn overflowing_number_is_non_finite() {
+        let e = Document::from_json(r#"{"strokes":[{"points":[[1,2],[1e39,4]]}]}"#).unwrap_err();
+        assert!(matches!(e, DocumentError::NonFinitePoint { stroke: 0, point: 1 }), "{e}");
+    }
+
+    #[test]
+    fn malformed_json_names_line_and_column() {
+        let e = Document::from_json("{\n  \"strokes\": [ }").unwrap_err();
+        let DocumentError::Json { line, .. } = e else { panic!("{e}") };
+        assert_eq!(line, 2);
+    }
+
+    #[test]
+    fn unknown_tool_is_an_error() {
+        let e = Document::from_json(r#"{"strokes":[{"tool":"laser","points":[]}]}"#).unwrap_err();
+        assert!(e.to_string().contains("laser"), "{e}");
+    }
+
+    #[test]
+    fn bad_settings_and_pressure() {
+        assert!(Document::from_json(r#"{"settings":{"tip_radius":-1}}"#).is_err());
+        assert!(Document::from_json(r#"{"strokes":[{"points":[[1,2]],"pressure":[0.1,0.2]}]}"#).is_err());
+        assert!(Document::from_json(r#"{"format":"svg"}"#).is_err());
+    }
+}

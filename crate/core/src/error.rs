@@ -1,0 +1,190 @@
+//! Typed errors, one enum per stage, joined in [`Error`].
+
+use thiserror::Error;
+
+/// Reading or validating a document.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum DocumentError {
+    /// The text is not valid JSON or does not fit the document's shape.
+    #[error("malformed document at line {line}, column {column}: {message}")]
+    Json {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser expected.
+        message: String,
+    },
+    /// A `NaN` or `Infinity` literal, which JSON does not allow.
+    #[error(
+        "non-finite number `{literal}` at line {line}, column {column}: coordinates must be finite numbers"
+    )]
+    NonFiniteLiteral {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The literal found.
+        literal: String,
+    },
+    /// The `format` field names another format.
+    #[error("not a treesketch document (format is \"{found}\")")]
+    WrongFormat {
+        /// The format found.
+        found: String,
+    },
+    /// The document was written by a newer treesketch.
+    #[error("document version {found} is not supported: this build reads versions 1 to {supported}")]
+    UnsupportedVersion {
+        /// The version found.
+        found: u32,
+        /// The newest version this build reads.
+        supported: u32,
+    },
+    /// The canvas size is not a positive finite size.
+    #[error("canvas size {width}×{height} is invalid: both must be finite and at least 1")]
+    InvalidCanvas {
+        /// Width found.
+        width: f32,
+        /// Height found.
+        height: f32,
+    },
+    /// A stroke point is NaN or infinite (for example a number too large for f32).
+    #[error("stroke {stroke}, point {point}: coordinate is not a finite number")]
+    NonFinitePoint {
+        /// Stroke index.
+        stroke: usize,
+        /// Point index.
+        point: usize,
+    },
+    /// The pressure array does not match the points.
+    #[error("stroke {stroke}: {pressure} pressure values for {points} points")]
+    PressureLength {
+        /// Stroke index.
+        stroke: usize,
+        /// Pressure values found.
+        pressure: usize,
+        /// Points in the stroke.
+        points: usize,
+    },
+    /// A pressure value outside `[0, 1]` or not finite.
+    #[error("stroke {stroke}, point {point}: pressure must be a finite number in [0, 1]")]
+    InvalidPressure {
+        /// Stroke index.
+        stroke: usize,
+        /// Point index.
+        point: usize,
+    },
+    /// A camera has a non-finite or out-of-range field.
+    #[error("{}: camera has a non-finite or out-of-range field", match stroke { Some(s) => format!("stroke {s}"), None => "document".to_owned() })]
+    InvalidCamera {
+        /// The stroke whose camera is wrong, `None` for the document camera.
+        stroke: Option<usize>,
+    },
+    /// A setting out of range.
+    #[error("setting {name} = {value} is out of range [{min}, {max}]")]
+    InvalidSetting {
+        /// Setting name.
+        name: &'static str,
+        /// Value found.
+        value: f64,
+        /// Smallest allowed.
+        min: f64,
+        /// Largest allowed.
+        max: f64,
+    },
+    /// More strokes than [`crate::document::MAX_STROKES`].
+    #[error("document has {count} strokes; the limit is {limit}")]
+    TooManyStrokes {
+        /// Strokes found.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// More points than [`crate::document::MAX_TOTAL_POINTS`].
+    #[error("document has {count} points; the limit is {limit}")]
+    TooManyPoints {
+        /// Points found.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// Lifting strokes to 3D.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum LiftError {
+    /// The document has no strokes.
+    #[error("document has no strokes: nothing to build")]
+    NoStrokes,
+    /// Every stroke was too short to become a branch.
+    #[error("none of the {strokes} strokes has two distinct points: nothing to build")]
+    NothingUsable {
+        /// Strokes in the document.
+        strokes: usize,
+    },
+    /// A stroke's camera cannot see its points (e.g. a degenerate camera).
+    #[error("stroke {stroke}: its points cannot be lifted under its camera")]
+    Unprojectable {
+        /// Stroke index.
+        stroke: usize,
+    },
+}
+
+/// Meshing a skeleton.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// A skeleton point or radius is NaN or infinite.
+    #[error("branch {branch}: point or radius is not finite")]
+    NonFinite {
+        /// Branch index.
+        branch: usize,
+    },
+    /// The mesh would exceed 32-bit indices.
+    #[error("mesh would have {vertices} vertices, over the limit of {limit}")]
+    TooLarge {
+        /// Vertices needed.
+        vertices: usize,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// Writing glTF.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ExportError {
+    /// The mesh has no triangles.
+    #[error("the mesh is empty: nothing to export")]
+    EmptyMesh,
+    /// The binary chunk would exceed what a .glb can hold.
+    #[error("the mesh needs {bytes} bytes, over the .glb limit")]
+    TooLarge {
+        /// Bytes needed.
+        bytes: usize,
+    },
+    /// Serialising the glTF JSON failed.
+    #[error("could not write glTF JSON: {0}")]
+    Json(String),
+}
+
+/// Any error of the pipeline.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// Reading the document.
+    #[error(transparent)]
+    Document(#[from] DocumentError),
+    /// Lifting.
+    #[error(transparent)]
+    Lift(#[from] LiftError),
+    /// Meshing.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// Exporting.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}

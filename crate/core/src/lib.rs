@@ -1,0 +1,37 @@
+//! treesketch core: a pure pipeline from sketched strokes to an exported tree.
+//!
+//! ```text
+//! Document → lift → skeleton (radii) → mesh → .glb
+//! ```
+//!
+//! Every stage is a function of its input, the settings and the seed: no clocks, no
+//! threads, no global random state. The same document gives the same bytes on native
+//! and on wasm.
+//!
+//! ```
+//! let doc = treesketch_core::Document::from_json(
+//!     r#"{"strokes":[{"points":[[400,560],[402,400],[398,200]]},
+//!                    {"points":[[400,380],[520,260]]}]}"#,
+//! ).unwrap();
+//! let built = treesketch_core::build(&doc).unwrap();
+//! assert_eq!(built.skeleton.branches.len(), 2);
+//! let glb = treesketch_core::export::to_glb(&built.mesh).unwrap();
+//! assert_eq!(&glb[0..4], b"glTF");
+//! ```
+
+pub mod camera;
+pub mod document;
+pub mod error;
+pub mod export;
+pub mod lift;
+pub mod lsystem;
+pub mod mesh;
+pub mod pipeline;
+pub mod skeleton;
+
+pub use camera::Camera;
+pub use document::{Document, Settings, Stroke, Tool};
+pub use error::Error;
+pub use mesh::Mesh;
+pub use pipeline::{Built, build};
+pub use skeleton::{Branch, Skeleton};

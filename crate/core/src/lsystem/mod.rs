@@ -1,0 +1,1 @@
+//! L-system engine (see mod docs once written).
