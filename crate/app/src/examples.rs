@@ -1,0 +1,25 @@
+//! Example documents bundled into the app (the same files as `static/examples/`).
+
+/// `(name, document JSON)` for every bundled example.
+pub const EXAMPLES: &[(&str, &str)] = &[
+    ("oak", include_str!("../../../static/examples/oak.json")),
+    ("twin-birches", include_str!("../../../static/examples/twin-birches.json")),
+    ("side-view", include_str!("../../../static/examples/side-view.json")),
+    ("minimal", include_str!("../../../static/examples/minimal.json")),
+];
+
+/// The JSON of a bundled example by name.
+pub fn example(name: &str) -> Option<&'static str> {
+    EXAMPLES.iter().find(|(n, _)| *n == name).map(|(_, json)| *json)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_example_builds() {
+        for (name, json) in super::EXAMPLES {
+            let doc = treesketch_core::Document::from_json(json).unwrap_or_else(|e| panic!("{name}: {e}"));
+            treesketch_core::build(&doc).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+}

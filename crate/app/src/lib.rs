@@ -1,0 +1,693 @@
+//! The treesketch app: eframe + egui on wgpu.
+//!
+//! A 3D view to draw in and orbit around, and a side panel with tools, settings and
+//! document actions. The app holds no global state: every instance owns its document,
+//! history and GPU resources, so several can run on one page. Platform services (file
+//! downloads, the file picker, autosave) come through the [`Host`] trait, which the web
+//! crate implements with the browser's APIs.
+//!
+//! Input in the view: with the draw tool, the primary button (mouse, pen or one finger)
+//! draws a stroke; the secondary button drags orbit, the middle button (or Shift +
+//! secondary) pans, the wheel or a pinch zooms. With the orbit tool the primary button
+//! orbits. Ctrl+Z undoes, Ctrl+Shift+Z or Ctrl+Y redoes.
+
+pub mod examples;
+pub mod history;
+pub mod view;
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+use egui::{Color32, Key, KeyboardShortcut, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke as UiStroke};
+use treesketch_core::{Built, Document, Stroke, Tool, build, export};
+
+use crate::history::History;
+use crate::view::{Orbit, ViewCallback, ViewResources};
+
+/// Services of the platform the app runs on.
+pub trait Host {
+    /// Offers `bytes` to the person as a file download named `filename`.
+    fn download(&self, filename: &str, mime: &str, bytes: &[u8]);
+    /// Opens a file picker; the chosen file's text arrives later through the
+    /// [`Inbox`] as [`Incoming::Open`].
+    fn pick_document(&self);
+    /// Stores the current document so that a reload loses nothing.
+    fn autosave(&self, _json: &str) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// A host that can do nothing (tests, or platforms without files).
+pub struct NoHost;
+
+impl Host for NoHost {
+    fn download(&self, _: &str, _: &str, _: &[u8]) {}
+    fn pick_document(&self) {}
+}
+
+/// Something the host delivers to the app between frames.
+#[derive(Clone, Debug)]
+pub enum Incoming {
+    /// A document the person opened: file name and text.
+    Open {
+        /// File name, for messages.
+        name: String,
+        /// The file's text.
+        text: String,
+    },
+}
+
+/// Queue from the host to one app instance.
+pub type Inbox = Arc<Mutex<Vec<Incoming>>>;
+
+/// Screen rectangles of named widgets from the last frame, in points (CSS pixels on the
+/// web) relative to the canvas: `[x, y, width, height]`. Tests use them to click real
+/// buttons with real pointer events.
+pub type WidgetRects = Arc<Mutex<BTreeMap<String, [f32; 4]>>>;
+
+/// How the app starts.
+pub struct Options {
+    /// A document to open (JSON); a bad one is reported and an empty drawing shown.
+    pub document: Option<String>,
+    /// Platform services.
+    pub host: Box<dyn Host>,
+    /// Where the host's deliveries arrive.
+    pub inbox: Inbox,
+    /// Where the app publishes its widget rectangles.
+    pub widget_rects: WidgetRects,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            document: None,
+            host: Box::new(NoHost),
+            inbox: Inbox::default(),
+            widget_rects: WidgetRects::default(),
+        }
+    }
+}
+
+/// The drawing tool in use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ToolMode {
+    /// Primary drag draws branches.
+    Draw,
+    /// Primary drag orbits.
+    Orbit,
+}
+
+/// A message for the status line.
+#[derive(Clone, Debug, PartialEq)]
+struct Status {
+    text: String,
+    error: bool,
+}
+
+/// One running app.
+pub struct TreesketchApp {
+    doc: Document,
+    history: History,
+    built: Option<Built>,
+    build_error: Option<String>,
+    mesh_dirty: bool,
+    orbit: Orbit,
+    tool: ToolMode,
+    drawing: Option<Vec<[f32; 2]>>,
+    host: Box<dyn Host>,
+    inbox: Inbox,
+    widget_rects: WidgetRects,
+    render_state: Option<egui_wgpu::RenderState>,
+    backend: String,
+    status: Option<Status>,
+    /// Snapshot taken when a settings slider drag starts, committed when it ends.
+    settings_before: Option<Document>,
+    ctx: Option<egui::Context>,
+    frames: u64,
+}
+
+impl TreesketchApp {
+    /// Creates the app; called by eframe with the creation context.
+    pub fn new(cc: &eframe::CreationContext<'_>, options: Options) -> Self {
+        let render_state = cc.wgpu_render_state.clone();
+        let backend = match &render_state {
+            Some(rs) => {
+                let info = rs.adapter.get_info();
+                let samples = treesketch_render::supported_sample_count(&rs.adapter);
+                let resources = ViewResources {
+                    scene: treesketch_render::SceneRenderer::new(&rs.device, samples),
+                    blit: treesketch_render::Blitter::new(&rs.device, rs.target_format, 1),
+                };
+                rs.renderer.write().callback_resources.insert(resources);
+                backend_name(info.backend).to_owned()
+            }
+            None => "no GPU".to_owned(),
+        };
+        let mut app = Self::headless(options);
+        app.render_state = render_state;
+        app.backend = backend;
+        app.ctx = Some(cc.egui_ctx.clone());
+        app
+    }
+
+    /// The app without a GPU (unit tests; the UI logic is the same).
+    pub fn headless(options: Options) -> Self {
+        let mut app = Self {
+            doc: Document::default(),
+            history: History::default(),
+            built: None,
+            build_error: None,
+            mesh_dirty: true,
+            orbit: Orbit::default(),
+            tool: ToolMode::Draw,
+            drawing: None,
+            host: options.host,
+            inbox: options.inbox,
+            widget_rects: options.widget_rects,
+            render_state: None,
+            backend: "no GPU".to_owned(),
+            status: None,
+            settings_before: None,
+            ctx: None,
+            frames: 0,
+        };
+        if let Some(text) = options.document {
+            if let Err(e) = app.load_json(&text) {
+                app.status = Some(Status { text: format!("could not open the document: {e}"), error: true });
+            }
+        }
+        app.rebuild();
+        app
+    }
+
+    /// The document being edited.
+    pub fn document(&self) -> &Document {
+        &self.doc
+    }
+
+    /// The graphics backend in use, as shown in the UI ("WebGPU", "WebGL2", …).
+    pub fn backend(&self) -> &str {
+        &self.backend
+    }
+
+    /// The last successful build, if any.
+    pub fn built(&self) -> Option<&Built> {
+        self.built.as_ref()
+    }
+
+    /// The document as JSON, for saving.
+    pub fn document_json(&self) -> String {
+        self.doc.to_json()
+    }
+
+    /// Replaces the document with one parsed from JSON. On error the current drawing
+    /// stays untouched and the error is returned.
+    pub fn load_json(&mut self, text: &str) -> Result<(), String> {
+        let doc = Document::from_json(text).map_err(|e| e.to_string())?;
+        self.set_document(doc);
+        Ok(())
+    }
+
+    /// Replaces the document (undoable).
+    pub fn set_document(&mut self, doc: Document) {
+        let before = std::mem::replace(&mut self.doc, doc);
+        self.history.push(before);
+        self.changed();
+    }
+
+    /// Adds a stroke drawn under the current camera (undoable).
+    pub fn add_stroke(&mut self, stroke: Stroke) {
+        self.history.push(self.doc.clone());
+        self.doc.strokes.push(stroke);
+        self.changed();
+    }
+
+    /// Undoes the last change.
+    pub fn undo(&mut self) {
+        if let Some(d) = self.history.undo(self.doc.clone()) {
+            self.doc = d;
+            self.changed();
+        }
+    }
+
+    /// Redoes the last undone change.
+    pub fn redo(&mut self) {
+        if let Some(d) = self.history.redo(self.doc.clone()) {
+            self.doc = d;
+            self.changed();
+        }
+    }
+
+    /// The .glb of the current tree.
+    pub fn export_glb(&self) -> Result<Vec<u8>, String> {
+        let built = self.built.as_ref().ok_or_else(|| {
+            self.build_error.clone().unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned())
+        })?;
+        export::to_glb(&built.mesh).map_err(|e| e.to_string())
+    }
+
+    fn changed(&mut self) {
+        self.rebuild();
+        self.autosave();
+        if let Some(ctx) = &self.ctx {
+            ctx.request_repaint();
+        }
+    }
+
+    fn autosave(&mut self) {
+        if let Err(e) = self.host.autosave(&self.doc.to_json()) {
+            self.status = Some(Status { text: format!("autosave failed: {e}"), error: true });
+        }
+    }
+
+    /// Frames drawn so far.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    fn rebuild(&mut self) {
+        match build(&self.doc) {
+            Ok(b) => {
+                self.built = Some(b);
+                self.build_error = None;
+            }
+            Err(treesketch_core::Error::Lift(treesketch_core::error::LiftError::NoStrokes)) => {
+                self.built = None;
+                self.build_error = None;
+            }
+            Err(e) => {
+                self.built = None;
+                self.build_error = Some(e.to_string());
+            }
+        }
+        self.mesh_dirty = true;
+    }
+
+    fn upload_mesh(&mut self) {
+        if !self.mesh_dirty {
+            return;
+        }
+        let Some(rs) = &self.render_state else { return };
+        let mut renderer = rs.renderer.write();
+        if let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() {
+            match &self.built {
+                Some(b) => res.scene.set_mesh(&rs.device, &b.mesh),
+                None => res.scene.set_mesh(&rs.device, &treesketch_core::Mesh::default()),
+            }
+        }
+        self.mesh_dirty = false;
+    }
+
+    /// The wgpu device, when the app runs on a GPU.
+    pub fn device(&self) -> Option<wgpu::Device> {
+        self.render_state.as_ref().map(|rs| rs.device.clone())
+    }
+
+    /// Renders the 3D view offscreen and reads it back (for tests and thumbnails).
+    /// `done` receives RGBA8 rows top to bottom, or an error.
+    pub fn read_view_pixels(&self, done: impl FnOnce(Result<treesketch_render::Image, String>) + 'static + wgpu::WasmNotSend) {
+        let Some(rs) = &self.render_state else {
+            done(Err("no GPU".to_owned()));
+            return;
+        };
+        let renderer = rs.renderer.read();
+        let Some(res) = renderer.callback_resources.get::<ViewResources>() else {
+            done(Err("the view has not been set up".to_owned()));
+            return;
+        };
+        let mut encoder = rs.device.create_command_encoder(&Default::default());
+        let Some(readback) = res.scene.read_pixels(&rs.device, &mut encoder) else {
+            done(Err("the view has not rendered yet".to_owned()));
+            return;
+        };
+        rs.queue.submit([encoder.finish()]);
+        readback.map(done);
+    }
+
+    fn record_rect(&self, name: &str, rect: Rect) {
+        if let Ok(mut m) = self.widget_rects.lock() {
+            m.insert(name.to_owned(), [rect.min.x, rect.min.y, rect.width(), rect.height()]);
+        }
+    }
+
+    fn button(&mut self, ui: &mut egui::Ui, name: &str, enabled: bool) -> bool {
+        let r = ui.add_enabled(enabled, egui::Button::new(name).min_size(egui::vec2(120.0, 26.0)));
+        self.record_rect(name, r.rect);
+        r.clicked()
+    }
+
+    fn handle_inbox(&mut self) {
+        let items: Vec<Incoming> = match self.inbox.lock() {
+            Ok(mut q) => std::mem::take(&mut *q),
+            Err(_) => Vec::new(),
+        };
+        for item in items {
+            match item {
+                Incoming::Open { name, text } => match self.load_json(&text) {
+                    Ok(()) => self.status = Some(Status { text: format!("opened {name}"), error: false }),
+                    Err(e) => {
+                        self.status = Some(Status {
+                            text: format!("could not open {name}: {e} (your drawing is unchanged)"),
+                            error: true,
+                        })
+                    }
+                },
+            }
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        let redo_a = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let redo_b = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        let (r, u) = ctx.input_mut(|i| {
+            let r = i.consume_shortcut(&redo_a) || i.consume_shortcut(&redo_b);
+            (r, i.consume_shortcut(&undo))
+        });
+        if r {
+            self.redo();
+        } else if u {
+            self.undo();
+        }
+    }
+
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("treesketch");
+        ui.label(egui::RichText::new(format!("renderer: {}", self.backend)).small());
+        ui.separator();
+
+        ui.label("Tool");
+        ui.horizontal(|ui| {
+            let d = ui.selectable_value(&mut self.tool, ToolMode::Draw, "✏ Draw");
+            self.record_rect("tool:draw", d.rect);
+            let o = ui.selectable_value(&mut self.tool, ToolMode::Orbit, "⟲ Orbit");
+            self.record_rect("tool:orbit", o.rect);
+        });
+        ui.horizontal(|ui| {
+            if self.button(ui, "Undo", self.history.can_undo()) {
+                self.undo();
+            }
+        });
+        if self.button(ui, "Redo", self.history.can_redo()) {
+            self.redo();
+        }
+        if self.button(ui, "Reset view", true) {
+            self.orbit = Orbit::default();
+        }
+        ui.separator();
+
+        ui.label("Branches");
+        ui.spacing_mut().slider_width = 100.0;
+        let mut settings = self.doc.settings;
+        let mut any_drag_start = false;
+        let mut any_drag_stop = false;
+        let mut changed = false;
+        for (label, value, range) in [
+            ("tip radius (m)", &mut settings.tip_radius, 0.002..=0.05),
+            ("taper", &mut settings.taper, 0.0..=0.1),
+        ] {
+            let r = ui.add(egui::Slider::new(value, range).text(label));
+            any_drag_start |= r.drag_started();
+            any_drag_stop |= r.drag_stopped();
+            changed |= r.changed();
+        }
+        let r = ui.add(egui::Slider::new(&mut settings.radial_segments, 5..=32).text("detail"));
+        any_drag_start |= r.drag_started();
+        any_drag_stop |= r.drag_stopped();
+        changed |= r.changed();
+        if any_drag_start && self.settings_before.is_none() {
+            self.settings_before = Some(self.doc.clone());
+        }
+        if changed && settings.validate().is_ok() {
+            if self.settings_before.is_none() {
+                // A click or keyboard change: one undo step right away.
+                self.history.push(self.doc.clone());
+            }
+            self.doc.settings = settings;
+            self.rebuild();
+        }
+        if any_drag_stop && let Some(before) = self.settings_before.take() {
+            self.history.push(before);
+            self.autosave();
+        }
+        ui.separator();
+
+        ui.label("Document");
+        if self.button(ui, "Export .glb", self.built.is_some()) {
+            match self.export_glb() {
+                Ok(bytes) => {
+                    self.host.download("treesketch.glb", "model/gltf-binary", &bytes);
+                    self.status = Some(Status { text: format!("exported {} KiB", bytes.len() / 1024), error: false });
+                }
+                Err(e) => self.status = Some(Status { text: e, error: true }),
+            }
+        }
+        if self.button(ui, "Save", true) {
+            self.host.download("treesketch.json", "application/json", self.doc.to_json().as_bytes());
+        }
+        if self.button(ui, "Open…", true) {
+            self.host.pick_document();
+        }
+        if self.button(ui, "New", !self.doc.strokes.is_empty()) {
+            self.set_document(Document { settings: self.doc.settings, ..Document::default() });
+            self.orbit = Orbit::default();
+        }
+        egui::ComboBox::from_label("examples").selected_text("load…").show_ui(ui, |ui| {
+            for (name, json) in examples::EXAMPLES {
+                if ui.selectable_label(false, *name).clicked() {
+                    match self.load_json(json) {
+                        Ok(()) => self.orbit = Orbit::default(),
+                        Err(e) => self.status = Some(Status { text: e, error: true }),
+                    }
+                }
+            }
+        });
+        ui.separator();
+
+        match &self.built {
+            Some(b) => {
+                ui.label(format!(
+                    "{} strokes · {} branches\n{} triangles",
+                    self.doc.strokes.len(),
+                    b.skeleton.branches.len(),
+                    b.mesh.triangle_count()
+                ));
+            }
+            None => {
+                ui.label(format!("{} strokes", self.doc.strokes.len()));
+            }
+        }
+        if let Some(e) = &self.build_error {
+            ui.colored_label(Color32::from_rgb(220, 80, 60), e);
+        }
+        if let Some(s) = &self.status {
+            let colour = if s.error { Color32::from_rgb(220, 80, 60) } else { ui.visuals().weak_text_color() };
+            ui.colored_label(colour, &s.text);
+        }
+        ui.separator();
+        ui.label(
+            egui::RichText::new(
+                "Draw: left button, pen or finger.\nOrbit: right drag. Pan: middle drag.\nZoom: wheel or pinch.\nUndo: Ctrl+Z · Redo: Ctrl+Shift+Z",
+            )
+            .small()
+            .weak(),
+        );
+    }
+
+    fn view(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        self.record_rect("view", rect);
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        let camera = self.orbit.camera_for(rect.width(), rect.height());
+
+        let (multi, scroll, zoom, shift) =
+            ui.input(|i| (i.multi_touch(), i.smooth_scroll_delta().y, i.zoom_delta(), i.modifiers.shift));
+        if response.hovered() {
+            if scroll != 0.0 {
+                self.orbit.zoom((scroll * 0.0025).exp());
+            }
+            if zoom != 1.0 {
+                self.orbit.zoom(zoom);
+            }
+        }
+        let two_fingers = multi.is_some_and(|m| m.num_touches >= 2);
+        if two_fingers {
+            // A second finger turns a stroke in progress into a camera gesture.
+            self.drawing = None;
+            if let Some(m) = multi {
+                self.orbit.rotate(m.translation_delta.x, m.translation_delta.y);
+            }
+        }
+
+        let primary_draws = self.tool == ToolMode::Draw && !two_fingers;
+        if primary_draws && response.drag_started_by(PointerButton::Primary) {
+            if let Some(p) = response.interact_pointer_pos() {
+                self.drawing = Some(vec![to_local(p, rect)]);
+            }
+        }
+        if let Some(points) = self.drawing.as_mut() {
+            let moves: Vec<Pos2> = ui.input(|i| {
+                i.events
+                    .iter()
+                    .filter_map(|e| match e {
+                        egui::Event::PointerMoved(p) => Some(*p),
+                        _ => None,
+                    })
+                    .collect()
+            });
+            for p in moves {
+                let q = to_local(p, rect);
+                if points.last().is_none_or(|l| (l[0] - q[0]).hypot(l[1] - q[1]) >= 0.5) {
+                    points.push(q);
+                }
+            }
+            if response.drag_stopped() || !ui.input(|i| i.pointer.primary_down()) {
+                let points = self.drawing.take().unwrap_or_default();
+                if points.len() >= 2 {
+                    self.add_stroke(Stroke { points, camera: Some(camera), tool: Tool::Branch, pressure: None });
+                }
+            }
+        }
+        if !two_fingers {
+            let d = response.drag_delta();
+            let orbit_drag = response.dragged_by(PointerButton::Secondary) && !shift
+                || (self.tool == ToolMode::Orbit && response.dragged_by(PointerButton::Primary) && !shift);
+            let pan_drag = response.dragged_by(PointerButton::Middle)
+                || (shift && (response.dragged_by(PointerButton::Secondary) || self.tool == ToolMode::Orbit && response.dragged_by(PointerButton::Primary)));
+            if orbit_drag {
+                self.orbit.rotate(d.x, d.y);
+            } else if pan_drag {
+                self.orbit.pan(d.x, d.y);
+            }
+        }
+
+        let ppp = ui.ctx().pixels_per_point();
+        let size_px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
+        if self.render_state.is_some() {
+            let camera = self.orbit.camera_for(rect.width(), rect.height());
+            ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+                rect,
+                ViewCallback { view: treesketch_render::View::from_camera(&camera), size_px },
+            ));
+        } else {
+            ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(40, 40, 48));
+        }
+
+        if let Some(points) = &self.drawing {
+            let line: Vec<Pos2> = points.iter().map(|p| rect.min + egui::vec2(p[0], p[1])).collect();
+            ui.painter().add(egui::Shape::line(line, UiStroke::new(3.0, Color32::from_rgb(250, 240, 200))));
+        }
+        if self.doc.strokes.is_empty() && self.drawing.is_none() {
+            ui.painter().text(
+                rect.center_top() + egui::vec2(0.0, 40.0),
+                egui::Align2::CENTER_CENTER,
+                "Draw a trunk from the ground up, then branches from it",
+                egui::FontId::proportional(18.0),
+                Color32::from_rgb(30, 40, 60),
+            );
+        }
+    }
+
+    /// Runs one frame of UI (called by eframe).
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        self.handle_inbox();
+        self.shortcuts(ui.ctx());
+        egui::Panel::left("treesketch-side").resizable(false).exact_size(240.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
+        });
+        egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
+        self.upload_mesh();
+        self.frames += 1;
+    }
+}
+
+fn to_local(p: Pos2, rect: Rect) -> [f32; 2] {
+    [p.x - rect.min.x, p.y - rect.min.y]
+}
+
+/// Human name of a wgpu backend as shown in the UI.
+pub fn backend_name(b: wgpu::Backend) -> &'static str {
+    match b {
+        wgpu::Backend::BrowserWebGpu => "WebGPU",
+        wgpu::Backend::Gl => {
+            if cfg!(target_arch = "wasm32") {
+                "WebGL2"
+            } else {
+                "OpenGL"
+            }
+        }
+        wgpu::Backend::Vulkan => "Vulkan",
+        wgpu::Backend::Metal => "Metal",
+        wgpu::Backend::Dx12 => "DirectX 12",
+        wgpu::Backend::Noop => "none",
+    }
+}
+
+impl eframe::App for TreesketchApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(&mut *self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn app() -> TreesketchApp {
+        TreesketchApp::headless(Options { document: examples::example("minimal").map(str::to_owned), ..Options::default() })
+    }
+
+    #[test]
+    fn starts_with_the_given_document_built() {
+        let a = app();
+        assert_eq!(a.document().strokes.len(), 3);
+        assert!(a.built().is_some());
+        assert!(a.export_glb().unwrap().starts_with(b"glTF"));
+    }
+
+    #[test]
+    fn bad_document_keeps_the_drawing() {
+        let mut a = app();
+        let before = a.document().clone();
+        assert!(a.load_json("{ not json").is_err());
+        assert!(a.load_json(r#"{"version":42}"#).unwrap_err().contains("42"));
+        assert_eq!(a.document(), &before);
+    }
+
+    #[test]
+    fn strokes_undo_and_redo() {
+        let mut a = app();
+        a.add_stroke(Stroke { points: vec![[400.0, 300.0], [300.0, 200.0]], ..Stroke::default() });
+        assert_eq!(a.document().strokes.len(), 4);
+        a.undo();
+        assert_eq!(a.document().strokes.len(), 3);
+        a.redo();
+        assert_eq!(a.document().strokes.len(), 4);
+    }
+
+    #[test]
+    fn inbox_opens_documents_and_reports_errors() {
+        let inbox = Inbox::default();
+        let mut a = TreesketchApp::headless(Options { inbox: inbox.clone(), ..Options::default() });
+        inbox.lock().unwrap().push(Incoming::Open { name: "bad.json".into(), text: "[".into() });
+        a.handle_inbox();
+        assert!(a.status.as_ref().unwrap().error);
+        assert!(a.document().strokes.is_empty());
+        inbox.lock().unwrap().push(Incoming::Open { name: "oak.json".into(), text: examples::example("oak").unwrap().into() });
+        a.handle_inbox();
+        assert!(a.document().strokes.len() > 5);
+        assert!(a.built().is_some());
+    }
+
+    #[test]
+    fn empty_document_has_nothing_to_export_but_no_error() {
+        let a = TreesketchApp::headless(Options::default());
+        assert!(a.build_error.is_none());
+        assert!(a.export_glb().is_err());
+    }
+}

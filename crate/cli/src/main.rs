@@ -1,0 +1,132 @@
+//! `treesketch`: the command line over the core pipeline.
+//!
+//! ```text
+//! treesketch build DOC.json -o OUT.glb     build a document into a .glb, print stats
+//! ```
+//!
+//! Every failure prints one line `treesketch: …` on stderr and exits non-zero
+//! (1 for bad input, 2 for a bad command line); nothing panics on bad input.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use treesketch_core::{Document, export, lift, mesh, pipeline};
+
+const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb";
+
+/// A failure: message and exit code.
+struct Failure {
+    message: String,
+    code: u8,
+}
+
+impl Failure {
+    fn input(message: impl Into<String>) -> Self {
+        Self { message: message.into(), code: 1 }
+    }
+    fn usage(message: impl Into<String>) -> Self {
+        Self { message: format!("{}\n{USAGE}", message.into()), code: 2 }
+    }
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(out) => {
+            println!("{out}");
+            ExitCode::SUCCESS
+        }
+        Err(f) => {
+            eprintln!("treesketch: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn run(args: &[String]) -> Result<String, Failure> {
+    match args.first().map(String::as_str) {
+        Some("build") => build(&args[1..]),
+        Some("-h" | "--help" | "help") => Ok(USAGE.to_owned()),
+        Some("--version" | "-V") => Ok(concat!("treesketch ", env!("CARGO_PKG_VERSION")).to_owned()),
+        Some(other) => Err(Failure::usage(format!("unknown command `{other}`"))),
+        None => Err(Failure::usage("no command given")),
+    }
+}
+
+/// Parses `DOC.json -o OUT.glb` in any order.
+fn input_and_output(args: &[String]) -> Result<(PathBuf, PathBuf), Failure> {
+    let (mut input, mut output) = (None, None);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-o" | "--output" => match it.next() {
+                Some(o) => output = Some(PathBuf::from(o)),
+                None => return Err(Failure::usage("-o needs a file name")),
+            },
+            s if s.starts_with('-') && s.len() > 1 => return Err(Failure::usage(format!("unknown option `{s}`"))),
+            s if input.is_none() => input = Some(PathBuf::from(s)),
+            s => return Err(Failure::usage(format!("unexpected argument `{s}`"))),
+        }
+    }
+    let input = input.ok_or_else(|| Failure::usage("no input document given"))?;
+    let output = output.ok_or_else(|| Failure::usage("no output given (-o OUT.glb)"))?;
+    Ok((input, output))
+}
+
+fn read_document(path: &PathBuf) -> Result<Document, Failure> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::input(format!("cannot read {}: {e}", path.display())))?;
+    Document::from_json(&text).map_err(|e| Failure::input(format!("{}: {e}", path.display())))
+}
+
+fn ms(t: Instant) -> f64 {
+    (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
+}
+
+fn build(args: &[String]) -> Result<String, Failure> {
+    let (input, output) = input_and_output(args)?;
+    let start = Instant::now();
+    let t = Instant::now();
+    let doc = read_document(&input)?;
+    let parse_ms = ms(t);
+
+    let t = Instant::now();
+    let (lifted, report) =
+        lift::lift_document(&doc).map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let lift_ms = ms(t);
+
+    let t = Instant::now();
+    let skeleton = pipeline::skeleton_from_lift(&lifted, &doc.settings);
+    let skeleton_ms = ms(t);
+
+    let t = Instant::now();
+    let mesh = mesh::mesh_skeleton(&skeleton, pipeline::mesh_settings(&doc.settings))
+        .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let mesh_ms = ms(t);
+
+    let t = Instant::now();
+    let glb = export::to_glb(&mesh).map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let export_ms = ms(t);
+
+    std::fs::write(&output, &glb)
+        .map_err(|e| Failure::input(format!("cannot write {}: {e}", output.display())))?;
+    let stats = serde_json::json!({
+        "strokes": doc.strokes.len(),
+        "branches": skeleton.branches.len(),
+        "skipped_strokes": report.skipped.len(),
+        "vertices": mesh.positions.len(),
+        "triangles": mesh.triangle_count(),
+        "bytes": glb.len(),
+        "max_reprojection_px": report.max_reprojection_px,
+        "ms": {
+            "parse": parse_ms,
+            "lift": lift_ms,
+            "skeleton": skeleton_ms,
+            "mesh": mesh_ms,
+            "export": export_ms,
+            "total": ms(start),
+        },
+    });
+    Ok(stats.to_string())
+}

@@ -1,0 +1,133 @@
+//! The command line as a user meets it: good documents build, bad input gets one clear
+//! line on stderr and a non-zero exit, never a panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_treesketch"))
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Where exported files go: `TREESKETCH_GLB_OUT` (the test script validates everything
+/// there with the Khronos validator) or a temporary directory.
+fn out_dir() -> PathBuf {
+    let dir = std::env::var_os("TREESKETCH_GLB_OUT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("treesketch-cli-tests"));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("treesketch-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn assert_clean_failure(out: &Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {stderr}");
+    assert_eq!(out.status.code(), Some(1), "exit code for bad input: {stderr}");
+    assert!(stderr.starts_with("treesketch: "), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "expected {needle:?} in {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn builds_every_example_and_prints_stats() {
+    let examples = repo().join("static/examples");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&examples).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+            let glb = out_dir().join(format!("cli-{stem}.glb"));
+            let out = bin().arg("build").arg(&path).arg("-o").arg(&glb).output().unwrap();
+            assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+            let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert!(stats["triangles"].as_u64().unwrap() > 100, "{stats}");
+            assert!(stats["branches"].as_u64().unwrap() >= 3, "{stats}");
+            for stage in ["parse", "lift", "skeleton", "mesh", "export", "total"] {
+                assert!(stats["ms"][stage].is_number(), "{stage} in {stats}");
+            }
+            let bytes = std::fs::read(&glb).unwrap();
+            let (doc, _, _) = gltf::import_slice(&bytes).unwrap();
+            assert!(doc.materials().any(|m| m.name() == Some("bark")));
+            assert_eq!(stats["bytes"].as_u64().unwrap() as usize, bytes.len());
+            count += 1;
+        }
+    }
+    assert!(count >= 3, "expected at least three examples, found {count}");
+}
+
+#[test]
+fn missing_file() {
+    let out = bin().args(["build", "/nonexistent/doc.json", "-o", "/tmp/x.glb"]).output().unwrap();
+    assert_clean_failure(&out, "cannot read /nonexistent/doc.json");
+}
+
+#[test]
+fn malformed_json() {
+    let p = scratch("malformed.json", "{\"strokes\": [ {\"points\": [[1,2],]} ");
+    let out = bin().arg("build").arg(&p).args(["-o", "/tmp/x.glb"]).output().unwrap();
+    assert_clean_failure(&out, "malformed document at line 1");
+}
+
+#[test]
+fn nan_coordinate() {
+    let p = scratch("nan.json", r#"{"strokes":[{"points":[[400,500],[NaN,300]]}]}"#);
+    let out = bin().arg("build").arg(&p).args(["-o", "/tmp/x.glb"]).output().unwrap();
+    assert_clean_failure(&out, "non-finite number `NaN`");
+}
+
+#[test]
+fn overflowing_coordinate() {
+    let p = scratch("inf.json", r#"{"strokes":[{"points":[[400,500],[1e300,300]]}]}"#);
+    let out = bin().arg("build").arg(&p).args(["-o", "/tmp/x.glb"]).output().unwrap();
+    assert_clean_failure(&out, "stroke 0, point 1: coordinate is not a finite number");
+}
+
+#[test]
+fn empty_document() {
+    for (name, text, needle) in [
+        ("empty.json", "{}", "no strokes"),
+        ("empty-strokes.json", r#"{"strokes":[]}"#, "no strokes"),
+        ("dots.json", r#"{"strokes":[{"points":[[1,1]]},{"points":[]}]}"#, "two distinct points"),
+        ("blank.json", "", "malformed document"),
+    ] {
+        let p = scratch(name, text);
+        let out = bin().arg("build").arg(&p).args(["-o", "/tmp/x.glb"]).output().unwrap();
+        assert_clean_failure(&out, needle);
+    }
+}
+
+#[test]
+fn newer_version() {
+    let p = scratch("v9.json", r#"{"version":9,"strokes":[{"points":[[1,1],[5,5]]}]}"#);
+    let out = bin().arg("build").arg(&p).args(["-o", "/tmp/x.glb"]).output().unwrap();
+    assert_clean_failure(&out, "version 9 is not supported");
+}
+
+#[test]
+fn unwritable_output() {
+    let p = repo().join("static/examples/minimal.json");
+    let out = bin().arg("build").arg(&p).args(["-o", "/nonexistent/dir/x.glb"]).output().unwrap();
+    assert_clean_failure(&out, "cannot write /nonexistent/dir/x.glb");
+}
+
+#[test]
+fn bad_command_lines_exit_2() {
+    for args in [&["build"][..], &["frobnicate"], &[], &["build", "a.json"], &["build", "a.json", "-o"]] {
+        let out = bin().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("usage: treesketch"));
+    }
+}

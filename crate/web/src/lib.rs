@@ -1,0 +1,24 @@
+//! Starts treesketch on a web page element and exposes the handle that the JS widget
+//! (`web/treesketch.js`) wraps.
+//!
+//! ```js
+//! import init, { mount } from "./pkg/treesketch_web.js";
+//! await init();
+//! const handle = await mount(document.getElementById("tree"), { example: "oak" });
+//! const glb = handle.exportGlb();          // Uint8Array
+//! ```
+//!
+//! Options: `document` (JSON text to open), `example` (name of a bundled example),
+//! `autosave` (default true: the drawing is kept in localStorage under `autosaveKey`,
+//! default `"treesketch:" + element.id`, and restored on the next mount). Every mount
+//! owns its own app, history and GPU resources; nothing is global. It fetches nothing
+//! from the network.
+//!
+//! Only wasm32 has content; on other targets the crate is empty so that the workspace
+//! builds everywhere.
+
+#[cfg(target_arch = "wasm32")]
+mod web;
+
+#[cfg(target_arch = "wasm32")]
+pub use web::*;

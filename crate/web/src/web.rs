@@ -1,0 +1,275 @@
+//! The wasm32 implementation (see the crate docs).
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use treesketch_app::{Host, Inbox, Incoming, Options, TreesketchApp, WidgetRects};
+use wasm_bindgen::JsCast as _;
+use wasm_bindgen::prelude::*;
+
+/// A mounted app.
+#[wasm_bindgen]
+pub struct Handle {
+    runner: eframe::WebRunner,
+    widget_rects: WidgetRects,
+    canvas: web_sys::HtmlCanvasElement,
+    owns_canvas: bool,
+}
+
+fn js_err(msg: impl std::fmt::Display) -> JsError {
+    JsError::new(&msg.to_string())
+}
+
+fn get_str(options: &JsValue, key: &str) -> Option<String> {
+    js_sys::Reflect::get(options, &JsValue::from_str(key)).ok().and_then(|v| v.as_string())
+}
+
+fn get_bool(options: &JsValue, key: &str) -> Option<bool> {
+    js_sys::Reflect::get(options, &JsValue::from_str(key)).ok().and_then(|v| v.as_bool())
+}
+
+/// Mounts the app on `element` (a `<canvas>`, or any element to hold a new canvas that
+/// fills it). Resolves to a [`Handle`] once the GPU is set up.
+#[wasm_bindgen]
+pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle, JsError> {
+    let window = web_sys::window().ok_or_else(|| js_err("no window"))?;
+    let document = window.document().ok_or_else(|| js_err("no document"))?;
+    let (canvas, owns_canvas) = match element.clone().dyn_into::<web_sys::HtmlCanvasElement>() {
+        Ok(c) => (c, false),
+        Err(_) => {
+            let c: web_sys::HtmlCanvasElement = document
+                .create_element("canvas")
+                .map_err(|_| js_err("cannot create a canvas"))?
+                .dyn_into()
+                .map_err(|_| js_err("cannot create a canvas"))?;
+            c.set_attribute("style", "display:block;width:100%;height:100%;outline:none;touch-action:none")
+                .map_err(|_| js_err("cannot style the canvas"))?;
+            element.append_child(&c).map_err(|_| js_err("cannot add the canvas to the element"))?;
+            (c, true)
+        }
+    };
+
+    let autosave_key = if get_bool(&options, "autosave").unwrap_or(true) {
+        Some(get_str(&options, "autosaveKey").unwrap_or_else(|| format!("treesketch:{}", element.id())))
+    } else {
+        None
+    };
+    let storage = window.local_storage().ok().flatten();
+    let saved = autosave_key.as_ref().and_then(|k| storage.as_ref()?.get_item(k).ok().flatten());
+    let initial = saved
+        .filter(|s| treesketch_core::Document::from_json(s).is_ok_and(|d| !d.strokes.is_empty()))
+        .or_else(|| get_str(&options, "document"))
+        .or_else(|| get_str(&options, "example").and_then(|n| treesketch_app::examples::example(&n).map(str::to_owned)));
+
+    let inbox = Inbox::default();
+    let widget_rects = WidgetRects::default();
+    let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
+    let host = WebHost { inbox: inbox.clone(), repaint: repaint.clone(), autosave_key, storage };
+    let app_options = Options { document: initial, host: Box::new(host), inbox, widget_rects: widget_rects.clone() };
+
+    let runner = eframe::WebRunner::new();
+    let web_options = eframe::WebOptions::default();
+    runner
+        .start(
+            canvas.clone(),
+            web_options,
+            Box::new(move |cc| {
+                *repaint.borrow_mut() = Some(cc.egui_ctx.clone());
+                Ok(Box::new(TreesketchApp::new(cc, app_options)))
+            }),
+        )
+        .await
+        .map_err(|e| js_err(format!("could not start: {e:?}")))?;
+    Ok(Handle { runner, widget_rects, canvas, owns_canvas })
+}
+
+#[wasm_bindgen]
+impl Handle {
+    fn with_app<R>(&self, f: impl FnOnce(&mut TreesketchApp) -> R) -> Result<R, JsError> {
+        let mut app = self.runner.app_mut::<TreesketchApp>().ok_or_else(|| js_err("the app is busy or was destroyed"))?;
+        Ok(f(&mut app))
+    }
+
+    /// Opens a document (JSON). On error the drawing is kept and the error thrown.
+    pub fn load(&self, json: &str) -> Result<(), JsError> {
+        self.with_app(|a| a.load_json(json))?.map_err(js_err)
+    }
+
+    /// The current document as JSON.
+    pub fn save(&self) -> Result<String, JsError> {
+        self.with_app(|a| a.document_json())
+    }
+
+    /// The current tree as .glb bytes.
+    #[wasm_bindgen(js_name = exportGlb)]
+    pub fn export_glb(&self) -> Result<js_sys::Uint8Array, JsError> {
+        let bytes = self.with_app(|a| a.export_glb())?.map_err(js_err)?;
+        Ok(js_sys::Uint8Array::from(bytes.as_slice()))
+    }
+
+    /// The graphics backend: "WebGPU" or "WebGL2".
+    pub fn backend(&self) -> Result<String, JsError> {
+        self.with_app(|a| a.backend().to_owned())
+    }
+
+    /// A JSON summary: strokes, branches, triangles, backend, frames, cameras (the
+    /// distinct cameras strokes were drawn under).
+    pub fn stats(&self) -> Result<String, JsError> {
+        self.with_app(|a| {
+            let doc = a.document();
+            let mut cameras: Vec<String> = doc
+                .strokes
+                .iter()
+                .map(|s| serde_json::to_string(&doc.camera_for(s)).unwrap_or_default())
+                .collect();
+            cameras.sort();
+            cameras.dedup();
+            serde_json::json!({
+                "strokes": doc.strokes.len(),
+                "branches": a.built().map_or(0, |b| b.skeleton.branches.len()),
+                "triangles": a.built().map_or(0, |b| b.mesh.triangle_count()),
+                "backend": a.backend(),
+                "frames": a.frames(),
+                "cameras": cameras.len(),
+            })
+            .to_string()
+        })
+    }
+
+    /// `[x, y, width, height]` of a named widget in CSS pixels relative to the canvas
+    /// (names: "view", "Export .glb", "Save", "Open…", "New", "Undo", "Redo",
+    /// "tool:draw", "tool:orbit", "Reset view"), or undefined.
+    #[wasm_bindgen(js_name = widgetRect)]
+    pub fn widget_rect(&self, name: &str) -> Option<Vec<f32>> {
+        self.widget_rects.lock().ok()?.get(name).map(|r| r.to_vec())
+    }
+
+    /// Reads the 3D view's last frame back from the GPU: resolves to
+    /// `{width, height, data: Uint8Array}` (RGBA, sRGB, rows top to bottom).
+    #[wasm_bindgen(js_name = readPixels)]
+    pub async fn read_pixels(&self) -> Result<JsValue, JsError> {
+        type Slot = Option<Result<treesketch_render::Image, String>>;
+        let slot: std::sync::Arc<std::sync::Mutex<Slot>> = Default::default();
+        let s = slot.clone();
+        let device = self
+            .with_app(|a| {
+                a.read_view_pixels(move |r| {
+                    if let Ok(mut g) = s.lock() {
+                        *g = Some(r);
+                    }
+                });
+                a.device()
+            })?
+            .ok_or_else(|| js_err("no GPU"))?;
+        for _ in 0..500 {
+            if slot.lock().is_ok_and(|g| g.is_some()) {
+                break;
+            }
+            // WebGL2 needs the device polled for map callbacks; WebGPU calls back from
+            // the browser's event loop. Either way, yield to the event loop between tries.
+            let _ = device.poll(wgpu::PollType::Poll);
+            sleep_ms(10).await;
+        }
+        let image = slot.lock().ok().and_then(|mut g| g.take()).ok_or_else(|| js_err("reading pixels timed out"))?.map_err(js_err)?;
+        let obj = js_sys::Object::new();
+        let set = |k: &str, v: JsValue| js_sys::Reflect::set(&obj, &JsValue::from_str(k), &v);
+        set("width", JsValue::from(image.width)).map_err(|_| js_err("reflect"))?;
+        set("height", JsValue::from(image.height)).map_err(|_| js_err("reflect"))?;
+        set("data", js_sys::Uint8Array::from(image.rgba.as_slice()).into()).map_err(|_| js_err("reflect"))?;
+        Ok(obj.into())
+    }
+
+    /// Stops the app and removes the canvas it created.
+    pub fn destroy(&self) {
+        self.runner.destroy();
+        if self.owns_canvas {
+            self.canvas.remove();
+        }
+    }
+}
+
+async fn sleep_ms(ms: i32) {
+    let promise = js_sys::Promise::new(&mut |resolve, _| {
+        if let Some(w) = web_sys::window() {
+            let _ = w.set_timeout_with_callback_and_timeout_and_arguments_0(&resolve, ms);
+        }
+    });
+    let _ = wasm_bindgen_futures::JsFuture::from(promise).await;
+}
+
+/// Browser services for one mounted app.
+struct WebHost {
+    inbox: Inbox,
+    repaint: Rc<RefCell<Option<egui::Context>>>,
+    autosave_key: Option<String>,
+    storage: Option<web_sys::Storage>,
+}
+
+impl Host for WebHost {
+    fn download(&self, filename: &str, mime: &str, bytes: &[u8]) {
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+        let array = js_sys::Array::new();
+        array.push(&js_sys::Uint8Array::from(bytes).buffer());
+        let props = web_sys::BlobPropertyBag::new();
+        props.set_type(mime);
+        let Ok(blob) = web_sys::Blob::new_with_buffer_source_sequence_and_options(&array, &props) else { return };
+        let Ok(url) = web_sys::Url::create_object_url_with_blob(&blob) else { return };
+        if let Ok(a) = document.create_element("a").map(|e| e.unchecked_into::<web_sys::HtmlAnchorElement>()) {
+            a.set_href(&url);
+            a.set_download(filename);
+            let _ = a.set_attribute("style", "display:none");
+            if let Some(body) = document.body() {
+                let _ = body.append_child(&a);
+                a.click();
+                a.remove();
+            }
+        }
+        // Revoke later: revoking at once can cancel the download in some browsers.
+        let revoke = Closure::once_into_js(move || {
+            let _ = web_sys::Url::revoke_object_url(&url);
+        });
+        if let Some(w) = web_sys::window() {
+            let _ = w.set_timeout_with_callback_and_timeout_and_arguments_0(revoke.unchecked_ref(), 60_000);
+        }
+    }
+
+    fn pick_document(&self) {
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+        let Ok(input) = document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
+        else {
+            return;
+        };
+        input.set_type("file");
+        input.set_accept(".json,application/json");
+        let inbox = self.inbox.clone();
+        let repaint = self.repaint.clone();
+        let input2 = input.clone();
+        let onchange = Closure::once_into_js(move || {
+            let Some(file) = input2.files().and_then(|f| f.get(0)) else { return };
+            let name = file.name();
+            wasm_bindgen_futures::spawn_local(async move {
+                let text = match wasm_bindgen_futures::JsFuture::from(file.text()).await {
+                    Ok(t) => t.as_string().unwrap_or_default(),
+                    Err(_) => String::new(),
+                };
+                if let Ok(mut q) = inbox.lock() {
+                    q.push(Incoming::Open { name, text });
+                }
+                if let Some(ctx) = repaint.borrow().as_ref() {
+                    ctx.request_repaint();
+                }
+            });
+        });
+        input.set_onchange(Some(onchange.unchecked_ref()));
+        input.click();
+    }
+
+    fn autosave(&self, json: &str) -> Result<(), String> {
+        match (&self.autosave_key, &self.storage) {
+            (Some(key), Some(storage)) => storage
+                .set_item(key, json)
+                .map_err(|e| e.as_string().unwrap_or_else(|| "the browser refused to store the drawing".to_owned())),
+            _ => Ok(()),
+        }
+    }
+}

@@ -1,0 +1,178 @@
+// End to end, as a person uses it: serve the built app (dist/), open it in headless
+// Chromium (Debian's binary, driven by playwright-core) once with WebGPU and once with
+// WebGL2, draw strokes with real pointer events, orbit, draw from the side, undo,
+// export the .glb through the real button and validate the download. Screenshots go
+// to target/e2e/ for people to look at.
+//
+// usage: node --test tests/e2e/   (after scripts/build-web.sh)
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { mkdirSync, readFileSync, writeFileSync, existsSync } from "node:fs";
+import { join, resolve } from "node:path";
+import { chromium } from "playwright-core";
+import { start } from "../../scripts/serve.mjs";
+import { validateBytes } from "../validate-gltf.mjs";
+
+const repo = resolve(import.meta.dirname, "../..");
+const dist = join(repo, "dist");
+const out = join(repo, "target", "e2e");
+mkdirSync(out, { recursive: true });
+
+const BASE_FLAGS = [
+  "--no-sandbox", "--disable-quic", "--no-first-run", "--disable-background-networking",
+  "--disable-component-update", "--disable-sync",
+];
+const BACKENDS = {
+  WebGPU: ["--enable-unsafe-webgpu", "--enable-features=Vulkan", "--use-vulkan=swiftshader", "--use-angle=swiftshader"],
+  WebGL2: [],
+};
+
+/** Decodes a PNG screenshot in the page and returns RGBA pixels. */
+async function decode(page, png) {
+  return page.evaluate(async (b64) => {
+    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const bmp = await createImageBitmap(new Blob([bytes], { type: "image/png" }));
+    const c = new OffscreenCanvas(bmp.width, bmp.height);
+    const g = c.getContext("2d");
+    g.drawImage(bmp, 0, 0);
+    return { width: bmp.width, height: bmp.height, data: Array.from(g.getImageData(0, 0, bmp.width, bmp.height).data) };
+  }, png.toString("base64"));
+}
+
+function fractionChanged(a, b) {
+  let changed = 0;
+  for (let i = 0; i < a.data.length; i += 4) {
+    const d = Math.max(...[0, 1, 2].map((k) => Math.abs(a.data[i + k] - b.data[i + k])));
+    if (d > 30) changed++;
+  }
+  return changed / (a.data.length / 4);
+}
+
+/** Pixels that look like bark: brown, darker than the sky, redder than blue. */
+function barkPixels(img) {
+  let n = 0;
+  for (let i = 0; i < img.data.length; i += 4) {
+    const [r, g, b] = [img.data[i], img.data[i + 1], img.data[i + 2]];
+    if (r > b + 15 && g > b && r < 200 && r - b > 20 && g < r) n++;
+  }
+  return n;
+}
+
+async function stats(page) {
+  return JSON.parse(await page.evaluate(() => window.treesketch.stats()));
+}
+
+async function rect(page, name) {
+  const r = await page.evaluate((n) => window.treesketch.widgetRect(n), name);
+  assert.ok(r, `widget ${name} has a rectangle`);
+  const box = await page.locator("canvas").boundingBox();
+  return { x: box.x + r[0], y: box.y + r[1], w: r[2], h: r[3], cx: box.x + r[0] + r[2] / 2, cy: box.y + r[1] + r[3] / 2 };
+}
+
+async function click(page, name) {
+  const r = await rect(page, name);
+  await page.mouse.click(r.cx, r.cy);
+  await page.waitForTimeout(150);
+}
+
+/** Draws a stroke through `points` (view-relative pixels) with real mouse events. */
+async function draw(page, view, points, button = "left") {
+  await page.mouse.move(view.x + points[0][0], view.y + points[0][1]);
+  await page.mouse.down({ button });
+  for (let i = 1; i < points.length; i++) {
+    await page.mouse.move(view.x + points[i][0], view.y + points[i][1], { steps: 6 });
+  }
+  await page.mouse.up({ button });
+  await page.waitForTimeout(200);
+}
+
+async function shoot(page, view, file) {
+  const png = await page.screenshot({ clip: { x: view.x, y: view.y, width: view.w, height: view.h } });
+  if (file) writeFileSync(join(out, file), png);
+  return decode(page, png);
+}
+
+for (const [backend, flags] of Object.entries(BACKENDS)) {
+  test(`draw, orbit, draw from the side, undo and export on ${backend}`, { timeout: 240_000 }, async () => {
+    assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
+    const server = await start(dist, 0);
+    const url = `http://127.0.0.1:${server.address().port}/`;
+    const browser = await chromium.launch({
+      executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+      // playwright gives every launch a new empty profile directory.
+      args: [...BASE_FLAGS, ...flags],
+    }).catch((e) => {
+      server.close();
+      throw e;
+    });
+    try {
+      const page = await browser.newPage({ viewport: { width: 1200, height: 800 }, acceptDownloads: true });
+      const errors = [];
+      page.on("pageerror", (e) => errors.push(String(e)));
+      await page.goto(url);
+      await page.waitForFunction(() => window.treesketch && JSON.parse(window.treesketch.stats()).frames > 0, null, { timeout: 60_000 });
+      let s = await stats(page);
+      assert.equal(s.backend, backend, "the expected graphics backend is in use");
+      assert.ok(s.strokes > 5 && s.triangles > 1000, `the example tree is loaded: ${JSON.stringify(s)}`);
+      const view = await rect(page, "view");
+      const example = await shoot(page, view, `example-${backend}.png`);
+      assert.ok(barkPixels(example) > 2000, `the example tree is visible (${barkPixels(example)} bark pixels)`);
+
+      await click(page, "New");
+      s = await stats(page);
+      assert.equal(s.strokes, 0);
+      const empty = await shoot(page, view);
+      assert.ok(barkPixels(empty) < 200, "the new drawing is empty");
+
+      // Trunk from the ground up, then two branches from it.
+      const cx = view.w / 2;
+      await draw(page, view, [[cx, view.h * 0.9], [cx - 3, view.h * 0.7], [cx + 4, view.h * 0.45], [cx, view.h * 0.2]]);
+      await draw(page, view, [[cx + 1, view.h * 0.55], [cx + 80, view.h * 0.45], [cx + 170, view.h * 0.38]]);
+      await draw(page, view, [[cx, view.h * 0.42], [cx - 90, view.h * 0.33], [cx - 160, view.h * 0.3]]);
+      s = await stats(page);
+      assert.equal(s.strokes, 3, `three strokes recorded: ${JSON.stringify(s)}`);
+      assert.equal(s.branches, 3);
+      assert.ok(s.triangles > 500);
+      await page.waitForTimeout(300);
+      const drawn = await shoot(page, view, `drawn-${backend}.png`);
+      const changed = fractionChanged(empty, drawn);
+      assert.ok(changed > 0.01, `the 3D view changed after drawing (${(changed * 100).toFixed(2)}% pixels)`);
+      assert.ok(barkPixels(drawn) > 800, `the drawn tree is visible (${barkPixels(drawn)} bark pixels)`);
+
+      // Orbit a quarter turn with the right button, then draw from the side.
+      await draw(page, view, [[cx - 100, view.h * 0.6], [cx + 125, view.h * 0.6]], "right");
+      const orbited = await shoot(page, view, `orbited-${backend}.png`);
+      assert.ok(fractionChanged(drawn, orbited) > 0.005, "orbiting changed the view");
+      await draw(page, view, [[cx, view.h * 0.5], [cx + 70, view.h * 0.4], [cx + 120, view.h * 0.36]]);
+      s = await stats(page);
+      assert.equal(s.strokes, 4);
+      assert.equal(s.cameras, 2, "strokes record the camera they were drawn under");
+      await shoot(page, view, `side-${backend}.png`);
+
+      // Undo with the keyboard, redo with the shortcut.
+      await page.keyboard.press("Control+z");
+      await page.waitForTimeout(150);
+      assert.equal((await stats(page)).strokes, 3, "Ctrl+Z undoes");
+      await page.keyboard.press("Control+Shift+z");
+      await page.waitForTimeout(150);
+      assert.equal((await stats(page)).strokes, 4, "Ctrl+Shift+Z redoes");
+
+      // Export through the button: a real download, validated.
+      const downloading = page.waitForEvent("download");
+      await click(page, "Export .glb");
+      const download = await downloading;
+      assert.equal(download.suggestedFilename(), "treesketch.glb");
+      const file = join(out, `export-${backend}.glb`);
+      await download.saveAs(file);
+      const report = await validateBytes(readFileSync(file), file);
+      assert.equal(report.numErrors, 0, JSON.stringify(report.messages));
+      assert.equal(report.numWarnings, 0, JSON.stringify(report.messages));
+
+      await page.screenshot({ path: join(out, `app-${backend}.png`) });
+      assert.deepEqual(errors, [], "no uncaught page errors");
+    } finally {
+      await browser.close();
+      server.close();
+    }
+  });
+}
