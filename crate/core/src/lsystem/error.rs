@@ -84,9 +84,7 @@ pub enum ParseError {
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum DeriveError {
     /// The next string would hold more modules than allowed; nothing was allocated.
-    #[error(
-        "step {step} would produce {needed} modules, over the limit of {limit} (Limits::max_modules)"
-    )]
+    #[error("step {step} would produce {needed} modules, over the limit of {limit} (Limits::max_modules)")]
     TooManyModules {
         /// The derivation step (1-based) that would exceed the limit.
         step: u32,
@@ -96,9 +94,7 @@ pub enum DeriveError {
         limit: usize,
     },
     /// The next string would hold more parameters than allowed; nothing was allocated.
-    #[error(
-        "step {step} would produce {needed} parameters, over the limit of {limit} (Limits::max_params)"
-    )]
+    #[error("step {step} would produce {needed} parameters, over the limit of {limit} (Limits::max_params)")]
     TooManyParams {
         /// The derivation step (1-based) that would exceed the limit.
         step: u32,
@@ -116,9 +112,7 @@ pub enum DeriveError {
         limit: u32,
     },
     /// An expression produced NaN or an infinity.
-    #[error(
-        "step {step}: a parameter of module '{symbol}' became {value} (production at line {line})"
-    )]
+    #[error("step {step}: a parameter of module '{symbol}' became {value} (production at line {line})")]
     NonFinite {
         /// The derivation step (1-based; 0 for the axiom).
         step: u32,

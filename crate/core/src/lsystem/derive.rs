@@ -1,0 +1,462 @@
+//! Parallel rewriting (ABOP §1.1 definition of a derivation step; §1.7 stochastic,
+//! §1.8 context-sensitive, §1.10 parametric).
+//!
+//! A string is two flat arrays: one `u32` word per module (symbol id in the low 24 bits,
+//! parameter count above) and one arena of `f64` parameters in module order. A step
+//! makes two passes over the current string, with no recursion and no allocation per
+//! module:
+//!
+//! 1. *select*: for each module, the first production (in file order) whose predecessor,
+//!    arity, contexts and condition hold; a stochastic group (productions with
+//!    probabilities and the same predecessor, contexts and condition) draws one member
+//!    with probability weight / Σ weights. The choice is stored and the exact output
+//!    size summed.
+//! 2. the size is checked against [`Limits`] — *before* anything is allocated — then the
+//!    output buffers are reserved to the exact size and the successors written,
+//!    evaluating their parameter bytecode.
+//!
+//! Plain bracketed systems (no parameters, contexts, conditions or probabilities) take a
+//! table path: each symbol's successor is a precomputed slice that is copied.
+//!
+//! Context matching follows ABOP §1.8 for bracketed strings: looking left, whole
+//! bracketed branches are skipped and `[` is passed (the left context is on the path to
+//! the root); looking right, `[` in the pattern must match `[` in the string, `]` in the
+//! pattern skips to the end of the current branch, and other branches are skipped.
+//! Symbols listed in `#ignore` are skipped in both directions.
+//!
+//! Random numbers (stochastic choice in pass 1 in module order, then `rand` in
+//! conditions in pass 1 and in successors in pass 2) come from one
+//! [`SplitMix64`](super::rng::SplitMix64) seeded by the caller, so a seed fixes the
+//! result on every platform.
+
+use super::error::DeriveError;
+use super::expr::{self, Expr};
+use super::parse::MAX_FORMALS;
+use super::rng::SplitMix64;
+use super::{ARITY_SHIFT, LSystem, NONE, Production, SYM_MASK};
+
+/// Bounds on a derivation, checked before each step allocates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Most modules a string may hold (default 5 million: 20 MB of words per buffer).
+    pub max_modules: usize,
+    /// Most parameters a string may hold in total (default 5 million: 40 MB per buffer).
+    pub max_params: usize,
+    /// Most derivation steps (default 100 000).
+    pub max_steps: u32,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { max_modules: 5_000_000, max_params: 5_000_000, max_steps: 100_000 }
+    }
+}
+
+/// A derived string: flat module words and a parameter arena.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ModuleString {
+    pub(crate) words: Vec<u32>,
+    pub(crate) params: Vec<f64>,
+}
+
+impl ModuleString {
+    /// Number of modules.
+    pub fn len(&self) -> usize {
+        self.words.len()
+    }
+
+    /// Whether the string has no modules.
+    pub fn is_empty(&self) -> bool {
+        self.words.is_empty()
+    }
+
+    /// Total number of parameters.
+    pub fn param_count(&self) -> usize {
+        self.params.len()
+    }
+
+    /// The modules as (symbol id, parameters); ids index the system's symbol table.
+    pub fn iter(&self) -> impl Iterator<Item = (u32, &[f64])> + '_ {
+        let mut off = 0usize;
+        self.words.iter().map(move |&w| {
+            let a = (w >> ARITY_SHIFT) as usize;
+            let p = self.params.get(off..off + a).unwrap_or(&[]);
+            off += a;
+            (w & SYM_MASK, p)
+        })
+    }
+}
+
+/// Scratch buffers reused across steps.
+#[derive(Default)]
+struct Scratch {
+    choice: Vec<u32>,
+    offs: Vec<u32>,
+    mat: Vec<u32>,
+    stack: Vec<u32>,
+}
+
+impl LSystem {
+    /// Derives `steps` steps (or the text's `n = …` when `None`) from the axiom with
+    /// the random seed `seed`, within `limits`.
+    ///
+    /// Stops early when a step rewrites nothing (the string can no longer change).
+    pub fn derive(
+        &self,
+        steps: Option<u32>,
+        seed: u64,
+        limits: &Limits,
+    ) -> Result<ModuleString, DeriveError> {
+        let n = steps.or(self.steps).ok_or(DeriveError::NoSteps)?;
+        if n > limits.max_steps {
+            return Err(DeriveError::TooManySteps { steps: n, limit: limits.max_steps });
+        }
+        let mut rng = SplitMix64::new(seed);
+        let mut cur = self.axiom_string(&mut rng, limits)?;
+        let mut next = ModuleString::default();
+        let mut scratch = Scratch::default();
+        for step in 1..=n {
+            let changed = match &self.fast {
+                Some(_) => self.fast_step(&cur, &mut next, step, limits)?,
+                None => self.step(&cur, &mut next, step, limits, &mut rng, &mut scratch)?,
+            };
+            std::mem::swap(&mut cur, &mut next);
+            if !changed {
+                break;
+            }
+        }
+        Ok(cur)
+    }
+
+    /// The axiom, its parameters evaluated (they may use `rand`).
+    pub(crate) fn axiom_string(
+        &self,
+        rng: &mut SplitMix64,
+        limits: &Limits,
+    ) -> Result<ModuleString, DeriveError> {
+        let mods = &self.succ[self.axiom.0 as usize..self.axiom.1 as usize];
+        let np: usize = mods.iter().map(|m| m.arity as usize).sum();
+        if mods.len() > limits.max_modules {
+            return Err(DeriveError::TooManyModules {
+                step: 0,
+                needed: mods.len() as u64,
+                limit: limits.max_modules,
+            });
+        }
+        if np > limits.max_params {
+            return Err(DeriveError::TooManyParams { step: 0, needed: np as u64, limit: limits.max_params });
+        }
+        let mut s = ModuleString { words: Vec::with_capacity(mods.len()), params: Vec::with_capacity(np) };
+        for m in mods {
+            s.words.push(m.word());
+            for &e in &self.exprs[m.params.0 as usize..m.params.1 as usize] {
+                let v = expr::eval_expr(e, &self.code, &[], rng);
+                if !v.is_finite() {
+                    return Err(self.non_finite(0, m.sym, v, self.axiom_line));
+                }
+                s.params.push(v);
+            }
+        }
+        Ok(s)
+    }
+
+    fn non_finite(&self, step: u32, sym: u32, v: f64, line: usize) -> DeriveError {
+        DeriveError::NonFinite { step, symbol: self.symbol(sym), value: format!("{v}"), line }
+    }
+
+    /// One step of a plain bracketed system: count, check, reserve, copy slices.
+    fn fast_step(
+        &self,
+        cur: &ModuleString,
+        next: &mut ModuleString,
+        step: u32,
+        limits: &Limits,
+    ) -> Result<bool, DeriveError> {
+        let Some(t) = &self.fast else { return Ok(false) };
+        let mut total = 0u64;
+        let mut changed = false;
+        for &w in &cur.words {
+            let i = w as usize;
+            total += u64::from(t.slices[i].1);
+            changed |= t.rewrites[i];
+        }
+        if total > limits.max_modules as u64 {
+            return Err(DeriveError::TooManyModules { step, needed: total, limit: limits.max_modules });
+        }
+        next.words.clear();
+        next.params.clear();
+        next.words.reserve_exact(total as usize);
+        for &w in &cur.words {
+            let (s, l) = t.slices[w as usize];
+            if l == 1 {
+                next.words.push(t.words[s as usize]);
+            } else {
+                next.words.extend_from_slice(&t.words[s as usize..(s + l) as usize]);
+            }
+        }
+        Ok(changed)
+    }
+
+    /// One step of the general engine.
+    fn step(
+        &self,
+        cur: &ModuleString,
+        next: &mut ModuleString,
+        step: u32,
+        limits: &Limits,
+        rng: &mut SplitMix64,
+        sc: &mut Scratch,
+    ) -> Result<bool, DeriveError> {
+        let n = cur.words.len();
+        if self.has_context {
+            self.context_tables(cur, sc);
+        }
+        // Pass 1: select.
+        sc.choice.clear();
+        sc.choice.reserve(n);
+        let mut out_modules = 0u64;
+        let mut out_params = 0u64;
+        let mut changed = false;
+        let mut env = [0.0f64; MAX_FORMALS];
+        let mut off = 0usize;
+        for i in 0..n {
+            let w = cur.words[i];
+            let id = (w & SYM_MASK) as usize;
+            let arity = (w >> ARITY_SHIFT) as usize;
+            let p = &cur.params[off..off + arity];
+            let mut chosen = NONE;
+            let (a, b) = self.by_symbol[id];
+            for &pi in &self.order[a as usize..b as usize] {
+                let pr = &self.prods[pi as usize];
+                if pr.arity as usize != arity {
+                    continue;
+                }
+                let env_slice: &[f64] = if pr.ctx_binds || self.has_context {
+                    if !self.match_context(pr, i, cur, sc, &mut env) {
+                        continue;
+                    }
+                    env[..arity].copy_from_slice(p);
+                    &env[..pr.env_len as usize]
+                } else {
+                    p
+                };
+                if let Some(c) = pr.cond
+                    && expr::eval_expr(c, &self.code, env_slice, rng) == 0.0
+                {
+                    continue;
+                }
+                chosen = match pr.prob {
+                    None => pi,
+                    Some(_) => self.draw(pr.group, rng),
+                };
+                break;
+            }
+            if chosen == NONE {
+                out_modules += 1;
+                out_params += arity as u64;
+            } else {
+                let pr = &self.prods[chosen as usize];
+                out_modules += u64::from(pr.out_modules);
+                out_params += u64::from(pr.out_params);
+                changed = true;
+            }
+            sc.choice.push(chosen);
+            off += arity;
+        }
+        if out_modules > limits.max_modules as u64 {
+            return Err(DeriveError::TooManyModules { step, needed: out_modules, limit: limits.max_modules });
+        }
+        if out_params > limits.max_params as u64 {
+            return Err(DeriveError::TooManyParams { step, needed: out_params, limit: limits.max_params });
+        }
+        // Pass 2: write.
+        next.words.clear();
+        next.params.clear();
+        next.words.reserve_exact(out_modules as usize);
+        next.params.reserve_exact(out_params as usize);
+        let mut off = 0usize;
+        for i in 0..n {
+            let w = cur.words[i];
+            let arity = (w >> ARITY_SHIFT) as usize;
+            let p = &cur.params[off..off + arity];
+            off += arity;
+            let chosen = sc.choice[i];
+            if chosen == NONE {
+                next.words.push(w);
+                next.params.extend_from_slice(p);
+                continue;
+            }
+            let pr = &self.prods[chosen as usize];
+            let env_slice: &[f64] = if pr.ctx_binds {
+                // Rebind the context parameters (matching is deterministic).
+                self.match_context(pr, i, cur, sc, &mut env);
+                env[..arity].copy_from_slice(p);
+                &env[..pr.env_len as usize]
+            } else {
+                p
+            };
+            for m in &self.succ[pr.succ.0 as usize..pr.succ.1 as usize] {
+                next.words.push(m.word());
+                for &e in &self.exprs[m.params.0 as usize..m.params.1 as usize] {
+                    let v = match e {
+                        Expr::Const(v) => v,
+                        e => expr::eval_expr(e, &self.code, env_slice, rng),
+                    };
+                    if !v.is_finite() {
+                        return Err(self.non_finite(step, m.sym, v, pr.line));
+                    }
+                    next.params.push(v);
+                }
+            }
+        }
+        Ok(changed)
+    }
+
+    /// Draws a member of stochastic group `g`; `NONE` if all weights are zero.
+    fn draw(&self, g: u32, rng: &mut SplitMix64) -> u32 {
+        let (members, total) = &self.groups[g as usize];
+        let r = rng.next_f64() * total;
+        members.iter().find(|(_, cum)| r < *cum).map_or(NONE, |&(p, _)| p)
+    }
+
+    /// Parameter offsets and bracket partners of the current string.
+    fn context_tables(&self, cur: &ModuleString, sc: &mut Scratch) {
+        let n = cur.words.len();
+        sc.offs.clear();
+        sc.offs.reserve(n);
+        let mut off = 0u32;
+        for &w in &cur.words {
+            sc.offs.push(off);
+            off += w >> ARITY_SHIFT;
+        }
+        sc.mat.clear();
+        sc.mat.resize(n, NONE);
+        sc.stack.clear();
+        for (i, &w) in cur.words.iter().enumerate() {
+            let id = Some(w & SYM_MASK);
+            if id == self.lbr {
+                sc.stack.push(i as u32);
+            } else if id == self.rbr
+                && let Some(j) = sc.stack.pop()
+            {
+                sc.mat[i] = j;
+                sc.mat[j as usize] = i as u32;
+            }
+        }
+    }
+
+    fn ignored(&self, id: u32) -> bool {
+        self.ignored.get(id as usize).copied().unwrap_or(false)
+    }
+
+    /// Whether the contexts of `pr` hold around module `i`; binds their formals in `env`.
+    fn match_context(
+        &self,
+        pr: &Production,
+        i: usize,
+        cur: &ModuleString,
+        sc: &Scratch,
+        env: &mut [f64; MAX_FORMALS],
+    ) -> bool {
+        let words = &cur.words;
+        let n = words.len();
+        let bind = |env: &mut [f64; MAX_FORMALS], j: usize, slot: u8, arity: u8| {
+            let o = sc.offs[j] as usize;
+            let s = slot as usize;
+            env[s..s + arity as usize].copy_from_slice(&cur.params[o..o + arity as usize]);
+        };
+        // Left context, matched right to left.
+        let mut j = i;
+        for c in self.ctx[pr.left.0 as usize..pr.left.1 as usize].iter().rev() {
+            loop {
+                if j == 0 {
+                    return false;
+                }
+                j -= 1;
+                let id = words[j] & SYM_MASK;
+                if Some(id) == self.rbr {
+                    match sc.mat[j] {
+                        NONE => return false,
+                        m => j = m as usize,
+                    }
+                    continue;
+                }
+                if Some(id) == self.lbr || self.ignored(id) {
+                    continue;
+                }
+                break;
+            }
+            if words[j] != c.word() {
+                return false;
+            }
+            if c.arity > 0 {
+                bind(env, j, c.first_slot, c.arity);
+            }
+        }
+        // Right context, left to right.
+        let mut j = i + 1;
+        for c in &self.ctx[pr.right.0 as usize..pr.right.1 as usize] {
+            if Some(c.sym) == self.lbr {
+                while j < n && self.ignored(words[j] & SYM_MASK) {
+                    j += 1;
+                }
+                if j < n && Some(words[j] & SYM_MASK) == self.lbr {
+                    j += 1;
+                    continue;
+                }
+                return false;
+            }
+            if Some(c.sym) == self.rbr {
+                // Skip to the end of the current branch.
+                loop {
+                    if j >= n {
+                        return false;
+                    }
+                    let id = Some(words[j] & SYM_MASK);
+                    if id == self.rbr {
+                        j += 1;
+                        break;
+                    }
+                    if id == self.lbr {
+                        match sc.mat[j] {
+                            NONE => return false,
+                            m => j = m as usize + 1,
+                        }
+                        continue;
+                    }
+                    j += 1;
+                }
+                continue;
+            }
+            loop {
+                if j >= n {
+                    return false;
+                }
+                let id = words[j] & SYM_MASK;
+                if Some(id) == self.lbr {
+                    match sc.mat[j] {
+                        NONE => return false,
+                        m => j = m as usize + 1,
+                    }
+                    continue;
+                }
+                if Some(id) == self.rbr {
+                    return false;
+                }
+                if self.ignored(id) {
+                    j += 1;
+                    continue;
+                }
+                break;
+            }
+            if words[j] != c.word() {
+                return false;
+            }
+            if c.arity > 0 {
+                bind(env, j, c.first_slot, c.arity);
+            }
+            j += 1;
+        }
+        true
+    }
+}
