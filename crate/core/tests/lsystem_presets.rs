@@ -1,7 +1,7 @@
 //! Every preset in `static/lsystems/` parses, derives and interprets to a non-empty
+//! skeleton with sane geometry.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
-//! skeleton with sane geometry.
 
 use std::path::PathBuf;
 

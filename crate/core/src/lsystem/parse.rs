@@ -323,6 +323,7 @@ impl Builder {
     fn directive(&mut self, st: &Statement) -> Result<(), ParseError> {
         let mut cur = Cursor::new(&st.chars, end_of(&st.chars));
         cur.skip_ws();
+        let (line, column) = cur.pos();
         cur.eat('#');
         let word = cur.name();
         match word.as_str() {
@@ -361,7 +362,12 @@ impl Builder {
                 Ok(())
             }
             "include" => Ok(()),
-            _ => Err(cur.expected("#define, #ignore or #include")),
+            _ => Err(ParseError::Expected {
+                line,
+                column,
+                expected: "#define, #ignore or #include".to_string(),
+                found: format!("'#{word}'"),
+            }),
         }
     }
 
@@ -617,7 +623,13 @@ impl Builder {
                     line: pred_pos.0,
                     column: pred_pos.1,
                     expected: "one predecessor module".to_string(),
-                    found: if first.is_empty() { cur.found() } else { format!("{} modules", first.len()) },
+                    found: if first.is_empty() && cur.at_end() {
+                        "the arrow".to_string()
+                    } else if first.is_empty() {
+                        cur.found()
+                    } else {
+                        format!("{} modules", first.len())
+                    },
                 });
             }
             pred = first.remove(0);
