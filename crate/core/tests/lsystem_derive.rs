@@ -307,6 +307,20 @@ fn limits_name_themselves_in_messages() {
 }
 
 #[test]
+fn work_limit_bounds_long_small_derivations() {
+    let sys = lsystem::parse("n = 100000\nω : A\nA → B\nB → A\n").unwrap();
+    let err = sys.derive(None, 0, &Limits { max_work: 1000, ..Limits::default() }).unwrap_err();
+    assert_eq!(err, DeriveError::TooMuchWork { step: 1001, limit: 1000 });
+    assert_eq!(
+        err.to_string(),
+        "step 1001: more than 1000 modules written over all steps so far (Limits::max_work)"
+    );
+    // Within the budget the same system derives.
+    let s = sys.derive(Some(999), 0, &Limits { max_work: 1000, ..Limits::default() }).unwrap();
+    assert_eq!(sys.print(&s), "B");
+}
+
+#[test]
 fn non_finite_values_are_errors() {
     let sys = lsystem::parse("n = 3\nω : A(1)\np1 : A(x) → A(x/0)\n").unwrap();
     let err = sys.derive(None, 0, &Limits::default()).unwrap_err();

@@ -44,11 +44,14 @@ pub struct Limits {
     pub max_params: usize,
     /// Most derivation steps (default 100 000).
     pub max_steps: u32,
+    /// Most modules written over all steps together (default 500 million, about a second
+    /// of work): bounds the time of systems that stay small but run for many steps.
+    pub max_work: u64,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Self { max_modules: 5_000_000, max_params: 5_000_000, max_steps: 100_000 }
+        Self { max_modules: 5_000_000, max_params: 5_000_000, max_steps: 100_000, max_work: 500_000_000 }
     }
 }
 
@@ -115,11 +118,16 @@ impl LSystem {
         let mut cur = self.axiom_string(&mut rng, limits)?;
         let mut next = ModuleString::default();
         let mut scratch = Scratch::default();
+        let mut work = 0u64;
         for step in 1..=n {
             let changed = match &self.fast {
                 Some(_) => self.fast_step(&cur, &mut next, step, limits)?,
                 None => self.step(&cur, &mut next, step, limits, &mut rng, &mut scratch)?,
             };
+            work = work.saturating_add(next.words.len() as u64);
+            if work > limits.max_work && step < n && changed {
+                return Err(DeriveError::TooMuchWork { step, limit: limits.max_work });
+            }
             std::mem::swap(&mut cur, &mut next);
             if !changed {
                 break;

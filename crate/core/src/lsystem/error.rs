@@ -111,6 +111,14 @@ pub enum DeriveError {
         /// The limit.
         limit: u32,
     },
+    /// The derivation wrote more modules over all its steps than allowed.
+    #[error("step {step}: more than {limit} modules written over all steps so far (Limits::max_work)")]
+    TooMuchWork {
+        /// The step after which the budget was spent.
+        step: u32,
+        /// The limit.
+        limit: u64,
+    },
     /// An expression produced NaN or an infinity.
     #[error("step {step}: a parameter of module '{symbol}' became {value} (production at line {line})")]
     NonFinite {

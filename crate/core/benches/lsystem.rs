@@ -1,0 +1,83 @@
+//! L-system derivation throughput (criterion).
+//!
+//! - `bracketed`: ABOP Fig. 1.24a (`F → F[+F]F[-F]F`) derived 9 steps to 4.9 million
+//!   symbols, on the table fast path; and the same derivation with the published crate
+//!   `lindenmayer` 0.3.0 (`LSystem::string`, an `FxHashMap<char, String>` lookup and
+//!   `push_str` per symbol), for comparison. (The crate `lsystem` 0.2.1 was considered
+//!   too: it rewrites with `Vec::insert`, quadratic in the length, and cannot finish this
+//!   derivation in reasonable time.)
+//! - `parametric`: Honda's tree (ABOP Fig. 2.6, seed 001) with its expressions
+//!   (`l*r2`, `w*wr`, …) derived 19 steps, and a conditional/stochastic system.
+//!
+//! Throughput counts every module written over all steps (the sum of the lengths after
+//! each step), i.e. output symbols (modules) per second.
+//!
+//! Run: `cargo bench -p treesketch-core --bench lsystem -- --warm-up-time 1 --measurement-time 3`
+
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use treesketch_core::lsystem::{self, LSystem, Limits};
+
+const BIG: Limits =
+    Limits { max_modules: 100_000_000, max_params: 200_000_000, max_steps: 100, max_work: u64::MAX };
+
+const FIG_1_24A: &str = "n = 9\nδ = 25.7\nω : F\np1 : F → F[+F]F[-F]F\n";
+
+const HONDA: &str = "n = 19
+#define r1 0.9
+#define r2 0.6
+#define a0 45
+#define a2 45
+#define d 137.5
+#define wr 0.707
+ω : A(1,10)
+p1: A(l,w) : * → !(w)F(l)[&(a0)B(l*r2,w*wr)]/(d)A(l*r1,w*wr)
+p2: B(l,w) : * → !(w)F(l)[- (a2)$C(l*r2,w*wr)]C(l*r1,w*wr)
+p3: C(l,w) : * → !(w)F(l)[+ (a2)$B(l*r2,w*wr)]B(l*r1,w*wr)
+";
+
+const STOCHASTIC: &str = "n = 17
+ω : A(0)
+A(t) : t < 100 →(0.6) F(1+t*0.1)[+(30)A(t+1)]A(t+2)
+A(t) : t < 100 →(0.4) F(sqrt(t+1))[-(30)A(t+1)]/(137.5)A(t+1)
+A(t) : t >= 100 → X
+";
+
+/// Sum over steps of the string length after each step.
+fn total_written(sys: &LSystem, n: u32) -> u64 {
+    (1..=n).map(|k| sys.derive(Some(k), 0, &BIG).unwrap().len() as u64).sum()
+}
+
+fn bracketed(c: &mut Criterion) {
+    let sys = lsystem::parse(FIG_1_24A).unwrap();
+    assert!(sys.is_plain_bracketed());
+    let total = total_written(&sys, 9);
+    let mut g = c.benchmark_group("bracketed");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(total));
+    g.bench_function("treesketch/fig1.24a-n9", |b| {
+        b.iter(|| black_box(sys.derive(None, 0, &BIG).unwrap().len()))
+    });
+    let theirs = lindenmayer::LSystem::new(String::from("F"), &[('F', "F[+F]F[-F]F")]);
+    g.bench_function("lindenmayer-0.3.0/fig1.24a-n9", |b| b.iter(|| black_box(theirs.string(9).len())));
+    g.finish();
+    // Both produce the same string.
+    assert_eq!(sys.print(&sys.derive(Some(6), 0, &BIG).unwrap()), theirs.string(6));
+}
+
+fn parametric(c: &mut Criterion) {
+    let mut g = c.benchmark_group("parametric");
+    g.sample_size(10);
+    for (name, src, n) in [("honda-n19", HONDA, 19), ("stochastic-conditions-n17", STOCHASTIC, 17)] {
+        let sys = lsystem::parse(src).unwrap();
+        assert!(!sys.is_plain_bracketed());
+        g.throughput(Throughput::Elements(total_written(&sys, n)));
+        g.bench_function(name, |b| b.iter(|| black_box(sys.derive(None, 1, &BIG).unwrap().len())));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bracketed, parametric);
+criterion_main!(benches);
