@@ -9,8 +9,9 @@
 //! - `parametric`: Honda's tree (ABOP Fig. 2.6, seed 001) with its expressions
 //!   (`l*r2`, `w*wr`, …) derived 19 steps, and a conditional/stochastic system.
 //!
-//! Throughput counts every module written over all steps (the sum of the lengths after
-//! each step), i.e. output symbols (modules) per second.
+//! Throughput is the length of the derived string (output symbols, or modules, per
+//! second of the whole derivation from the axiom). Intermediate strings are not counted,
+//! which is conservative: the step-by-step engines write them too.
 //!
 //! Run: `cargo bench -p treesketch-core --bench lsystem -- --warm-up-time 1 --measurement-time 3`
 
@@ -45,15 +46,15 @@ A(t) : t < 100 →(0.4) F(sqrt(t+1))[-(30)A(t+1)]/(137.5)A(t+1)
 A(t) : t >= 100 → X
 ";
 
-/// Sum over steps of the string length after each step.
-fn total_written(sys: &LSystem, n: u32) -> u64 {
-    (1..=n).map(|k| sys.derive(Some(k), 0, &BIG).unwrap().len() as u64).sum()
+/// Length of the derived string after `n` steps.
+fn output_len(sys: &LSystem, n: u32) -> u64 {
+    sys.derive(Some(n), 1, &BIG).unwrap().len() as u64
 }
 
 fn bracketed(c: &mut Criterion) {
     let sys = lsystem::parse(FIG_1_24A).unwrap();
     assert!(sys.is_plain_bracketed());
-    let total = total_written(&sys, 9);
+    let total = output_len(&sys, 9);
     let mut g = c.benchmark_group("bracketed");
     g.sample_size(10);
     g.throughput(Throughput::Elements(total));
@@ -73,7 +74,7 @@ fn parametric(c: &mut Criterion) {
     for (name, src, n) in [("honda-n19", HONDA, 19), ("stochastic-conditions-n17", STOCHASTIC, 17)] {
         let sys = lsystem::parse(src).unwrap();
         assert!(!sys.is_plain_bracketed());
-        g.throughput(Throughput::Elements(total_written(&sys, n)));
+        g.throughput(Throughput::Elements(output_len(&sys, n)));
         g.bench_function(name, |b| b.iter(|| black_box(sys.derive(None, 1, &BIG).unwrap().len())));
     }
     g.finish();

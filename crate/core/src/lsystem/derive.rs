@@ -15,8 +15,14 @@
 //!    output buffers are reserved to the exact size and the successors written,
 //!    evaluating their parameter bytecode.
 //!
-//! Plain bracketed systems (no parameters, contexts, conditions or probabilities) take a
-//! table path: each symbol's successor is a precomputed slice that is copied.
+//! Plain bracketed systems (D0L: no parameters, contexts, conditions or probabilities)
+//! take a table path. Each symbol's successor is a precomputed slice of words; sizes
+//! follow from `len(s, k) = Σ_{c ∈ succ(s)} len(c, k − 1)` without deriving, and the
+//! string is built by levels: the expansion of each reachable symbol after `k` steps is
+//! written once, as block copies of the level below, and the result is block copies of
+//! the top level (no intermediate strings). When that does not fit the limits, the
+//! same table is applied step by step (count, check, reserve, copy slices), which also
+//! reports exactly which step exceeds which limit.
 //!
 //! Context matching follows ABOP §1.8 for bracketed strings: looking left, whole
 //! bracketed branches are skipped and `[` is passed (the left context is on the path to
@@ -33,7 +39,7 @@ use super::error::DeriveError;
 use super::expr::{self, Expr};
 use super::parse::MAX_FORMALS;
 use super::rng::SplitMix64;
-use super::{ARITY_SHIFT, LSystem, NONE, Production, SYM_MASK};
+use super::{ARITY_SHIFT, FastTable, LSystem, NONE, Production, SYM_MASK};
 
 /// Bounds on a derivation, checked before each step allocates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -116,6 +122,11 @@ impl LSystem {
         }
         let mut rng = SplitMix64::new(seed);
         let mut cur = self.axiom_string(&mut rng, limits)?;
+        if let Some(t) = &self.fast
+            && let Some(out) = self.fast_levels(t, &cur, n, limits)
+        {
+            return Ok(out);
+        }
         let mut next = ModuleString::default();
         let mut scratch = Scratch::default();
         let mut work = 0u64;
@@ -170,6 +181,131 @@ impl LSystem {
 
     fn non_finite(&self, step: u32, sym: u32, v: f64, line: usize) -> DeriveError {
         DeriveError::NonFinite { step, symbol: self.symbol(sym), value: format!("{v}"), line }
+    }
+
+    /// A plain bracketed (D0L) system derived by levels instead of steps: the expansion
+    /// of a symbol after `k` steps, `exp(s, k)`, is the concatenation of `exp(c, k − 1)`
+    /// over its successor `c` (the rewriting is context-free and deterministic). Every
+    /// `exp(s, k)` needed is built once, by block copies of the level below, into one
+    /// arena; the final string is block copies of the top level. All sizes are counted
+    /// first (`len(s, k) = Σ len(c, k − 1)`), so nothing is allocated unless it fits.
+    ///
+    /// Returns `None` (the caller derives step by step, with the same result and the
+    /// exact limit errors) when `n > 64`, when a limit would be exceeded, or when
+    /// the arena would be larger than `max_modules`.
+    fn fast_levels(
+        &self,
+        t: &FastTable,
+        axiom: &ModuleString,
+        n: u32,
+        limits: &Limits,
+    ) -> Option<ModuleString> {
+        if n == 0 || n > 64 {
+            return None;
+        }
+        let n = n as usize;
+        let ns = t.slices.len();
+        let succ = |s: usize| {
+            let (a, l) = t.slices[s];
+            &t.words[a as usize..(a + l) as usize]
+        };
+        // len[k][s] = |exp(s, k)|, saturating.
+        let mut len = vec![vec![1u64; ns]; n + 1];
+        for k in 1..=n {
+            for s in 0..ns {
+                if t.rewrites[s] {
+                    let (lo, hi) = len.split_at_mut(k);
+                    hi[0][s] = succ(s).iter().fold(0u64, |acc, &c| acc.saturating_add(lo[k - 1][c as usize]));
+                }
+            }
+        }
+        // present[j][s]: symbol s occurs in the string after step j.
+        let mut present = vec![vec![false; ns]; n + 1];
+        let mut count = vec![0u64; ns];
+        for &w in &axiom.words {
+            count[w as usize] += 1;
+            present[0][w as usize] = true;
+        }
+        for j in 1..=n {
+            for s in 0..ns {
+                if present[j - 1][s] {
+                    if t.rewrites[s] {
+                        for &c in succ(s) {
+                            present[j][c as usize] = true;
+                        }
+                    } else {
+                        present[j][s] = true;
+                    }
+                }
+            }
+        }
+        // Sizes of every step (for the limits) and of the arena.
+        let mut work = 0u64;
+        for lens in &len[1..=n] {
+            let lj =
+                count.iter().zip(lens).fold(0u64, |acc, (&c, &l)| acc.saturating_add(c.saturating_mul(l)));
+            if lj > limits.max_modules as u64 {
+                return None;
+            }
+            work = work.saturating_add(lj);
+        }
+        if work > limits.max_work {
+            return None;
+        }
+        let final_len = (0..ns).fold(0u64, |acc, s| acc.saturating_add(count[s].saturating_mul(len[n][s])));
+        // Arena level k (1 ≤ k < n) holds exp(s, k) for rewriting s present after step n − k.
+        let mut arena_len = 0u64;
+        for k in 1..n {
+            for s in 0..ns {
+                if t.rewrites[s] && present[n - k][s] {
+                    arena_len = arena_len.saturating_add(len[k][s]);
+                }
+            }
+        }
+        if arena_len > limits.max_modules as u64 {
+            return None;
+        }
+        let mut arena: Vec<u32> = Vec::with_capacity(arena_len as usize);
+        // prev[s] = start of exp(s, k − 1) in the arena while level k is built.
+        let mut prev = vec![u32::MAX as usize; ns];
+        let mut cur = vec![u32::MAX as usize; ns];
+        for k in 1..n {
+            for s in 0..ns {
+                if !(t.rewrites[s] && present[n - k][s]) {
+                    continue;
+                }
+                cur[s] = arena.len();
+                for &c in succ(s) {
+                    let c = c as usize;
+                    if k > 1 && t.rewrites[c] {
+                        let a = prev[c];
+                        arena.extend_from_within(a..a + len[k - 1][c] as usize);
+                    } else {
+                        arena.push(c as u32);
+                    }
+                }
+            }
+            std::mem::swap(&mut prev, &mut cur);
+        }
+        // `prev` now indexes level n − 1.
+        let mut out = Vec::with_capacity(final_len as usize);
+        for &w in &axiom.words {
+            let a = w as usize;
+            if !t.rewrites[a] {
+                out.push(w);
+                continue;
+            }
+            for &c in succ(a) {
+                let c = c as usize;
+                if n > 1 && t.rewrites[c] {
+                    let p = prev[c];
+                    out.extend_from_slice(&arena[p..p + len[n - 1][c] as usize]);
+                } else {
+                    out.push(c as u32);
+                }
+            }
+        }
+        Some(ModuleString { words: out, params: Vec::new() })
     }
 
     /// One step of a plain bracketed system: count, check, reserve, copy slices.
@@ -466,5 +602,61 @@ impl LSystem {
             j += 1;
         }
         true
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::lsystem::parse;
+
+    /// The level construction gives exactly the step-by-step result.
+    #[test]
+    fn levels_equal_steps() {
+        let systems = [
+            "ω : F\nF → F[+F]F[-F]F\n",
+            "ω : X\nX → F-[[X]+X]+F[+FX]-X\nF → FF\n",
+            "ω : AB+A\nA → AB\nB → A\n",
+            "ω : A\nA → B\nB → C[A]\nC → \n",
+            "ω : XYZ\nZ → ZZZZZZZZZZ\n",
+            "ω : +-\nA → AA\n",
+        ];
+        let big = Limits::default();
+        for src in systems {
+            let sys = parse(src).unwrap();
+            let t = sys.fast.as_ref().unwrap();
+            for n in 0..12 {
+                let mut rng = SplitMix64::new(0);
+                let ax = sys.axiom_string(&mut rng, &big).unwrap();
+                let mut cur = Some(ax.clone());
+                let mut next = ModuleString::default();
+                for step in 1..=n {
+                    let Some(c) = cur.as_mut() else { break };
+                    match sys.fast_step(c, &mut next, step, &big) {
+                        Ok(_) => std::mem::swap(c, &mut next),
+                        Err(_) => cur = None,
+                    }
+                }
+                match (sys.fast_levels(t, &ax, n, &big), cur) {
+                    (Some(l), Some(c)) => assert_eq!(sys.print(&l), sys.print(&c), "{src} n={n}"),
+                    (None, None) => {}
+                    (None, Some(_)) => assert_eq!(n, 0, "{src}: levels refused n={n}"),
+                    (Some(_), None) => panic!("{src} n={n}: levels ignored a limit"),
+                }
+            }
+        }
+    }
+
+    /// An unreachable exploding symbol costs nothing; a reachable one falls back.
+    #[test]
+    fn levels_only_build_what_is_reached() {
+        let sys = parse("ω : A\nA → AB\nZ → ZZZZZZZZZZZZZZZZ\n").unwrap();
+        let t = sys.fast.as_ref().unwrap();
+        let ax = sys.axiom_string(&mut SplitMix64::new(0), &Limits::default()).unwrap();
+        let out = sys.fast_levels(t, &ax, 20, &Limits::default()).unwrap();
+        assert_eq!(out.len(), 21);
+        let small = Limits { max_modules: 10, ..Limits::default() };
+        assert!(sys.fast_levels(t, &ax, 20, &small).is_none());
     }
 }
