@@ -332,6 +332,23 @@ fn non_finite_values_are_errors() {
     assert_eq!(sys.derive(None, 0, &Limits::default()).unwrap_err(), DeriveError::NoSteps);
 }
 
+/// Values produced by the wasm32-unknown-unknown build of this engine, run under node.
+/// On x86_64 Debian 12, std's (glibc's) `sin`, `exp`, `log`, `pow` and `tan` give a
+/// different last bit for the first five arguments, so this fails natively if the
+/// engine goes back to std's functions.
+#[test]
+fn transcendental_functions_print_as_on_wasm() {
+    let sys = lsystem::parse(
+        "ω : A(sin(215*0.37), exp(7*0.37/10), log(1*0.37), pow(4*0.37/10, 1.7), tan(14*0.37), 2^(4*0.37/10))\n",
+    )
+    .unwrap();
+    let s = sys.derive(Some(0), 0, &Limits::default()).unwrap();
+    assert_eq!(
+        sys.print(&s),
+        "A(-0.8469295120109862,1.2956338048280482,-0.994252273343867,0.038854821323762,-1.9803386956216324,1.1080323478649259)"
+    );
+}
+
 #[test]
 fn printed_numbers_follow_the_display_rule() {
     let sys = lsystem::parse("ω : A(1.0, 0.1, -0, 1e21, 0.0000001, 2.50, 1/3)\n").unwrap();

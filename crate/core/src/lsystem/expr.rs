@@ -26,6 +26,11 @@
 //!
 //! Expressions without parameters or random numbers are folded to a constant when they
 //! are compiled, so `#define`d values cost nothing per module.
+//!
+//! Transcendental functions come from the `libm` crate, not from std: std's `f64::sin`,
+//! `exp`, `ln`, `powf`, … call the platform's C library on native targets, whose last bit
+//! differs from the libm that wasm uses, and derivations must print the same everywhere.
+//! `sqrt`, `floor`, `ceil`, `abs` and `%` are exact in IEEE 754 and stay std.
 
 use super::error::ParseError;
 use super::parse::Cursor;
@@ -58,14 +63,14 @@ impl Fun1 {
     fn apply(self, x: f64) -> f64 {
         match self {
             Fun1::Sqrt => x.sqrt(),
-            Fun1::Sin => x.sin(),
-            Fun1::Cos => x.cos(),
-            Fun1::Tan => x.tan(),
-            Fun1::Asin => x.asin(),
-            Fun1::Acos => x.acos(),
-            Fun1::Atan => x.atan(),
-            Fun1::Exp => x.exp(),
-            Fun1::Log => x.ln(),
+            Fun1::Sin => libm::sin(x),
+            Fun1::Cos => libm::cos(x),
+            Fun1::Tan => libm::tan(x),
+            Fun1::Asin => libm::asin(x),
+            Fun1::Acos => libm::acos(x),
+            Fun1::Atan => libm::atan(x),
+            Fun1::Exp => libm::exp(x),
+            Fun1::Log => libm::log(x),
             Fun1::Abs => x.abs(),
             Fun1::Floor => x.floor(),
             Fun1::Ceil => x.ceil(),
@@ -211,13 +216,13 @@ pub(crate) fn eval(ops: &[Op], env: &[f64], rng: &mut SplitMix64) -> f64 {
                     Op::Mul => a * b,
                     Op::Div => a / b,
                     Op::Rem => a % b,
-                    Op::Pow => a.powf(b),
+                    Op::Pow => libm::pow(a, b),
                     Op::And => f64::from(a != 0.0 && b != 0.0),
                     Op::Or => f64::from(a != 0.0 || b != 0.0),
                     Op::Cmp(c) => f64::from(c.apply(a, b)),
                     Op::Min => a.min(b),
                     Op::Max => a.max(b),
-                    Op::Atan2 => a.atan2(b),
+                    Op::Atan2 => libm::atan2(a, b),
                     Op::Rand2 => a + (b - a) * rng.next_f64(),
                     // Unary and push ops are handled above.
                     _ => a,

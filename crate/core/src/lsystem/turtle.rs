@@ -37,6 +37,8 @@
 //! absolutely (`absolute_widths`); a system that never sets a width gets pipe-model
 //! radii from [`assign_radii`].
 //!
+//! All trigonometry uses the `libm` crate so that native and wasm agree bit for bit.
+//!
 //! Scale: the turtle works in abstract units; the result is scaled uniformly so that the
 //! height of everything drawn is `target_height` metres (DESIGN: a tree a few metres
 //! tall), or left in units (1 unit = 1 m) when `target_height` is `None`.
@@ -106,7 +108,7 @@ impl DVec3 {
     }
     /// Rodrigues' rotation of `self` about the unit `axis` by `angle` radians.
     fn rotate(self, axis: Self, angle: f64) -> Self {
-        let (s, c) = angle.sin_cos();
+        let (s, c) = (libm::sin(angle), libm::cos(angle));
         self * c + axis.cross(self) * s + axis * (axis.dot(self) * (1.0 - c))
     }
 }
@@ -298,7 +300,8 @@ struct WBranch {
 
 /// Rotates the frame about its column `axis` (0 = H, 1 = L, 2 = U) by `deg` degrees.
 fn rotate(frame: &mut Frame, axis: usize, deg: f64) {
-    let (s, c) = deg.to_radians().sin_cos();
+    let r = deg.to_radians();
+    let (s, c) = (libm::sin(r), libm::cos(r));
     let (h, l, u) = (frame.h, frame.l, frame.u);
     match axis {
         // about U: H towards L (turn left for positive angles)
