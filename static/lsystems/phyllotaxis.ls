@@ -1,11 +1,12 @@
 /* Phyllotaxis of a sunflower head (ABOP §4.1, Vogel's model), as written in seed 000:
    A(n) ::= +(137.5)[f(√n) C]A(n+1) with the conditional sub-systems for seeds S and
-   blossoms R, M, N, O, P. The seed writes √n and C; here sqrt(n) and C(n) (the
-   conditions read C's parameter). The seed gives no axiom or step count: the axiom
-   adds a stalk F(25) and pitches the turtle so the head lies horizontally on top. */
+   blossoms R, M, N, O, P. The seed writes C; here C(n) (the conditions read C's
+   parameter). The seed gives no axiom or step count: the axiom
+   adds a stalk F(150) (six times the head radius √620 ≈ 25) and pitches the turtle so
+   the head lies horizontally on top. */
 n = 620
-ω : !(1)F(25)&(90)A(0)
-A(n) ::= +(137.5)[f(sqrt(n))C(n)]A(n+1)
+ω : !(1)F(150)&(90)A(0)
+A(n) ::= +(137.5)[f(√n)C(n)]A(n+1)
 C(n) : n ≤ 440 ::= ~S
 C(n) : 440 < n ≤ 565 ::= ~R
 C(n) : 565 < n ≤ 580 ::= ~M

@@ -255,14 +255,14 @@ fn expressions_and_functions() {
         "#define k 2\nn = 1\nω : A(9)\n\
          A(x) → B(sqrt(x), -2^2, 2^3^2, x % 4, abs(-3), floor(2.7), ceil(2.1), min(1,k), max(1,k), \
          exp(0), log(1), sin(0), cos(0), tan(0), 1 + 2 * 3, (1 + 2) * 3, 7 / 2, 3 > 2, 2 >= 3, 1 != 1, \
-         x = 9, 0 || 2, 1 && 0, !0, pi, atan2(0, 1), pow(2, 10), sign(-4), 1.5e2, .5)\n",
+         x = 9, 0 || 2, 1 && 0, !0, pi, atan2(0, 1), pow(2, 10), sign(-4), 1.5e2, .5, √x + 1, 2 ≥ 2)\n",
     )
     .unwrap();
     let s = sys.derive(None, 0, &Limits::default()).unwrap();
     assert_eq!(
         sys.print(&s),
         format!(
-            "B(3,-4,512,1,3,2,3,1,2,1,0,0,1,0,7,9,3.5,1,0,0,1,1,0,1,{},0,1024,-1,150,0.5)",
+            "B(3,-4,512,1,3,2,3,1,2,1,0,0,1,0,7,9,3.5,1,0,0,1,1,0,1,{},0,1024,-1,150,0.5,4,1)",
             std::f64::consts::PI
         )
     );

@@ -9,7 +9,7 @@
 //! cmp     := sum ( ("<" | "<=" | ">" | ">=" | "=" | "==" | "!=" | "≤" | "≥" | "≠") sum )*
 //! sum     := product ( ("+" | "-") product )*
 //! product := unary ( ("*" | "/" | "%") unary )*
-//! unary   := ("-" | "+" | "!") unary | power
+//! unary   := ("-" | "+" | "!" | "√") unary | power      (√n as in the seeds = sqrt(n))
 //! power   := atom ( "^" unary )?          (right associative, so -2^2 = -4)
 //! atom    := number | name | name "(" args ")" | "(" or ")"
 //! ```
@@ -416,6 +416,11 @@ impl ExprParser<'_, '_> {
                 self.cur.bump();
                 self.unary()?;
                 self.code.push(Op::Not);
+            }
+            (Some('√'), _) => {
+                self.cur.bump();
+                self.unary()?;
+                self.code.push(Op::F1(Fun1::Sqrt));
             }
             _ => self.power()?,
         }

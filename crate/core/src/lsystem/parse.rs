@@ -768,8 +768,8 @@ impl Builder {
             });
         }
         if !cur.eat('ω') {
-            let w = cur.name();
-            debug_assert!(w == "w" || w == "axiom");
+            // `w` or `axiom` (the statement was classified by this keyword).
+            cur.name();
         }
         cur.skip_ws();
         if !(cur.eat(':') || cur.eat('=')) {
