@@ -44,16 +44,31 @@ fn successor(names: Vec<&'static str>) -> impl Strategy<Value = String> {
     prop::collection::vec(item, 1..6).prop_map(|v| v.concat())
 }
 
-/// A deterministic parametric L-system (no rand, no probabilities).
+/// A deterministic parametric L-system (no rand, no probabilities), with optional left
+/// and right contexts (a right context may hold a bracket).
 fn system() -> impl Strategy<Value = String> {
-    let prod = (symbol(), 0usize..=2, any::<bool>(), 0u32..10).prop_flat_map(|(c, arity, cond, k)| {
-        let names: Vec<&'static str> = ["x", "y"][..arity].to_vec();
-        successor(names.clone()).prop_map(move |succ| {
-            let params = if arity == 0 { String::new() } else { format!("({})", names.join(",")) };
-            let condition = if cond && arity > 0 { format!(" : x < {k}") } else { String::new() };
-            format!("{c}{params}{condition} → {succ}\n")
-        })
-    });
+    let ctx = prop_oneof![
+        2 => Just(String::new()),
+        1 => symbol().prop_map(|c| c.to_string()),
+        1 => (symbol(), symbol()).prop_map(|(a, b)| format!("{a}{b}")),
+    ];
+    let rctx = prop_oneof![
+        2 => Just(String::new()),
+        1 => symbol().prop_map(|c| c.to_string()),
+        1 => (symbol(), symbol()).prop_map(|(a, b)| format!("[{a}]{b}")),
+    ];
+    let prod = (symbol(), 0usize..=2, any::<bool>(), 0u32..10, ctx, rctx).prop_flat_map(
+        |(c, arity, cond, k, left, right)| {
+            let names: Vec<&'static str> = ["x", "y"][..arity].to_vec();
+            successor(names.clone()).prop_map(move |succ| {
+                let params = if arity == 0 { String::new() } else { format!("({})", names.join(",")) };
+                let condition = if cond && arity > 0 { format!(" : x < {k}") } else { String::new() };
+                let l = if left.is_empty() { String::new() } else { format!("{left} < ") };
+                let r = if right.is_empty() { String::new() } else { format!(" > {right}") };
+                format!("{l}{c}{params}{r}{condition} → {succ}\n")
+            })
+        },
+    );
     (successor(vec![]), prop::collection::vec(prod, 1..5))
         .prop_map(|(axiom, prods)| format!("#ignore + -\nω : {axiom}\n{}", prods.concat()))
 }
