@@ -1,4 +1,4 @@
-/* ABOP Fig. 1.24a: a bracketed OL-system (Prusinkiewicz & Lindenmayer 1990, p. 25).
+/* ABOP Fig. 1.24a: a bracketed OL-system (Prusinkiewicz & Lindenmayer 1990).
    Seed 000 lists it as "(a) 5 25,7° F { F ::= F[+F][F]F }" (the OCR lost the
    '-' of F[+F]F[-F]F). */
 n = 5

@@ -1,4 +1,4 @@
-/* ABOP Fig. 1.24b: a bracketed OL-system (p. 25). */
+/* ABOP Fig. 1.24b: a bracketed OL-system. */
 n = 5
 δ = 20°
 ω : F

@@ -1,4 +1,4 @@
-/* ABOP Fig. 1.24e (p. 25). Seed 000 lists it as
+/* ABOP Fig. 1.24e. Seed 000 lists it as
    "(c) 7 25,7° X { X ::= F[+X][X]FX, F ::= FF }" (OCR lost the '-'). */
 n = 7
 δ = 25.7°

@@ -1,4 +1,4 @@
-/* ABOP Fig. 1.24f (p. 25). Seed 000 lists it as
+/* ABOP Fig. 1.24f. Seed 000 lists it as
    "(d) 5 22,5° X { X ::= F[X]+X]+F[+FX]-X, F ::= FF }" (OCR lost "-[" and so the
    brackets no longer balance). */
 n = 5

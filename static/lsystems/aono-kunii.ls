@@ -1,4 +1,4 @@
-/* Tree-like structures of Aono and Kunii (ABOP Fig. 2.7, p. 57), as written in seed 001
+/* Tree-like structures of Aono and Kunii (ABOP §2.2), as written in seed 001
    (the successor of p1 and p2 wraps onto a second line). The seed's OCR reads the
    parameter l as the digit 1 ("A(1,w) … F(1)"); ABOP has l, restored here. */
 n = 10

@@ -1,4 +1,4 @@
-/* A bush with leaves (ABOP Fig. 1.25, p. 26), quoted in seed 000 as
+/* A bush with leaves (ABOP Fig. 1.25), quoted in seed 000 as
    "A ::= [&FLA]/////[&FLA]/////[&FLA], F ::= S/////F, S ::= FL,
    L ::= [^^{-f+f+f-|-f+f+f}]"; ABOP's version with widths and colours. */
 n = 7

@@ -1,5 +1,5 @@
 /* A growing tree: new segments of constant length, older ones elongate and thicken
-   (ABOP Fig. 2.8, p. 59), as written in seed 001. The seed gives no step count; n is
+   (ABOP §2.2), as written in seed 001. The seed gives no step count; n is
    added. Its OCR reads p2's parameter l as 1 ("F(1) : * → F(1*lr)"); restored. */
 n = 7
 #define d1 94.74      /* divergence angle 1 */

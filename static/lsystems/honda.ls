@@ -1,4 +1,4 @@
-/* Tree-like structures of Honda (ABOP Fig. 2.6, p. 56), as written in seed 001. */
+/* Tree-like structures of Honda (ABOP §2.2), as written in seed 001. */
 n = 10
 #define r1 0.9 /* contraction ratio for the trunk */
 #define r2 0.6 /* contraction ratio for branches */

@@ -162,7 +162,7 @@ fn first_applicable_production_wins_and_unmatched_modules_stay() {
 
 #[test]
 fn context_with_parameters_binds_neighbours() {
-    // ABOP eq. 1.10-like: a signal value passes from the left neighbour.
+    // ABOP §1.10 style: a value passes from the left neighbour through the context.
     let sys = lsystem::parse(
         "n = 3\n#ignore F\nω : A(5)FB(0)FB(0)[B(0)]B(0)\nA(x) < B(y) → B(x+y)\nB(x) < B(y) → B(x+y+1)\n",
     )

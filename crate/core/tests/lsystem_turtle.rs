@@ -1,4 +1,4 @@
-//! The 3D turtle: rotations (ABOP eq. 1.1), branching, tropism (eq. 2.17), widths,
+//! The 3D turtle: rotations (ABOP §1.5), branching, tropism (§2.2), widths,
 //! polygons, surfaces and scaling.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]

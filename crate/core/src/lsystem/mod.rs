@@ -13,7 +13,7 @@
 //!    allocation per module and bounded by [`Limits`] checked *before* allocating
 //!    ([`DeriveError`]). Deterministic for a seed: randomness comes only from the
 //!    engine's own [`SplitMix64`](rng::SplitMix64).
-//! 3. [`interpret`] — the 3D turtle of ABOP §1.5 (eq. 1.1 rotations), §1.6 branching,
+//! 3. [`interpret`] — the 3D turtle of ABOP §1.5 (rotation matrices R_U, R_L, R_H), §1.6 branching,
 //!    §2.2 tropism, §5.1–5.3 polygons and predefined surfaces → [`Interpretation`]
 //!    (skeleton in metres, Y up, plus leaf polygons and surface instances)
 //!    ([`InterpretError`]).
@@ -296,7 +296,7 @@ impl LSystem {
         self.tropism
     }
 
-    /// The tropism susceptibility `e` of ABOP eq. 2.17 (`elasticity = …`; 0 = off).
+    /// The tropism susceptibility `e` of ABOP §2.2, `α = e‖H × T‖` (`elasticity = …`; 0 = off).
     pub fn elasticity(&self) -> f64 {
         self.elasticity
     }

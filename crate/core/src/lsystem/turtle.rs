@@ -4,7 +4,7 @@
 //! The turtle's state is a position and the frame of heading `H`, left `L` and up `U`
 //! (`H × L = U`). It starts at the origin with `H = +Y` (up), `L = −X`, `U = +Z`, so the
 //! planar figures of ABOP chapter 1 stand upright in the XY plane. Rotations are those of
-//! ABOP eq. 1.1, turning the frame about one of its own axes:
+//! ABOP §1.5 (the matrices R_U, R_L, R_H), turning the frame about one of its own axes:
 //!
 //! | symbol | action (parameter replaces the default) |
 //! |---|---|
@@ -15,7 +15,7 @@
 //! | `&(a)` `^(a)` | pitch down / up about `L` |
 //! | `\(a)` `/(a)` | roll left / right about `H` |
 //! | `\|` | turn around (180° about `U`) |
-//! | `$` | roll about `H` so that `L` is horizontal (ABOP eq. 2.2: `L = V×H/‖V×H‖`, `V = +Y`) |
+//! | `$` | roll about `H` so that `L` is horizontal (ABOP §2.2: `L = V×H/‖V×H‖`, `V = +Y`) |
 //! | `[` `]` | push / pop the state; `[` starts a child branch at the current point |
 //! | `!(w)` | set the width (no parameter: multiply it by 0.707) |
 //! | `'(c)` | set the colour index (no parameter: add 1) |
@@ -26,7 +26,7 @@
 //! Other symbols do nothing. Inside a polygon `F` records a vertex instead of drawing (and
 //! the starting point when the polygon has none yet).
 //!
-//! Tropism (ABOP §2.2, eq. 2.17): after each `F`, `H` is rotated towards the tropism
+//! Tropism (ABOP §2.2): after each `F`, `H` is rotated towards the tropism
 //! vector `T` by `α = e‖H × T‖` about `H × T` (the whole frame turns with it).
 //!
 //! Branches: the first `F` after `[` starts a new branch whose parent is the branch the

@@ -43,14 +43,14 @@ def derive_ol(axiom, rules, n):
 
 
 BRACKETED = {
-    # ABOP Fig. 1.24 a-f (p. 25)
+    # ABOP Fig. 1.24 a-f
     "abop-1.24a": ("F", {"F": "F[+F]F[-F]F"}, 5),
     "abop-1.24b": ("F", {"F": "F[+F]F[-F][F]"}, 5),
     "abop-1.24c": ("F", {"F": "FF-[-F+F+F]+[+F-F-F]"}, 4),
     "abop-1.24d": ("X", {"X": "F[+X]F[-X]+X", "F": "FF"}, 7),
     "abop-1.24e": ("X", {"X": "F[+X][-X]FX", "F": "FF"}, 7),
     "abop-1.24f": ("X", {"X": "F-[[X]+X]+F[+FX]-X", "F": "FF"}, 5),
-    # ABOP Fig. 1.25 bush (p. 26)
+    # ABOP Fig. 1.25 bush
     "bush": ("A", {"A": "[&FL!A]/////'[&FL!A]///////'[&FL!A]", "F": "S/////F",
                    "S": "FL", "L": "['''^^{-f+f+f-|-f+f+f}]"}, 7),
 }
@@ -152,7 +152,7 @@ def derive_cs(axiom, rules, ign, n):
     return s
 
 
-FIG_1_31A = [  # ABOP Fig. 1.31a (p. 35), #ignore + - F
+FIG_1_31A = [  # ABOP Fig. 1.31a, #ignore + - F
     ("0", "0", "0", "0"), ("0", "0", "1", "1[+F1F1]"), ("0", "1", "0", "1"),
     ("0", "1", "1", "1"), ("1", "0", "0", "0"), ("1", "0", "1", "1F1"),
     ("1", "1", "0", "1"), ("1", "1", "1", "0"), ("", "+", "", "-"), ("", "-", "", "+"),
