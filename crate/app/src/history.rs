@@ -83,7 +83,7 @@ mod tests {
         }
         let mut cur = doc(999);
         let mut n = 0;
-        while let Some(d) = h.undo(cur) {
+        while let Some(d) = h.undo(cur.clone()) {
             cur = d;
             n += 1;
         }

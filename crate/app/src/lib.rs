@@ -171,9 +171,14 @@ impl TreesketchApp {
             ctx: None,
             frames: 0,
         };
+        // The starting document is not an undoable edit.
         if let Some(text) = options.document {
-            if let Err(e) = app.load_json(&text) {
-                app.status = Some(Status { text: format!("could not open the document: {e}"), error: true });
+            match Document::from_json(&text) {
+                Ok(doc) => app.doc = doc,
+                Err(e) => {
+                    app.status =
+                        Some(Status { text: format!("could not open the document: {e}"), error: true })
+                }
             }
         }
         app.rebuild();
@@ -305,7 +310,10 @@ impl TreesketchApp {
 
     /// Renders the 3D view offscreen and reads it back (for tests and thumbnails).
     /// `done` receives RGBA8 rows top to bottom, or an error.
-    pub fn read_view_pixels(&self, done: impl FnOnce(Result<treesketch_render::Image, String>) + 'static + wgpu::WasmNotSend) {
+    pub fn read_view_pixels(
+        &self,
+        done: impl FnOnce(Result<treesketch_render::Image, String>) + 'static + wgpu::WasmNotSend,
+    ) {
         let Some(rs) = &self.render_state else {
             done(Err("no GPU".to_owned()));
             return;
@@ -437,7 +445,8 @@ impl TreesketchApp {
             match self.export_glb() {
                 Ok(bytes) => {
                     self.host.download("treesketch.glb", "model/gltf-binary", &bytes);
-                    self.status = Some(Status { text: format!("exported {} KiB", bytes.len() / 1024), error: false });
+                    self.status =
+                        Some(Status { text: format!("exported {} KiB", bytes.len() / 1024), error: false });
                 }
                 Err(e) => self.status = Some(Status { text: e, error: true }),
             }
@@ -481,7 +490,8 @@ impl TreesketchApp {
             ui.colored_label(Color32::from_rgb(220, 80, 60), e);
         }
         if let Some(s) = &self.status {
-            let colour = if s.error { Color32::from_rgb(220, 80, 60) } else { ui.visuals().weak_text_color() };
+            let colour =
+                if s.error { Color32::from_rgb(220, 80, 60) } else { ui.visuals().weak_text_color() };
             ui.colored_label(colour, &s.text);
         }
         ui.separator();
@@ -520,10 +530,11 @@ impl TreesketchApp {
         }
 
         let primary_draws = self.tool == ToolMode::Draw && !two_fingers;
-        if primary_draws && response.drag_started_by(PointerButton::Primary) {
-            if let Some(p) = response.interact_pointer_pos() {
-                self.drawing = Some(vec![to_local(p, rect)]);
-            }
+        if primary_draws
+            && response.drag_started_by(PointerButton::Primary)
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            self.drawing = Some(vec![to_local(p, rect)]);
         }
         if let Some(points) = self.drawing.as_mut() {
             let moves: Vec<Pos2> = ui.input(|i| {
@@ -544,7 +555,12 @@ impl TreesketchApp {
             if response.drag_stopped() || !ui.input(|i| i.pointer.primary_down()) {
                 let points = self.drawing.take().unwrap_or_default();
                 if points.len() >= 2 {
-                    self.add_stroke(Stroke { points, camera: Some(camera), tool: Tool::Branch, pressure: None });
+                    self.add_stroke(Stroke {
+                        points,
+                        camera: Some(camera),
+                        tool: Tool::Branch,
+                        pressure: None,
+                    });
                 }
             }
         }
@@ -553,7 +569,9 @@ impl TreesketchApp {
             let orbit_drag = response.dragged_by(PointerButton::Secondary) && !shift
                 || (self.tool == ToolMode::Orbit && response.dragged_by(PointerButton::Primary) && !shift);
             let pan_drag = response.dragged_by(PointerButton::Middle)
-                || (shift && (response.dragged_by(PointerButton::Secondary) || self.tool == ToolMode::Orbit && response.dragged_by(PointerButton::Primary)));
+                || (shift
+                    && (response.dragged_by(PointerButton::Secondary)
+                        || self.tool == ToolMode::Orbit && response.dragged_by(PointerButton::Primary)));
             if orbit_drag {
                 self.orbit.rotate(d.x, d.y);
             } else if pan_drag {
@@ -562,7 +580,8 @@ impl TreesketchApp {
         }
 
         let ppp = ui.ctx().pixels_per_point();
-        let size_px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
+        let size_px =
+            [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
         if self.render_state.is_some() {
             let camera = self.orbit.camera_for(rect.width(), rect.height());
             ui.painter().add(egui_wgpu::Callback::new_paint_callback(
@@ -639,12 +658,16 @@ mod tests {
     use super::*;
 
     fn app() -> TreesketchApp {
-        TreesketchApp::headless(Options { document: examples::example("minimal").map(str::to_owned), ..Options::default() })
+        TreesketchApp::headless(Options {
+            document: examples::example("minimal").map(str::to_owned),
+            ..Options::default()
+        })
     }
 
     #[test]
     fn starts_with_the_given_document_built() {
         let a = app();
+        assert!(!a.history.can_undo(), "opening the first document is not an edit");
         assert_eq!(a.document().strokes.len(), 3);
         assert!(a.built().is_some());
         assert!(a.export_glb().unwrap().starts_with(b"glTF"));
@@ -678,7 +701,10 @@ mod tests {
         a.handle_inbox();
         assert!(a.status.as_ref().unwrap().error);
         assert!(a.document().strokes.is_empty());
-        inbox.lock().unwrap().push(Incoming::Open { name: "oak.json".into(), text: examples::example("oak").unwrap().into() });
+        inbox
+            .lock()
+            .unwrap()
+            .push(Incoming::Open { name: "oak.json".into(), text: examples::example("oak").unwrap().into() });
         a.handle_inbox();
         assert!(a.document().strokes.len() > 5);
         assert!(a.built().is_some());

@@ -56,16 +56,10 @@ impl CallbackTrait for ViewCallback {
 }
 
 /// Orbit camera state: the document camera without its viewport.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Orbit {
     /// The camera (its viewport is set per frame from the view's size).
     pub camera: Camera,
-}
-
-impl Default for Orbit {
-    fn default() -> Self {
-        Self { camera: Camera::default() }
-    }
 }
 
 impl Orbit {

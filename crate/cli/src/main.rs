@@ -1,7 +1,9 @@
 //! `treesketch`: the command line over the core pipeline.
 //!
 //! ```text
-//! treesketch build DOC.json -o OUT.glb     build a document into a .glb, print stats
+//! treesketch build DOC.json -o OUT.glb          build a document into a .glb, print stats
+//! treesketch derive FILE [-n N] [--seed S]      print an L-system's derived string
+//! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
 //! ```
 //!
 //! Every failure prints one line `treesketch: …` on stderr and exits non-zero
@@ -13,7 +15,11 @@ use std::time::Instant;
 
 use treesketch_core::{Document, export, lift, mesh, pipeline};
 
-const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb";
+mod lsystem_cmd;
+
+const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb
+       treesketch derive FILE [-n N] [--seed S] [--max-modules M]
+       treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]";
 
 /// A failure: message and exit code.
 struct Failure {
@@ -34,7 +40,11 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match run(&args) {
         Ok(out) => {
-            println!("{out}");
+            if out.ends_with('\n') {
+                print!("{out}");
+            } else {
+                println!("{out}");
+            }
             ExitCode::SUCCESS
         }
         Err(f) => {
@@ -47,6 +57,8 @@ fn main() -> ExitCode {
 fn run(args: &[String]) -> Result<String, Failure> {
     match args.first().map(String::as_str) {
         Some("build") => build(&args[1..]),
+        Some("derive") => lsystem_cmd::derive_main(&args[1..]).map_err(Failure::input),
+        Some("lsystem") => lsystem(&args[1..]),
         Some("-h" | "--help" | "help") => Ok(USAGE.to_owned()),
         Some("--version" | "-V") => Ok(concat!("treesketch ", env!("CARGO_PKG_VERSION")).to_owned()),
         Some(other) => Err(Failure::usage(format!("unknown command `{other}`"))),
@@ -64,7 +76,9 @@ fn input_and_output(args: &[String]) -> Result<(PathBuf, PathBuf), Failure> {
                 Some(o) => output = Some(PathBuf::from(o)),
                 None => return Err(Failure::usage("-o needs a file name")),
             },
-            s if s.starts_with('-') && s.len() > 1 => return Err(Failure::usage(format!("unknown option `{s}`"))),
+            s if s.starts_with('-') && s.len() > 1 => {
+                return Err(Failure::usage(format!("unknown option `{s}`")));
+            }
             s if input.is_none() => input = Some(PathBuf::from(s)),
             s => return Err(Failure::usage(format!("unexpected argument `{s}`"))),
         }
@@ -82,6 +96,31 @@ fn read_document(path: &PathBuf) -> Result<Document, Failure> {
 
 fn ms(t: Instant) -> f64 {
     (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
+}
+
+/// `treesketch lsystem`: interpret, then mesh and export through the same path as
+/// `build`. Leaf polygons and `~` surfaces are not meshed yet (branches only).
+fn lsystem(args: &[String]) -> Result<String, Failure> {
+    let start = Instant::now();
+    let (skeleton, output) = lsystem_cmd::lsystem_skeleton(args).map_err(Failure::input)?;
+    let interpret_ms = ms(start);
+    let t = Instant::now();
+    let mesh = mesh::mesh_skeleton(&skeleton, mesh::MeshSettings::default())
+        .map_err(|e| Failure::input(e.to_string()))?;
+    let mesh_ms = ms(t);
+    let t = Instant::now();
+    let glb = export::to_glb(&mesh).map_err(|e| Failure::input(e.to_string()))?;
+    let export_ms = ms(t);
+    std::fs::write(&output, &glb)
+        .map_err(|e| Failure::input(format!("cannot write {}: {e}", output.display())))?;
+    Ok(serde_json::json!({
+        "branches": skeleton.branches.len(),
+        "vertices": mesh.positions.len(),
+        "triangles": mesh.triangle_count(),
+        "bytes": glb.len(),
+        "ms": { "derive_interpret": interpret_ms, "mesh": mesh_ms, "export": export_ms, "total": ms(start) },
+    })
+    .to_string())
 }
 
 fn build(args: &[String]) -> Result<String, Failure> {

@@ -1,6 +1,8 @@
 //! The command line as a user meets it: good documents build, bad input gets one clear
 //! line on stderr and a non-zero exit, never a panic.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -130,4 +132,47 @@ fn bad_command_lines_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(String::from_utf8_lossy(&out.stderr).contains("usage: treesketch"));
     }
+}
+
+#[test]
+fn every_lsystem_preset_exports() {
+    let dir = repo().join("static/lsystems");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+        let glb = out_dir().join(format!("lsystem-{stem}.glb"));
+        let out = bin().arg("lsystem").arg(&path).arg("-o").arg(&glb).output().unwrap();
+        assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+        let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(stats["triangles"].as_u64().unwrap() > 0, "{stem}: {stats}");
+        gltf::import_slice(std::fs::read(glb).unwrap()).unwrap();
+        count += 1;
+    }
+    assert!(count >= 10, "{count} presets");
+}
+
+#[test]
+fn derive_prints_the_string() {
+    let p = scratch("algae.ls", "w : A\nA -> AB\nB -> A\n");
+    let out = bin().arg("derive").arg(&p).args(["-n", "4"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(String::from_utf8_lossy(&out.stdout).trim_end(), "ABAABABA");
+}
+
+#[test]
+fn derive_errors_are_one_line() {
+    let p = scratch("bad.ls", "w : G(1\n");
+    let out = bin().arg("derive").arg(&p).args(["-n", "1"]).output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.starts_with("treesketch: ") && stderr.contains("1:"), "{stderr}");
+    let p = scratch("explode.ls", "w : F\nF -> FF\n");
+    let out = bin().arg("derive").arg(&p).args(["-n", "40"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("limit"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

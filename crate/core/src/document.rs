@@ -203,18 +203,18 @@ impl Settings {
 /// JSON does not allow but other tools write) as what they are.
 fn json_error(text: &str, e: &serde_json::Error) -> DocumentError {
     let (line, column) = (e.line(), e.column());
-    if e.is_syntax() {
-        if let Some(rest) = text.lines().nth(line.saturating_sub(1)).and_then(|l| {
+    if e.is_syntax()
+        && let Some(rest) = text.lines().nth(line.saturating_sub(1)).and_then(|l| {
             // serde_json reports the column of the offending character (1-based) or
             // just past it; look around it for a non-finite literal.
             let start = l.char_indices().map(|(i, _)| i).nth(column.saturating_sub(2)).unwrap_or(0);
             l.get(start..)
-        }) {
-            let t = rest.trim_start_matches([',', '[', ' ', ':']);
-            for lit in ["NaN", "-Infinity", "Infinity", "inf", "-inf", "nan"] {
-                if t.starts_with(lit) {
-                    return DocumentError::NonFiniteLiteral { line, column, literal: lit.to_owned() };
-                }
+        })
+    {
+        let t = rest.trim_start_matches([',', '[', ' ', ':']);
+        for lit in ["NaN", "-Infinity", "Infinity", "inf", "-inf", "nan"] {
+            if t.starts_with(lit) {
+                return DocumentError::NonFiniteLiteral { line, column, literal: lit.to_owned() };
             }
         }
     }

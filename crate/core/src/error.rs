@@ -1,4 +1,4 @@
-//! Typed errors, one enum per stage, joined in [`Error`].
+//! Typed errors, one enum per stage, joined in [`enum@Error`].
 
 use thiserror::Error;
 

@@ -54,7 +54,7 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
 
     let view =
         |root: &mut json::Root, bin: &mut Vec<u8>, data: &[u8], target: json::buffer::Target, name: &str| {
-            while bin.len() % 4 != 0 {
+            while !bin.len().is_multiple_of(4) {
                 bin.push(0);
             }
             let offset = bin.len();
@@ -84,7 +84,7 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
     let v_nrm = view(&mut root, &mut bin, &normals, json::buffer::Target::ArrayBuffer, "normals");
     let v_uv = view(&mut root, &mut bin, &uvs, json::buffer::Target::ArrayBuffer, "uvs");
     let v_idx = view(&mut root, &mut bin, &indices, json::buffer::Target::ElementArrayBuffer, "indices");
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
 
@@ -194,10 +194,10 @@ fn material(m: Material) -> json::Material {
 
 /// GLB container: 12-byte header, JSON chunk, BIN chunk (glTF 2.0 §4.4).
 fn glb_container(mut json_bytes: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
-    while json_bytes.len() % 4 != 0 {
+    while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json_bytes.len() + 8 + bin.len();

@@ -21,11 +21,11 @@ use crate::error::LiftError;
 use crate::skeleton::{Attachment, point_at};
 
 /// Repeated points closer than this (pixels) are dropped.
-const REPEAT_PX: f32 = 0.5;
+pub const REPEAT_PX: f32 = 0.5;
 /// Preferred spacing of resampled stroke points, pixels.
-const SPACING_PX: f32 = 6.0;
+pub const SPACING_PX: f32 = 6.0;
 /// Most points a cleaned stroke keeps; longer strokes are resampled more coarsely.
-const MAX_CLEAN_POINTS: usize = 512;
+pub const MAX_CLEAN_POINTS: usize = 512;
 
 /// A branch lifted from one stroke.
 #[derive(Clone, Debug, PartialEq)]

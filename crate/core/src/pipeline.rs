@@ -1,7 +1,7 @@
 //! The whole pipeline in one call, and the stage functions it chains.
 //!
 //! [`build`] runs document validation → [`lift`](crate::lift::lift_document) →
-//! [`skeleton_from_lift`] → [`mesh_skeleton`](crate::mesh::mesh_skeleton). Callers
+//! [`skeleton_from_lift`] → [`mesh_skeleton`]. Callers
 //! that time stages (the CLI) call the stage functions themselves in the same order.
 
 use crate::document::{Document, Settings};

@@ -104,8 +104,7 @@ pub fn assign_radii(skeleton: &mut Skeleton, settings: RadiusSettings) {
     }
     // Profile along each branch: linear by arc length from base to tip, but never
     // below the radius that the pipe model needs above each child's attachment.
-    for i in 0..n {
-        let b = &mut skeleton.branches[i];
+    for (b, &base_r) in skeleton.branches.iter_mut().zip(&base) {
         let len = polyline_length(&b.points).max(1e-9);
         let mut s = 0.0;
         b.radii.clear();
@@ -114,7 +113,7 @@ pub fn assign_radii(skeleton: &mut Skeleton, settings: RadiusSettings) {
                 s += p.distance(b.points[k - 1]);
             }
             let f = (s / len).clamp(0.0, 1.0);
-            b.radii.push(base[i] + (tip - base[i]) * f);
+            b.radii.push(base_r + (tip - base_r) * f);
         }
     }
     // A child never starts thicker than its parent at the attachment point.

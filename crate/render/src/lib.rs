@@ -132,7 +132,8 @@ impl SceneRenderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &attributes,
         };
-        let multisample = wgpu::MultisampleState { count: sample_count, mask: !0, alpha_to_coverage_enabled: false };
+        let multisample =
+            wgpu::MultisampleState { count: sample_count, mask: !0, alpha_to_coverage_enabled: false };
         let tree = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("treesketch tree"),
             layout: Some(&layout),
@@ -311,7 +312,8 @@ impl SceneRenderer {
     pub fn read_pixels(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder) -> Option<Readback> {
         let target = self.target.as_ref()?;
         let [w, h] = target.size;
-        let padded = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded =
+            (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("treesketch readback"),
             size: u64::from(padded) * u64::from(h),
@@ -365,14 +367,17 @@ fn create_target(device: &wgpu::Device, size: [u32; 2], sample_count: u32) -> Ta
         "treesketch scene colour",
         SCENE_FORMAT,
         1,
-        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
     );
     let msaa = (sample_count > 1).then(|| {
         tex("treesketch scene msaa", SCENE_FORMAT, sample_count, wgpu::TextureUsages::RENDER_ATTACHMENT)
             .create_view(&Default::default())
     });
-    let depth = tex("treesketch scene depth", DEPTH_FORMAT, sample_count, wgpu::TextureUsages::RENDER_ATTACHMENT)
-        .create_view(&Default::default());
+    let depth =
+        tex("treesketch scene depth", DEPTH_FORMAT, sample_count, wgpu::TextureUsages::RENDER_ATTACHMENT)
+            .create_view(&Default::default());
     let resolve_view = resolve.create_view(&Default::default());
     Target { size, msaa, resolve, resolve_view, depth }
 }
@@ -483,7 +488,11 @@ impl Blitter {
             },
             primitive: wgpu::PrimitiveState::default(),
             depth_stencil: None,
-            multisample: wgpu::MultisampleState { count: sample_count, mask: !0, alpha_to_coverage_enabled: false },
+            multisample: wgpu::MultisampleState {
+                count: sample_count,
+                mask: !0,
+                alpha_to_coverage_enabled: false,
+            },
             fragment: Some(wgpu::FragmentState {
                 module: &shader,
                 entry_point: Some("fs_main"),

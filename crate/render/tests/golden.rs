@@ -5,6 +5,8 @@
 //! then look at it before committing. Every run also writes the rendered image to
 //! `target/golden/` for people to look at.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
+
 use std::path::{Path, PathBuf};
 
 use treesketch_core::{Camera, Document, build};
@@ -40,7 +42,13 @@ fn render(doc: &Document, camera: Camera) -> treesketch_render::Image {
     let mut r = SceneRenderer::new(&device, supported_sample_count(&adapter));
     r.set_mesh(&device, &built.mesh);
     let mut encoder = device.create_command_encoder(&Default::default());
-    r.render(&device, &queue, &mut encoder, &View::from_camera(&camera.with_viewport(WIDTH as f32, HEIGHT as f32)), [WIDTH, HEIGHT]);
+    r.render(
+        &device,
+        &queue,
+        &mut encoder,
+        &View::from_camera(&camera.with_viewport(WIDTH as f32, HEIGHT as f32)),
+        [WIDTH, HEIGHT],
+    );
     let readback = r.read_pixels(&device, &mut encoder).expect("rendered");
     queue.submit([encoder.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
@@ -73,7 +81,8 @@ fn oak_matches_golden() {
     let text = std::fs::read_to_string(repo().join("static/examples/oak.json")).unwrap();
     let doc = Document::from_json(&text).unwrap();
     let img = render(&doc, Camera::default());
-    let target_dir = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| repo().join("target"));
+    let target_dir =
+        std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| repo().join("target"));
     write_png(&target_dir.join("golden/oak.png"), &img);
 
     // The tree is there: bark-coloured pixels in the middle column, sky at the top

@@ -59,13 +59,17 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     let initial = saved
         .filter(|s| treesketch_core::Document::from_json(s).is_ok_and(|d| !d.strokes.is_empty()))
         .or_else(|| get_str(&options, "document"))
-        .or_else(|| get_str(&options, "example").and_then(|n| treesketch_app::examples::example(&n).map(str::to_owned)));
+        .or_else(|| {
+            get_str(&options, "example")
+                .and_then(|n| treesketch_app::examples::example(&n).map(str::to_owned))
+        });
 
     let inbox = Inbox::default();
     let widget_rects = WidgetRects::default();
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
     let host = WebHost { inbox: inbox.clone(), repaint: repaint.clone(), autosave_key, storage };
-    let app_options = Options { document: initial, host: Box::new(host), inbox, widget_rects: widget_rects.clone() };
+    let app_options =
+        Options { document: initial, host: Box::new(host), inbox, widget_rects: widget_rects.clone() };
 
     let runner = eframe::WebRunner::new();
     let web_options = eframe::WebOptions::default();
@@ -86,7 +90,10 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
 #[wasm_bindgen]
 impl Handle {
     fn with_app<R>(&self, f: impl FnOnce(&mut TreesketchApp) -> R) -> Result<R, JsError> {
-        let mut app = self.runner.app_mut::<TreesketchApp>().ok_or_else(|| js_err("the app is busy or was destroyed"))?;
+        let mut app = self
+            .runner
+            .app_mut::<TreesketchApp>()
+            .ok_or_else(|| js_err("the app is busy or was destroyed"))?;
         Ok(f(&mut app))
     }
 
@@ -170,7 +177,12 @@ impl Handle {
             let _ = device.poll(wgpu::PollType::Poll);
             sleep_ms(10).await;
         }
-        let image = slot.lock().ok().and_then(|mut g| g.take()).ok_or_else(|| js_err("reading pixels timed out"))?.map_err(js_err)?;
+        let image = slot
+            .lock()
+            .ok()
+            .and_then(|mut g| g.take())
+            .ok_or_else(|| js_err("reading pixels timed out"))?
+            .map_err(js_err)?;
         let obj = js_sys::Object::new();
         let set = |k: &str, v: JsValue| js_sys::Reflect::set(&obj, &JsValue::from_str(k), &v);
         set("width", JsValue::from(image.width)).map_err(|_| js_err("reflect"))?;
@@ -212,9 +224,12 @@ impl Host for WebHost {
         array.push(&js_sys::Uint8Array::from(bytes).buffer());
         let props = web_sys::BlobPropertyBag::new();
         props.set_type(mime);
-        let Ok(blob) = web_sys::Blob::new_with_buffer_source_sequence_and_options(&array, &props) else { return };
+        let Ok(blob) = web_sys::Blob::new_with_buffer_source_sequence_and_options(&array, &props) else {
+            return;
+        };
         let Ok(url) = web_sys::Url::create_object_url_with_blob(&blob) else { return };
-        if let Ok(a) = document.create_element("a").map(|e| e.unchecked_into::<web_sys::HtmlAnchorElement>()) {
+        if let Ok(a) = document.create_element("a").map(|e| e.unchecked_into::<web_sys::HtmlAnchorElement>())
+        {
             a.set_href(&url);
             a.set_download(filename);
             let _ = a.set_attribute("style", "display:none");
@@ -235,7 +250,8 @@ impl Host for WebHost {
 
     fn pick_document(&self) {
         let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
-        let Ok(input) = document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
+        let Ok(input) =
+            document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
         else {
             return;
         };
@@ -266,9 +282,9 @@ impl Host for WebHost {
 
     fn autosave(&self, json: &str) -> Result<(), String> {
         match (&self.autosave_key, &self.storage) {
-            (Some(key), Some(storage)) => storage
-                .set_item(key, json)
-                .map_err(|e| e.as_string().unwrap_or_else(|| "the browser refused to store the drawing".to_owned())),
+            (Some(key), Some(storage)) => storage.set_item(key, json).map_err(|e| {
+                e.as_string().unwrap_or_else(|| "the browser refused to store the drawing".to_owned())
+            }),
             _ => Ok(()),
         }
     }
