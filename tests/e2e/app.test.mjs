@@ -27,36 +27,44 @@ const BACKENDS = {
   WebGL2: [],
 };
 
-/** Decodes a PNG screenshot in the page and returns RGBA pixels. */
-async function decode(page, png) {
-  return page.evaluate(async (b64) => {
-    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
-    const bmp = await createImageBitmap(new Blob([bytes], { type: "image/png" }));
-    const c = new OffscreenCanvas(bmp.width, bmp.height);
-    const g = c.getContext("2d");
-    g.drawImage(bmp, 0, 0);
-    return { width: bmp.width, height: bmp.height, data: Array.from(g.getImageData(0, 0, bmp.width, bmp.height).data) };
-  }, png.toString("base64"));
+/**
+ * Measures screenshots in the page (decoding PNGs there is fast; shipping pixels to
+ * node is not): the number of bark-coloured pixels in `png`, and, given `previous`, the
+ * fraction of pixels that changed by more than 30 in any channel.
+ */
+async function measure(page, png, previous) {
+  return page.evaluate(async ([b64, prev64]) => {
+    const pixels = async (b) => {
+      const bytes = Uint8Array.from(atob(b), (c) => c.charCodeAt(0));
+      const bmp = await createImageBitmap(new Blob([bytes], { type: "image/png" }));
+      const c = new OffscreenCanvas(bmp.width, bmp.height);
+      const g = c.getContext("2d", { willReadFrequently: true });
+      g.drawImage(bmp, 0, 0);
+      return g.getImageData(0, 0, bmp.width, bmp.height).data;
+    };
+    const a = await pixels(b64);
+    let bark = 0;
+    for (let i = 0; i < a.length; i += 4) {
+      const [r, g, b] = [a[i], a[i + 1], a[i + 2]];
+      // brown: redder than blue, green between, not sky or grass
+      if (r > b + 20 && g > b && g < r && r < 200) bark++;
+    }
+    let changed = null;
+    if (prev64) {
+      const p = await pixels(prev64);
+      let n = 0;
+      for (let i = 0; i < a.length; i += 4) {
+        const d = Math.max(Math.abs(a[i] - p[i]), Math.abs(a[i + 1] - p[i + 1]), Math.abs(a[i + 2] - p[i + 2]));
+        if (d > 30) n++;
+      }
+      changed = n / (a.length / 4);
+    }
+    return { bark, changed };
+  }, [png.toString("base64"), previous ? previous.toString("base64") : null]);
 }
 
-function fractionChanged(a, b) {
-  let changed = 0;
-  for (let i = 0; i < a.data.length; i += 4) {
-    const d = Math.max(...[0, 1, 2].map((k) => Math.abs(a.data[i + k] - b.data[i + k])));
-    if (d > 30) changed++;
-  }
-  return changed / (a.data.length / 4);
-}
-
-/** Pixels that look like bark: brown, darker than the sky, redder than blue. */
-function barkPixels(img) {
-  let n = 0;
-  for (let i = 0; i < img.data.length; i += 4) {
-    const [r, g, b] = [img.data[i], img.data[i + 1], img.data[i + 2]];
-    if (r > b + 15 && g > b && r < 200 && r - b > 20 && g < r) n++;
-  }
-  return n;
-}
+const t0 = Date.now();
+const log = (msg) => console.log(`  [${((Date.now() - t0) / 1000).toFixed(1)} s] ${msg}`);
 
 async function stats(page) {
   return JSON.parse(await page.evaluate(() => window.treesketch.stats()));
@@ -89,7 +97,7 @@ async function draw(page, view, points, button = "left") {
 async function shoot(page, view, file) {
   const png = await page.screenshot({ clip: { x: view.x, y: view.y, width: view.w, height: view.h } });
   if (file) writeFileSync(join(out, file), png);
-  return decode(page, png);
+  return png;
 }
 
 for (const [backend, flags] of Object.entries(BACKENDS)) {
@@ -115,14 +123,16 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.equal(s.backend, backend, "the expected graphics backend is in use");
       assert.ok(s.strokes > 5 && s.triangles > 1000, `the example tree is loaded: ${JSON.stringify(s)}`);
       const view = await rect(page, "view");
-      const example = await shoot(page, view, `example-${backend}.png`);
-      assert.ok(barkPixels(example) > 2000, `the example tree is visible (${barkPixels(example)} bark pixels)`);
+      const example = await measure(page, await shoot(page, view, `example-${backend}.png`));
+      assert.ok(example.bark > 2000, `the example tree is visible (${example.bark} bark pixels)`);
 
+      log(`example shown (${backend})`);
       await click(page, "New");
       s = await stats(page);
       assert.equal(s.strokes, 0);
       const empty = await shoot(page, view);
-      assert.ok(barkPixels(empty) < 200, "the new drawing is empty");
+      const emptyStats = await measure(page, empty);
+      assert.ok(emptyStats.bark < 200, `the new drawing is empty (${emptyStats.bark} bark pixels)`);
 
       // Trunk from the ground up, then two branches from it.
       const cx = view.w / 2;
@@ -135,20 +145,22 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.ok(s.triangles > 500);
       await page.waitForTimeout(300);
       const drawn = await shoot(page, view, `drawn-${backend}.png`);
-      const changed = fractionChanged(empty, drawn);
-      assert.ok(changed > 0.01, `the 3D view changed after drawing (${(changed * 100).toFixed(2)}% pixels)`);
-      assert.ok(barkPixels(drawn) > 800, `the drawn tree is visible (${barkPixels(drawn)} bark pixels)`);
+      const drawnStats = await measure(page, drawn, empty);
+      assert.ok(drawnStats.changed > 0.01, `the 3D view changed after drawing (${(drawnStats.changed * 100).toFixed(2)}% pixels)`);
+      assert.ok(drawnStats.bark > 800, `the drawn tree is visible (${drawnStats.bark} bark pixels)`);
 
+      log(`three strokes drawn (${backend})`);
       // Orbit a quarter turn with the right button, then draw from the side.
       await draw(page, view, [[cx - 100, view.h * 0.6], [cx + 125, view.h * 0.6]], "right");
-      const orbited = await shoot(page, view, `orbited-${backend}.png`);
-      assert.ok(fractionChanged(drawn, orbited) > 0.005, "orbiting changed the view");
+      const orbited = await measure(page, await shoot(page, view, `orbited-${backend}.png`), drawn);
+      assert.ok(orbited.changed > 0.005, `orbiting changed the view (${(orbited.changed * 100).toFixed(2)}% pixels)`);
       await draw(page, view, [[cx, view.h * 0.5], [cx + 70, view.h * 0.4], [cx + 120, view.h * 0.36]]);
       s = await stats(page);
       assert.equal(s.strokes, 4);
       assert.equal(s.cameras, 2, "strokes record the camera they were drawn under");
       await shoot(page, view, `side-${backend}.png`);
 
+      log(`drawn from the side (${backend})`);
       // Undo with the keyboard, redo with the shortcut.
       await page.keyboard.press("Control+z");
       await page.waitForTimeout(150);
@@ -157,6 +169,7 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       await page.waitForTimeout(150);
       assert.equal((await stats(page)).strokes, 4, "Ctrl+Shift+Z redoes");
 
+      log(`undo/redo (${backend})`);
       // Export through the button: a real download, validated.
       const downloading = page.waitForEvent("download");
       await click(page, "Export .glb");
@@ -168,6 +181,7 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.equal(report.numErrors, 0, JSON.stringify(report.messages));
       assert.equal(report.numWarnings, 0, JSON.stringify(report.messages));
 
+      log(`exported and validated (${backend})`);
       await page.screenshot({ path: join(out, `app-${backend}.png`) });
       assert.deepEqual(errors, [], "no uncaught page errors");
     } finally {

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Runs every test treesketch has, as CI does. Installs what is missing first.
+#   fmt, clippy (native and wasm32, -D warnings), rustdoc (-D warnings)
+#   cargo tests: core units and properties, CLI bad-input cases, golden render (lavapipe)
+#   Khronos glTF validator over every .glb the tests exported
+#   wasm-bindgen tests in headless Chromium, on WebGPU and on WebGL2
+#   end-to-end: the built app served, driven with real pointer events (playwright-core)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+REPO="$PWD"
+./scripts/setup.sh
+
+# A target directory outside the clone is reused between runs on the same machine.
+: "${CARGO_TARGET_DIR:=$HOME/.cache/treesketch/target}"
+export CARGO_TARGET_DIR
+mkdir -p "$CARGO_TARGET_DIR"
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+chmod 700 "$XDG_RUNTIME_DIR"
+step() { printf '\n== %s\n' "$*"; }
+
+step "format"
+cargo fmt --all -- --check
+
+step "clippy (native)"
+cargo clippy --locked --workspace --all-targets -- -D warnings
+step "clippy (wasm32)"
+cargo clippy --locked --workspace --lib --target wasm32-unknown-unknown -- -D warnings
+cargo clippy --locked -p treesketch-web --tests --target wasm32-unknown-unknown -- -D warnings
+
+step "rustdoc"
+RUSTDOCFLAGS="-D warnings" cargo doc --locked --workspace --no-deps
+RUSTDOCFLAGS="-D warnings" cargo doc --locked -p treesketch-web --no-deps --target wasm32-unknown-unknown
+
+step "cargo tests (native; the golden render runs on lavapipe)"
+GLB_OUT="$REPO/target/test-glb"
+rm -rf "$GLB_OUT" && mkdir -p "$GLB_OUT"
+TREESKETCH_GLB_OUT="$GLB_OUT" cargo test --locked --workspace
+
+step "glTF validator on every exported .glb"
+node tests/validate-gltf.mjs "$GLB_OUT"
+
+step "build the web app"
+./scripts/build-web.sh
+
+step "wasm tests in headless Chromium"
+export CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner
+export WASM_BINDGEN_TEST_TIMEOUT=120
+for backend in WebGPU WebGL2; do
+  lower=$(echo "$backend" | tr '[:upper:]' '[:lower:]')
+  echo "-- $backend"
+  WASM_BINDGEN_TEST_WEBDRIVER_JSON="$REPO/tests/webdriver/$lower.json" TREESKETCH_EXPECT_BACKEND="$backend" \
+    cargo test --locked --release -p treesketch-web --target wasm32-unknown-unknown --test browser
+done
+
+step "end to end in headless Chromium (screenshots in target/e2e/)"
+node --test --test-reporter=spec tests/e2e/
+
+echo
+echo "all tests passed"
