@@ -405,13 +405,13 @@ impl TreesketchApp {
         ui.separator();
 
         ui.label("Branches");
-        ui.spacing_mut().slider_width = 100.0;
+        ui.spacing_mut().slider_width = 90.0;
         let mut settings = self.doc.settings;
         let mut any_drag_start = false;
         let mut any_drag_stop = false;
         let mut changed = false;
         for (label, value, range) in [
-            ("tip radius (m)", &mut settings.tip_radius, 0.002..=0.05),
+            ("tip radius", &mut settings.tip_radius, 0.002..=0.05),
             ("taper", &mut settings.taper, 0.0..=0.1),
         ] {
             let r = ui.add(egui::Slider::new(value, range).text(label));
