@@ -125,6 +125,12 @@ pub enum LiftError {
         /// Strokes in the document.
         strokes: usize,
     },
+    /// A stroke's camera (its own or the document's) has a non-finite or out-of-range field.
+    #[error("stroke {stroke}: its camera has a non-finite or out-of-range field")]
+    InvalidCamera {
+        /// Stroke index.
+        stroke: usize,
+    },
     /// A stroke's camera cannot see its points (e.g. a degenerate camera).
     #[error("stroke {stroke}: its points cannot be lifted under its camera")]
     Unprojectable {

@@ -1,24 +1,70 @@
-//! Lifting 2D strokes to 3D branches.
+//! Lifting 2D strokes to 3D branches: depth by distance-field spreading inside the swept
+//! hull (Okabe, Owada & Igarashi, "Interactive design of botanical trees using freehand
+//! sketches and example-based editing", Computer Graphics Forum 24(3), 2005, §4; seed
+//! `002_…` §2.2; DESIGN §2).
 //!
 //! Each stroke is cleaned ([`clean_stroke`]), attached to the branch whose screen
-//! projection passes nearest its first point ([`find_attachment`], within the snap
-//! radius; otherwise it starts a new trunk on the ground), and lifted: every point
-//! moves only along its own view ray, so the branch projects exactly onto what was
-//! drawn from the view it was drawn in.
+//! projection under the stroke's own camera passes nearest its first point
+//! ([`find_attachment`], within the snap radius; otherwise it starts a new trunk on the
+//! ground), and lifted: every output point is `camera.point_at_depth(cleaned point,
+//! depth)`, so the branch projects exactly onto what was drawn from the view it was drawn
+//! in, whatever that view was.
 //!
-//! **Depth is a placeholder for now.** The base depth is exact (the attachment point on
-//! the 3D parent, or the ground under the first point for a trunk), but the depth
-//! profile along a branch is a fixed linear tilt out of the picture plane whose angle
-//! follows a golden-angle sequence over siblings — not yet the distance-field search of
-//! Okabe et al. 2005 (DESIGN §2), which replaces [`depth_profile`] with a search over the
-//! same interface: stroke + camera + base depth in, points on the view rays out.
+//! **Depth.** The base depth is the attachment point's depth on the 3D parent (the ground
+//! under the first point for a trunk). Along the branch, with `σ` the arc length of the
+//! stroke lifted flat at the base depth (metres) and `σ_L` its total, the depth is
+//!
+//! ```text
+//! depth(σ) = d0 + a·σ + b·σ²/σ_L          a = tan θ (angle out of the picture plane), b = bend
+//! ```
+//!
+//! and `(θ, b)` is searched coarse-to-fine ([`TILTS_DEG`] × [`BENDS`], then two rounds of
+//! a 3 × 3 grid at half the step around the best so far) for the largest
+//!
+//! ```text
+//! score = Σ_k min(D(ground(P_k)), cap) − λ Σ_k |depth_k − d0|
+//! ```
+//!
+//! over up to [`SAMPLES`] sample points `P_k`, where `D` is the ground distance field of
+//! the branches already placed ([`field::GroundField`], the paper's objective: maximise the
+//! summed distance to the others' ground projections) and the small `λ` ([`LAMBDA`]) only
+//! breaks ties in favour of the picture plane. Candidates are rejected when a sample point
+//! leaves the swept hull ([`hull::Hull`], the paper's first constraint) or when the 3D
+//! length leaves `[MIN_LENGTH_RATIO, MAX_LENGTH_RATIO]` × the drawn (flat) length (the
+//! second constraint: no branch shoots at the viewer). Where no candidate fits, the least
+//! violating one is taken and counted in [`LiftReport::unfitted`]. Branches are placed in
+//! drawing order (parents first) and each is added to the field once placed.
+//!
+//! **Incremental.** [`Lifter`] keeps the placed branches, the field and the hull. An
+//! appended stroke is lifted on top of them ([`Lifter::push_stroke`]) when that gives
+//! exactly what [`lift_document`] gives for all the strokes; otherwise everything is
+//! lifted again. The rule: appending never changes the earlier branches' inputs except the
+//! hull (the sketch's hull grows with every stroke). Each placement records the smallest
+//! `|hull excess|` over the candidates it evaluated (its slack). If the new hull changes
+//! any point's excess by less than every earlier branch's slack (bounded by
+//! [`hull::Hull::max_change`]) and no earlier branch needed the least-violating fallback,
+//! every accept/reject decision of every earlier search is unchanged, so is every result,
+//! and the stroke is appended; otherwise (or when an earlier stroke, the canvas, the
+//! document camera or the snap radius changed) the lift starts over.
+//!
+//! Thin: the objective samples at most [`SAMPLES`] points per branch and the hull is
+//! checked on those samples with a 10% tighter margin (so whole branches stay inside the
+//! real margin in practice; [`LiftReport::metrics`] counts every point); the axis of the
+//! hull is the first trunk's; the distance cap and margin scale with the first trunk's
+//! length.
 
 use glam::{Vec2, Vec3};
 
-use crate::camera::Camera;
-use crate::document::Document;
+use crate::camera::{Camera, NEAR};
+use crate::document::{Document, Stroke};
 use crate::error::LiftError;
-use crate::skeleton::{Attachment, point_at};
+use crate::skeleton::{Attachment, point_at, polyline_length};
+
+pub mod field;
+pub mod hull;
+pub mod metrics;
+
+pub use metrics::Metrics;
 
 /// Repeated points closer than this (pixels) are dropped.
 pub const REPEAT_PX: f32 = 0.5;
@@ -26,6 +72,27 @@ pub const REPEAT_PX: f32 = 0.5;
 pub const SPACING_PX: f32 = 6.0;
 /// Most points a cleaned stroke keeps; longer strokes are resampled more coarsely.
 pub const MAX_CLEAN_POINTS: usize = 512;
+/// Coarse tilt angles out of the picture plane, degrees.
+pub const TILTS_DEG: [f32; 13] =
+    [-60.0, -50.0, -40.0, -30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0];
+/// Coarse bend values `b` (depth added at the tip per metre of flat length, beyond the tilt).
+pub const BENDS: [f32; 5] = [-0.5, -0.25, 0.0, 0.25, 0.5];
+/// Sample points per branch for the objective and the constraints.
+pub const SAMPLES: usize = 16;
+/// Weight of the picture-plane tie-break.
+pub const LAMBDA: f32 = 0.05;
+/// Longest 3D length allowed, as a multiple of the flat (drawn) length.
+pub const MAX_LENGTH_RATIO: f32 = 1.7;
+/// Shortest 3D length allowed, as a multiple of the flat (drawn) length.
+pub const MIN_LENGTH_RATIO: f32 = 0.6;
+/// Hull margin as a fraction of the first trunk's length.
+pub const MARGIN_FRACTION: f32 = 0.1;
+/// Distance cap of the field as a fraction of the first trunk's length.
+pub const CAP_FRACTION: f32 = 0.3;
+/// The search checks the hull with this fraction of the margin.
+const SEARCH_MARGIN: f32 = 0.9;
+/// Cells per side of the ground grid.
+const GRID_CELLS: usize = 64;
 
 /// A branch lifted from one stroke.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,6 +109,21 @@ pub struct LiftedBranch {
     pub points_2d: Vec<Vec2>,
     /// The camera it was lifted under.
     pub camera: Camera,
+    /// The chosen depth profile.
+    pub profile: DepthProfile,
+}
+
+/// The depth profile chosen for a branch (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DepthProfile {
+    /// Depth of the base, metres from the eye along the view direction.
+    pub base_depth: f32,
+    /// Angle out of the picture plane at the base, degrees (positive: away from the eye).
+    pub tilt_deg: f32,
+    /// Bend term `b`.
+    pub bend: f32,
+    /// Whether some candidate met both constraints (otherwise the least violating one).
+    pub fitted: bool,
 }
 
 /// What lifting did, for the stats line and the UI.
@@ -51,6 +133,476 @@ pub struct LiftReport {
     pub skipped: Vec<usize>,
     /// Largest distance in pixels between a lifted point's projection and its 2D point.
     pub max_reprojection_px: f32,
+    /// Strokes whose branch met no candidate inside both constraints.
+    pub unfitted: Vec<usize>,
+    /// Every measure of the lift.
+    pub metrics: Metrics,
+}
+
+/// The fixed frame of a lift, set by the first usable stroke (the first trunk).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Frame {
+    axis: Vec2,
+    scale: f32,
+}
+
+/// What one placement's search found, kept for the incremental rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Placement {
+    slack: f32,
+    fitted: bool,
+}
+
+/// How [`Lifter::sync`] brought the lift up to date.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SyncKind {
+    /// Nothing changed.
+    Unchanged,
+    /// Strokes were appended; every one fitted the incremental rule.
+    Appended,
+    /// Everything was lifted again.
+    Relifted,
+}
+
+/// An incremental lift: the placed branches, the ground field and the hull.
+#[derive(Clone, Debug)]
+pub struct Lifter {
+    snap_px: f32,
+    canvas: [f32; 2],
+    doc_camera: Option<Camera>,
+    strokes: Vec<Stroke>,
+    cameras: Vec<Camera>,
+    cleaned: Vec<Vec<Vec2>>,
+    frame: Option<Frame>,
+    hull: hull::Hull,
+    field: field::GroundField,
+    branches: Vec<LiftedBranch>,
+    bounds: Vec<(Vec3, f32)>,
+    placements: Vec<Placement>,
+    min_slack: f32,
+    skipped: Vec<usize>,
+    relifts: usize,
+}
+
+/// Lifts every stroke of the document, parents first (drawing order).
+pub fn lift_document(doc: &Document) -> Result<(Vec<LiftedBranch>, LiftReport), LiftError> {
+    let lifter = Lifter::from_document(doc)?;
+    let report = lifter.report();
+    Ok((lifter.branches, report))
+}
+
+impl Lifter {
+    /// Lifts a whole document.
+    pub fn from_document(doc: &Document) -> Result<Self, LiftError> {
+        let mut l = Lifter {
+            snap_px: doc.settings.snap_radius_px,
+            canvas: doc.canvas,
+            doc_camera: doc.camera,
+            strokes: Vec::new(),
+            cameras: Vec::new(),
+            cleaned: Vec::new(),
+            frame: None,
+            hull: hull::Hull::new(Vec2::ZERO, 0.0),
+            field: field::GroundField::new(Vec2::ZERO, 1.0, 1, 1.0),
+            branches: Vec::new(),
+            bounds: Vec::new(),
+            placements: Vec::new(),
+            min_slack: f32::INFINITY,
+            skipped: Vec::new(),
+            relifts: 0,
+        };
+        if doc.strokes.is_empty() {
+            return Err(LiftError::NoStrokes);
+        }
+        for (si, s) in doc.strokes.iter().enumerate() {
+            let camera = doc.camera_for(s);
+            if !camera.is_valid() {
+                return Err(LiftError::InvalidCamera { stroke: si });
+            }
+            l.strokes.push(s.clone());
+            l.cameras.push(camera);
+            l.cleaned.push(clean_stroke(&s.points));
+        }
+        l.relift()?;
+        Ok(l)
+    }
+
+    /// The lifted branches.
+    pub fn branches(&self) -> &[LiftedBranch] {
+        &self.branches
+    }
+
+    /// The swept hull the branches were lifted in.
+    pub fn hull(&self) -> &hull::Hull {
+        &self.hull
+    }
+
+    /// How many times a whole lift was run (1 after [`Lifter::from_document`]; each
+    /// [`Lifter::push_stroke`] that could not append adds one).
+    pub fn full_lifts(&self) -> usize {
+        self.relifts
+    }
+
+    /// The report: skipped and unfitted strokes and every metric (computed now; linear in
+    /// the points, plus a quadratic nearest-tip pass).
+    pub fn report(&self) -> LiftReport {
+        let metrics = metrics::measure(&self.branches, &self.hull);
+        LiftReport {
+            skipped: self.skipped.clone(),
+            max_reprojection_px: metrics.max_reprojection_px,
+            unfitted: self.branches.iter().filter(|b| !b.profile.fitted).map(|b| b.stroke).collect(),
+            metrics,
+        }
+    }
+
+    /// Consumes the lifter, giving the branches and the report.
+    pub fn into_parts(self) -> (Vec<LiftedBranch>, LiftReport) {
+        let report = self.report();
+        (self.branches, report)
+    }
+
+    /// Brings the lift up to date with `doc`: appends new strokes when the earlier ones,
+    /// the canvas, the document camera and the snap radius are unchanged, otherwise lifts
+    /// everything again.
+    pub fn sync(&mut self, doc: &Document) -> Result<SyncKind, LiftError> {
+        let same_prefix = doc.canvas == self.canvas
+            && doc.camera == self.doc_camera
+            && doc.settings.snap_radius_px == self.snap_px
+            && doc.strokes.len() >= self.strokes.len()
+            && doc.strokes.iter().zip(&self.strokes).all(|(a, b)| a == b);
+        if !same_prefix {
+            *self = Lifter::from_document(doc)?;
+            return Ok(SyncKind::Relifted);
+        }
+        if doc.strokes.len() == self.strokes.len() {
+            return Ok(SyncKind::Unchanged);
+        }
+        let before = self.relifts;
+        for s in &doc.strokes[self.strokes.len()..] {
+            self.push_stroke(s, doc.camera_for(s))?;
+        }
+        Ok(if self.relifts == before { SyncKind::Appended } else { SyncKind::Relifted })
+    }
+
+    /// Appends a stroke drawn under `camera` and lifts it (see the module docs for when
+    /// this lifts everything again). On error the lifter is left as it was.
+    pub fn push_stroke(&mut self, stroke: &Stroke, camera: Camera) -> Result<(), LiftError> {
+        let si = self.strokes.len();
+        if !camera.is_valid() {
+            return Err(LiftError::InvalidCamera { stroke: si });
+        }
+        let pts = clean_stroke(&stroke.points);
+        let usable = pts.len() >= 2;
+        let grown = match self.frame {
+            Some(_) if usable => Some(self.hull.with_points(&profile_points(&self.hull, &camera, &pts))),
+            _ => None,
+        };
+        self.strokes.push(stroke.clone());
+        self.cameras.push(camera);
+        self.cleaned.push(pts);
+        if !usable {
+            self.skipped.push(si);
+            return Ok(());
+        }
+        let append = match (&grown, self.frame) {
+            (Some(grown), Some(frame)) => {
+                let safe = self.hull.max_change(grown) * 1.001 + 1e-5 * frame.scale;
+                *grown == self.hull || (self.placements.iter().all(|p| p.fitted) && safe < self.min_slack)
+            }
+            _ => false,
+        };
+        let result = if let (true, Some(grown), Some(frame)) = (append, grown, self.frame) {
+            let (old_hull, old_slack) = (self.hull.clone(), self.min_slack);
+            if grown != self.hull {
+                self.min_slack -= self.hull.max_change(&grown) * 1.001 + 1e-5 * frame.scale;
+                self.hull = grown;
+            }
+            let r = self.place(si);
+            if r.is_err() {
+                self.hull = old_hull;
+                self.min_slack = old_slack;
+            }
+            r
+        } else {
+            let backup = self.clone();
+            let r = self.relift();
+            if r.is_err() {
+                *self = backup;
+            }
+            r
+        };
+        if result.is_err() {
+            self.strokes.truncate(si);
+            self.cameras.truncate(si);
+            self.cleaned.truncate(si);
+        }
+        result
+    }
+
+    /// Lifts every stored stroke from scratch.
+    fn relift(&mut self) -> Result<(), LiftError> {
+        self.relifts += 1;
+        self.branches.clear();
+        self.bounds.clear();
+        self.placements.clear();
+        self.skipped.clear();
+        self.min_slack = f32::INFINITY;
+        self.frame = None;
+        let Some(first) = self.cleaned.iter().position(|c| c.len() >= 2) else {
+            return Err(if self.strokes.is_empty() {
+                LiftError::NoStrokes
+            } else {
+                LiftError::NothingUsable { strokes: self.strokes.len() }
+            });
+        };
+        let cam = self.cameras[first];
+        let pts = &self.cleaned[first];
+        let d0 = trunk_base_depth(&cam, pts[0]);
+        let base = cam.point_at_depth(pts[0], d0);
+        let flat: Vec<Vec3> = pts.iter().map(|p| cam.point_at_depth(*p, d0)).collect();
+        let scale = polyline_length(&flat);
+        if !(base.is_finite() && scale.is_finite()) {
+            return Err(LiftError::Unprojectable { stroke: first });
+        }
+        let scale = scale.max(1e-3);
+        let frame = Frame { axis: Vec2::new(base.x, base.z), scale };
+        self.frame = Some(frame);
+        let mut h = hull::Hull::new(frame.axis, MARGIN_FRACTION * scale);
+        for (c, cam) in self.cleaned.iter().zip(&self.cameras) {
+            if c.len() >= 2 {
+                h = h.with_points(&profile_points(&h, cam, c));
+            }
+        }
+        self.hull = h;
+        let half = (self.hull.max_radius() + 2.0 * self.hull.margin()).max(scale) * 1.2;
+        self.field = field::GroundField::new(frame.axis, half, GRID_CELLS, CAP_FRACTION * scale);
+        for si in 0..self.strokes.len() {
+            if self.cleaned[si].len() >= 2 {
+                self.place(si)?;
+            } else {
+                self.skipped.push(si);
+            }
+        }
+        Ok(())
+    }
+
+    /// Attaches, searches and places stroke `si` on top of the branches placed so far.
+    fn place(&mut self, si: usize) -> Result<(), LiftError> {
+        let frame = self.frame.ok_or(LiftError::Unprojectable { stroke: si })?;
+        let camera = self.cameras[si];
+        let pts = &self.cleaned[si];
+        let attach = attach_with_bounds(&self.branches, &self.bounds, &camera, pts[0], self.snap_px);
+        let (parent, t, anchor, d0) = match attach {
+            Some((p, t, _)) => {
+                let anchor = point_at(&self.branches[p].points, t);
+                (Some(p), t, anchor, camera.depth_of(anchor))
+            }
+            None => {
+                let d = trunk_base_depth(&camera, pts[0]);
+                (None, 0.0, camera.point_at_depth(pts[0], d), d)
+            }
+        };
+        if !d0.is_finite() || d0 <= NEAR * 2.0 {
+            return Err(LiftError::Unprojectable { stroke: si });
+        }
+        let search = Search::new(&camera, pts, d0, frame.scale);
+        let (best, slack) = search.run(&self.hull, &self.field);
+        let depths = search.depths_all(best.a, best.b);
+        let points: Vec<Vec3> = pts.iter().zip(&depths).map(|(p, d)| camera.point_at_depth(*p, *d)).collect();
+        if points.iter().any(|p| !p.is_finite()) {
+            return Err(LiftError::Unprojectable { stroke: si });
+        }
+        let ground: Vec<Vec2> = sample_indices(points.len(), SAMPLES)
+            .into_iter()
+            .map(|i| Vec2::new(points[i].x, points[i].z))
+            .collect();
+        self.field.add_polyline(&ground);
+        self.bounds.push(bounding_sphere(&points));
+        self.placements.push(Placement { slack, fitted: best.feasible });
+        self.min_slack = self.min_slack.min(slack);
+        self.branches.push(LiftedBranch {
+            stroke: si,
+            parent,
+            attach: Attachment { t, point: anchor },
+            points,
+            points_2d: pts.clone(),
+            camera,
+            profile: DepthProfile {
+                base_depth: d0,
+                tilt_deg: best.a.atan().to_degrees(),
+                bend: best.b,
+                fitted: best.feasible,
+            },
+        });
+        Ok(())
+    }
+}
+
+/// Profile points `(h, r)` of a cleaned stroke for the hull.
+fn profile_points(h: &hull::Hull, camera: &Camera, pts: &[Vec2]) -> Vec<Vec2> {
+    pts.iter().map(|p| h.profile_point(camera, *p)).collect()
+}
+
+/// Up to `k` indices from 1 to `n - 1`, evenly spread, plus 0 first.
+fn sample_indices(n: usize, k: usize) -> Vec<usize> {
+    if n <= k + 1 {
+        return (0..n).collect();
+    }
+    let mut out = Vec::with_capacity(k + 1);
+    out.push(0);
+    for j in 1..=k {
+        out.push(((j * (n - 1)) as f32 / k as f32).round() as usize);
+    }
+    out.dedup();
+    out
+}
+
+fn bounding_sphere(points: &[Vec3]) -> (Vec3, f32) {
+    let (lo, hi) =
+        points.iter().fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        });
+    let c = (lo + hi) * 0.5;
+    (c, points.iter().map(|p| p.distance(c)).fold(0.0, f32::max))
+}
+
+/// One candidate's evaluation.
+#[derive(Clone, Copy, Debug)]
+struct Eval {
+    a: f32,
+    b: f32,
+    feasible: bool,
+    violation: f32,
+    score: f32,
+}
+
+impl Eval {
+    fn better_than(&self, o: &Eval) -> bool {
+        match (self.feasible, o.feasible) {
+            (true, false) => true,
+            (false, true) => false,
+            (true, true) => self.score > o.score,
+            (false, false) => {
+                self.violation < o.violation || (self.violation == o.violation && self.score > o.score)
+            }
+        }
+    }
+}
+
+/// The search over `(a, b)` for one stroke.
+struct Search {
+    d0: f32,
+    scale: f32,
+    /// Flat arc length at every cleaned point.
+    sigma_all: Vec<f32>,
+    sigma_l: f32,
+    /// Sample rays: eye, direction divided by its cosine to the view axis.
+    eye: Vec3,
+    dirs: Vec<Vec3>,
+    sigma: Vec<f32>,
+    flat_len: f32,
+}
+
+impl Search {
+    fn new(camera: &Camera, pts: &[Vec2], d0: f32, scale: f32) -> Self {
+        let flat: Vec<Vec3> = pts.iter().map(|p| camera.point_at_depth(*p, d0)).collect();
+        let mut sigma_all = Vec::with_capacity(pts.len());
+        let mut s = 0.0;
+        for (i, p) in flat.iter().enumerate() {
+            if i > 0 {
+                s += p.distance(flat[i - 1]);
+            }
+            sigma_all.push(s);
+        }
+        let idx = sample_indices(pts.len(), SAMPLES);
+        let fwd = camera.forward();
+        let dirs = idx
+            .iter()
+            .map(|&i| {
+                let r = camera.ray(pts[i]);
+                r.dir / r.dir.dot(fwd).max(1e-6)
+            })
+            .collect();
+        let sigma: Vec<f32> = idx.iter().map(|&i| sigma_all[i]).collect();
+        let flat_len = idx.windows(2).map(|w| flat[w[0]].distance(flat[w[1]])).sum::<f32>().max(1e-9);
+        Search { d0, scale, sigma_l: s.max(1e-9), sigma_all, eye: camera.eye(), dirs, sigma, flat_len }
+    }
+
+    fn depth(&self, a: f32, b: f32, sigma: f32) -> f32 {
+        self.d0 + a * sigma + b * sigma * sigma / self.sigma_l
+    }
+
+    fn depths_all(&self, a: f32, b: f32) -> Vec<f32> {
+        self.sigma_all.iter().map(|&s| self.depth(a, b, s).max(NEAR * 2.0)).collect()
+    }
+
+    /// Evaluates a candidate; also returns its signed hull excess when the hull alone
+    /// decides its feasibility (for the incremental rule).
+    fn eval(&self, a: f32, b: f32, hull: &hull::Hull, field: &field::GroundField) -> (Eval, Option<f32>) {
+        let tight = hull.margin() * (1.0 - SEARCH_MARGIN);
+        let mut prev = self.eye + self.dirs[0] * self.d0;
+        let (mut len, mut g, mut score, mut reg) = (0.0f32, f32::NEG_INFINITY, 0.0f32, 0.0f32);
+        let mut behind = false;
+        for k in 1..self.dirs.len() {
+            let mut d = self.depth(a, b, self.sigma[k]);
+            if !(d > NEAR * 2.0) {
+                behind = true;
+                d = NEAR * 2.0;
+            }
+            let p = self.eye + self.dirs[k] * d;
+            len += p.distance(prev);
+            prev = p;
+            g = g.max(hull.excess(p) + tight);
+            score += field.distance(Vec2::new(p.x, p.z));
+            reg += (d - self.d0).abs();
+        }
+        let ratio = len / self.flat_len;
+        let len_v =
+            ((ratio - MAX_LENGTH_RATIO).max(0.0) + (MIN_LENGTH_RATIO - ratio).max(0.0)) * self.flat_len;
+        let violation = g.max(0.0) + len_v + if behind { self.scale } else { 0.0 };
+        let hull_decides = len_v == 0.0 && !behind;
+        let e = Eval { a, b, feasible: hull_decides && g <= 0.0, violation, score: score - LAMBDA * reg };
+        (e, hull_decides.then_some(g))
+    }
+
+    /// Coarse grid, then two 3 × 3 refinements at half the step. Returns the best
+    /// candidate and the smallest `|hull excess|` of the candidates the hull decided.
+    fn run(&self, hull: &hull::Hull, field: &field::GroundField) -> (Eval, f32) {
+        let mut slack = f32::INFINITY;
+        let mut best: Option<Eval> = None;
+        let mut consider = |a: f32, b: f32, best: &mut Option<Eval>| {
+            let (e, g) = self.eval(a, b, hull, field);
+            if let Some(g) = g {
+                slack = slack.min(g.abs());
+            }
+            if best.is_none_or(|o| e.better_than(&o)) {
+                *best = Some(e);
+            }
+        };
+        for &bend in &BENDS {
+            for &t in &TILTS_DEG {
+                consider(t.to_radians().tan(), bend, &mut best);
+            }
+        }
+        let (mut dt, mut db) = (5.0f32, 0.125f32);
+        for _ in 0..2 {
+            let Some(c) = best else { break };
+            let t0 = c.a.atan().to_degrees();
+            for j in -1i32..=1 {
+                for i in -1i32..=1 {
+                    if i == 0 && j == 0 {
+                        continue;
+                    }
+                    let t = (t0 + i as f32 * dt).clamp(-80.0, 80.0);
+                    consider(t.to_radians().tan(), c.b + j as f32 * db, &mut best);
+                }
+            }
+            dt *= 0.5;
+            db *= 0.5;
+        }
+        let fallback = Eval { a: 0.0, b: 0.0, feasible: false, violation: f32::INFINITY, score: 0.0 };
+        (best.unwrap_or(fallback), slack)
+    }
 }
 
 /// Drops repeated points, resamples by arc length and smooths lightly.
@@ -108,18 +660,57 @@ pub fn find_attachment(
     start: Vec2,
     snap_px: f32,
 ) -> Option<(usize, f32, f32)> {
+    let bounds: Vec<(Vec3, f32)> = branches.iter().map(|b| bounding_sphere(&b.points)).collect();
+    attach_with_bounds(branches, &bounds, camera, start, snap_px)
+}
+
+/// [`find_attachment`] with each branch's bounding sphere given: a branch whose sphere
+/// projects farther than `snap_px` from `start` is skipped without projecting its points.
+/// The sphere's image lies within `f·R·√(1 + u² + v²) / (z − R)` pixels of its centre's
+/// image (`f` the focal length in pixels, `(u, v)` the centre's normalised image
+/// coordinates, `z` its depth), which is the bound used.
+fn attach_with_bounds(
+    branches: &[LiftedBranch],
+    bounds: &[(Vec3, f32)],
+    camera: &Camera,
+    start: Vec2,
+    snap_px: f32,
+) -> Option<(usize, f32, f32)> {
+    let vp = camera.view_proj();
+    let project = |p: Vec3| {
+        let c = vp * p.extend(1.0);
+        (c.w > 1e-6).then(|| camera.ndc_to_px(glam::Vec2::new(c.x, c.y) / c.w))
+    };
+    let focal = camera.viewport[1] * 0.5 / (camera.fov_y.to_radians() * 0.5).tan();
+    let centre_px = Vec2::new(camera.viewport[0], camera.viewport[1]) * 0.5;
     let mut best: Option<(usize, f32, f32)> = None;
     for (bi, b) in branches.iter().enumerate() {
-        let total = crate::skeleton::polyline_length(&b.points).max(1e-9);
+        if let Some(&(c, r)) = bounds.get(bi) {
+            let z = camera.depth_of(c);
+            if z - r > NEAR
+                && let Some(cp) = project(c)
+            {
+                let uv = (cp - centre_px) / focal;
+                let reach = focal * r * (1.0 + uv.length_squared()).sqrt() / (z - r);
+                let limit = best.map_or(snap_px, |(_, _, d)| d.min(snap_px));
+                if cp.distance(start) - reach > limit {
+                    continue;
+                }
+            }
+        }
+        let total = polyline_length(&b.points).max(1e-9);
         let mut acc = 0.0;
+        let mut prev = b.points.first().and_then(|p| project(*p));
         for w in b.points.windows(2) {
             let seg_len = w[0].distance(w[1]);
-            if let (Some(a), Some(c)) = (camera.project(w[0]), camera.project(w[1])) {
+            let next = project(w[1]);
+            if let (Some(a), Some(c)) = (prev, next) {
                 let (d, u) = point_segment(start, a, c);
                 if d <= snap_px && best.is_none_or(|(_, _, bd)| d < bd) {
                     best = Some((bi, ((acc + u * seg_len) / total).clamp(0.0, 1.0), d));
                 }
             }
+            prev = next;
             acc += seg_len;
         }
     }
@@ -143,96 +734,11 @@ fn trunk_base_depth(camera: &Camera, start: Vec2) -> f32 {
         let s = -ray.origin.y / ray.dir.y;
         let p = ray.origin + ray.dir * s;
         let d = camera.depth_of(p);
-        if d > crate::camera::NEAR * 4.0 && d < camera.distance * 3.0 {
+        if d > NEAR * 4.0 && d < camera.distance * 3.0 {
             return d;
         }
     }
     fallback
-}
-
-/// Placeholder depth profile: a linear tilt out of the picture plane.
-///
-/// `depth(s) = base + s · tan θ`, with `s` the stroke's arc length converted to metres at
-/// the base depth and `θ` from a golden-angle sequence over the branch index and seed so
-/// siblings lean alternately towards and away from the viewer. Trunks stay in the
-/// picture plane. The distance-field search of DESIGN §2 replaces this.
-pub fn depth_profile(
-    points: &[Vec2],
-    camera: &Camera,
-    base_depth: f32,
-    branch_index: usize,
-    seed: u64,
-    is_trunk: bool,
-) -> Vec<f32> {
-    let theta = if is_trunk {
-        0.0
-    } else {
-        let phase = (seed % 1024) as f32 * 0.618_034;
-        (branch_index as f32 * 2.399_963 + phase).sin() * 50f32.to_radians()
-    };
-    let k = theta.tan() * camera.world_per_px(base_depth);
-    let mut s = 0.0;
-    let mut out = Vec::with_capacity(points.len());
-    for (i, p) in points.iter().enumerate() {
-        if i > 0 {
-            s += p.distance(points[i - 1]);
-        }
-        out.push((base_depth + s * k).max(crate::camera::NEAR * 2.0));
-    }
-    out
-}
-
-/// Lifts every stroke of the document, parents first (drawing order).
-pub fn lift_document(doc: &Document) -> Result<(Vec<LiftedBranch>, LiftReport), LiftError> {
-    if doc.strokes.is_empty() {
-        return Err(LiftError::NoStrokes);
-    }
-    let mut branches: Vec<LiftedBranch> = Vec::with_capacity(doc.strokes.len());
-    let mut report = LiftReport::default();
-    for (si, stroke) in doc.strokes.iter().enumerate() {
-        let camera = doc.camera_for(stroke);
-        let pts = clean_stroke(&stroke.points);
-        if pts.len() < 2 {
-            report.skipped.push(si);
-            continue;
-        }
-        let attach = find_attachment(&branches, &camera, pts[0], doc.settings.snap_radius_px);
-        let (parent, t, anchor, base_depth) = match attach {
-            Some((p, t, _)) => {
-                let anchor = point_at(&branches[p].points, t);
-                (Some(p), t, anchor, camera.depth_of(anchor))
-            }
-            None => {
-                let d = trunk_base_depth(&camera, pts[0]);
-                (None, 0.0, camera.point_at_depth(pts[0], d), d)
-            }
-        };
-        if !base_depth.is_finite() || base_depth <= crate::camera::NEAR {
-            return Err(LiftError::Unprojectable { stroke: si });
-        }
-        let depths = depth_profile(&pts, &camera, base_depth, branches.len(), doc.seed, parent.is_none());
-        let points: Vec<Vec3> = pts.iter().zip(&depths).map(|(p, d)| camera.point_at_depth(*p, *d)).collect();
-        if points.iter().any(|p| !p.is_finite()) {
-            return Err(LiftError::Unprojectable { stroke: si });
-        }
-        for (p3, p2) in points.iter().zip(&pts) {
-            if let Some(back) = camera.project(*p3) {
-                report.max_reprojection_px = report.max_reprojection_px.max(back.distance(*p2));
-            }
-        }
-        branches.push(LiftedBranch {
-            stroke: si,
-            parent,
-            attach: Attachment { t, point: anchor },
-            points,
-            points_2d: pts,
-            camera,
-        });
-    }
-    if branches.is_empty() {
-        return Err(LiftError::NothingUsable { strokes: doc.strokes.len() });
-    }
-    Ok((branches, report))
 }
 
 #[cfg(test)]
