@@ -4,6 +4,8 @@
 //! treesketch build DOC.json -o OUT.glb          build a document into a .glb, print stats
 //! treesketch derive FILE [-n N] [--seed S]      print an L-system's derived string
 //! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
+//! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
+//! treesketch skeleton DOC.json                  the same after radii, with per-point radii
 //! ```
 //!
 //! Every failure prints one line `treesketch: …` on stderr and exits non-zero
@@ -15,11 +17,14 @@ use std::time::Instant;
 
 use treesketch_core::{Document, export, lift, mesh, pipeline};
 
+mod lift_cmd;
 mod lsystem_cmd;
 
 const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
-       treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]";
+       treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]
+       treesketch lift DOC.json
+       treesketch skeleton DOC.json";
 
 /// A failure: message and exit code.
 struct Failure {
@@ -33,6 +38,15 @@ impl Failure {
     }
     fn usage(message: impl Into<String>) -> Self {
         Self { message: format!("{}\n{USAGE}", message.into()), code: 2 }
+    }
+}
+
+impl From<lift_cmd::CmdError> for Failure {
+    fn from(e: lift_cmd::CmdError) -> Self {
+        match e {
+            lift_cmd::CmdError::Usage(m) => Failure::usage(m),
+            lift_cmd::CmdError::Input(m) => Failure::input(m),
+        }
     }
 }
 
@@ -59,6 +73,8 @@ fn run(args: &[String]) -> Result<String, Failure> {
         Some("build") => build(&args[1..]),
         Some("derive") => lsystem_cmd::derive_main(&args[1..]).map_err(Failure::input),
         Some("lsystem") => lsystem(&args[1..]),
+        Some("lift") => lift_cmd::lift_main(&args[1..]).map_err(Failure::from),
+        Some("skeleton") => lift_cmd::skeleton_main(&args[1..]).map_err(Failure::from),
         Some("-h" | "--help" | "help") => Ok(USAGE.to_owned()),
         Some("--version" | "-V") => Ok(concat!("treesketch ", env!("CARGO_PKG_VERSION")).to_owned()),
         Some(other) => Err(Failure::usage(format!("unknown command `{other}`"))),

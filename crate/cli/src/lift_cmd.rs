@@ -1,0 +1,117 @@
+//! `treesketch lift DOC.json` and `treesketch skeleton DOC.json`: the lifted branches (or
+//! the skeleton with radii) as JSON, with each stroke's camera so other tools can project
+//! the points back onto the drawing.
+//!
+//! ```text
+//! {"branches":[{"id":n,"parent":id|null,"stroke":index|null,"points":[[x,y,z],...],
+//!               "view_proj":[16 numbers, column-major, world→clip],"viewport":[w,h]
+//!               (,"radii":[...] for skeleton)}],
+//!  "metrics":{...}}
+//! ```
+//!
+//! World is Y up; a point projects to canvas pixels as `((ndc.x+1)/2·w, (1−ndc.y)/2·h)`.
+
+use std::path::PathBuf;
+
+use serde_json::{Value, json};
+use treesketch_core::camera::Camera;
+use treesketch_core::lift::{self, LiftReport};
+use treesketch_core::{Document, pipeline};
+
+/// Why a subcommand failed.
+pub enum CmdError {
+    /// The command line is wrong (exit 2, with the usage).
+    Usage(String),
+    /// The input is wrong (exit 1).
+    Input(String),
+}
+
+/// Reads the single document argument.
+fn one_document(args: &[String]) -> Result<(PathBuf, Document), CmdError> {
+    let path = match args {
+        [p] if !p.starts_with('-') => PathBuf::from(p),
+        [] => return Err(CmdError::Usage("no input document given".to_owned())),
+        [p] => return Err(CmdError::Usage(format!("unknown option `{p}`"))),
+        [_, extra, ..] => return Err(CmdError::Usage(format!("unexpected argument `{extra}`"))),
+    };
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let doc = Document::from_json(&text).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    Ok((path, doc))
+}
+
+fn camera_json(c: &Camera) -> (Value, Value) {
+    (json!(c.view_proj().to_cols_array().to_vec()), json!(c.viewport))
+}
+
+fn metrics_json(r: &LiftReport) -> Value {
+    let m = &r.metrics;
+    json!({
+        "max_reprojection_px": m.max_reprojection_px,
+        "mean_reprojection_px": m.mean_reprojection_px,
+        "spread_m": m.spread_m,
+        "spread_flat_m": m.spread_flat_m,
+        "near_collisions": m.near_collisions,
+        "near_collision_m": m.near_collision_m,
+        "hull_violations": m.hull_violations,
+        "hull_max_excess_m": m.hull_max_excess_m,
+        "tree_height_m": m.tree_height_m,
+        "skipped_strokes": r.skipped,
+        "unfitted_strokes": r.unfitted,
+    })
+}
+
+/// `treesketch lift DOC.json`.
+pub fn lift_main(args: &[String]) -> Result<String, CmdError> {
+    let (path, doc) = one_document(args)?;
+    let (branches, report) =
+        lift::lift_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    let out: Vec<Value> = branches
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let (vp, vs) = camera_json(&b.camera);
+            json!({
+                "id": i,
+                "parent": b.parent,
+                "stroke": b.stroke,
+                "points": b.points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+                "view_proj": vp,
+                "viewport": vs,
+            })
+        })
+        .collect();
+    Ok(json!({ "branches": out, "metrics": metrics_json(&report) }).to_string())
+}
+
+/// `treesketch skeleton DOC.json`.
+pub fn skeleton_main(args: &[String]) -> Result<String, CmdError> {
+    let (path, doc) = one_document(args)?;
+    let (lifted, report) =
+        lift::lift_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    let skeleton = pipeline::skeleton_from_lift(&lifted, &doc.settings);
+    let out: Vec<Value> = skeleton
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            // A branch from a stroke carries that stroke's camera; a generated one the
+            // document's camera.
+            let camera = match b.stroke {
+                Some(s) => doc.camera_for(&doc.strokes[s]),
+                None => doc.camera.unwrap_or_default().with_viewport(doc.canvas[0], doc.canvas[1]),
+            };
+            let (vp, vs) = camera_json(&camera);
+            json!({
+                "id": i,
+                "parent": b.parent,
+                "stroke": b.stroke,
+                "points": b.points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+                "radii": b.radii,
+                "view_proj": vp,
+                "viewport": vs,
+            })
+        })
+        .collect();
+    Ok(json!({ "branches": out, "metrics": metrics_json(&report) }).to_string())
+}
