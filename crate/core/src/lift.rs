@@ -78,7 +78,7 @@ pub const TILTS_DEG: [f32; 13] =
 /// Coarse bend values `b` (depth added at the tip per metre of flat length, beyond the tilt).
 pub const BENDS: [f32; 5] = [-0.5, -0.25, 0.0, 0.25, 0.5];
 /// Sample points per branch for the objective and the constraints.
-pub const SAMPLES: usize = 16;
+pub const SAMPLES: usize = 32;
 /// Weight of the picture-plane tie-break.
 pub const LAMBDA: f32 = 0.05;
 /// Longest 3D length allowed, as a multiple of the flat (drawn) length.
@@ -398,7 +398,18 @@ impl Lifter {
                 (Some(p), t, anchor, camera.depth_of(anchor))
             }
             None => {
-                let d = trunk_base_depth(&camera, pts[0]);
+                // A new trunk stands on the ground under its first point; when that spot
+                // is outside the hull (a stroke started in mid-air under a camera looking
+                // down meets the ground far behind the tree), it starts on the plane
+                // through the axis facing the camera instead.
+                let mut d = trunk_base_depth(&camera, pts[0]);
+                if self.hull.excess(camera.point_at_depth(pts[0], d)) > 0.0 {
+                    let axis = Vec3::new(frame.axis.x, camera.target[1], frame.axis.y);
+                    let da = camera.depth_of(axis);
+                    if da > NEAR * 2.0 {
+                        d = da;
+                    }
+                }
                 (None, 0.0, camera.point_at_depth(pts[0], d), d)
             }
         };
