@@ -73,12 +73,13 @@ pub const SPACING_PX: f32 = 6.0;
 /// Most points a cleaned stroke keeps; longer strokes are resampled more coarsely.
 pub const MAX_CLEAN_POINTS: usize = 512;
 /// Coarse tilt angles out of the picture plane, degrees.
-pub const TILTS_DEG: [f32; 13] =
-    [-60.0, -50.0, -40.0, -30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0];
+pub const TILTS_DEG: [f32; 9] = [-60.0, -45.0, -30.0, -15.0, 0.0, 15.0, 30.0, 45.0, 60.0];
 /// Coarse bend values `b` (depth added at the tip per metre of flat length, beyond the tilt).
-pub const BENDS: [f32; 5] = [-0.5, -0.25, 0.0, 0.25, 0.5];
+pub const BENDS: [f32; 3] = [-0.4, 0.0, 0.4];
 /// Sample points per branch for the objective and the constraints.
-pub const SAMPLES: usize = 32;
+pub const SAMPLES: usize = 16;
+/// Segments per placed branch in the ground field.
+pub const FIELD_SEGMENTS: usize = 8;
 /// Weight of the picture-plane tie-break.
 pub const LAMBDA: f32 = 0.05;
 /// Longest 3D length allowed, as a multiple of the flat (drawn) length.
@@ -89,10 +90,12 @@ pub const MIN_LENGTH_RATIO: f32 = 0.6;
 pub const MARGIN_FRACTION: f32 = 0.1;
 /// Distance cap of the field as a fraction of the first trunk's length.
 pub const CAP_FRACTION: f32 = 0.3;
+/// Half the side of the ground field's square, as a multiple of the first trunk's length.
+pub const FIELD_HALF: f32 = 2.5;
+/// Field nodes per distance cap.
+pub const FIELD_NODES_PER_CAP: f32 = 32.0;
 /// The search checks the hull with this fraction of the margin.
 const SEARCH_MARGIN: f32 = 0.9;
-/// Cells per side of the ground grid.
-const GRID_CELLS: usize = 64;
 
 /// A branch lifted from one stroke.
 #[derive(Clone, Debug, PartialEq)]
@@ -203,7 +206,7 @@ impl Lifter {
             cleaned: Vec::new(),
             frame: None,
             hull: hull::Hull::new(Vec2::ZERO, 0.0),
-            field: field::GroundField::new(Vec2::ZERO, 1.0, 1, 1.0),
+            field: field::GroundField::new(Vec2::ZERO, 1.0, 1.0, 1.0),
             branches: Vec::new(),
             bounds: Vec::new(),
             placements: Vec::new(),
@@ -374,8 +377,10 @@ impl Lifter {
             }
         }
         self.hull = h;
-        let half = (self.hull.max_radius() + 2.0 * self.hull.margin()).max(scale) * 1.2;
-        self.field = field::GroundField::new(frame.axis, half, GRID_CELLS, CAP_FRACTION * scale);
+        // The field's extent and resolution depend on the frame only, so an appended
+        // stroke sees the same field a whole lift would have built.
+        let cap = CAP_FRACTION * scale;
+        self.field = field::GroundField::new(frame.axis, FIELD_HALF * scale, cap / FIELD_NODES_PER_CAP, cap);
         for si in 0..self.strokes.len() {
             if self.cleaned[si].len() >= 2 {
                 self.place(si)?;
@@ -423,7 +428,7 @@ impl Lifter {
         if points.iter().any(|p| !p.is_finite()) {
             return Err(LiftError::Unprojectable { stroke: si });
         }
-        let ground: Vec<Vec2> = sample_indices(points.len(), SAMPLES)
+        let ground: Vec<Vec2> = sample_indices(points.len(), FIELD_SEGMENTS)
             .into_iter()
             .map(|i| Vec2::new(points[i].x, points[i].z))
             .collect();
@@ -595,7 +600,7 @@ impl Search {
                 consider(t.to_radians().tan(), bend, &mut best);
             }
         }
-        let (mut dt, mut db) = (5.0f32, 0.125f32);
+        let (mut dt, mut db) = (7.5f32, 0.2f32);
         for _ in 0..2 {
             let Some(c) = best else { break };
             let t0 = c.a.atan().to_degrees();

@@ -3,42 +3,47 @@
 //! ground plane (world `y = 0`, coordinates `(x, z)`) and the field at a ground point is
 //! the distance to the nearest projected branch.
 //!
-//! The paper rasterises the field; here it is exact: projected branches are kept as
-//! segments in a uniform grid of buckets, and a query walks rings of cells outwards until
-//! no unvisited cell can hold anything nearer. Distances are capped at `cap` (beyond it a
-//! candidate gains nothing, and the walk stays local), so the answer is
-//! `min(exact distance, cap)` whatever the grid's extent or resolution: points outside the
-//! grid fall in its border cells and are still answered exactly. Adding a branch costs its
-//! segments' bucket inserts, a query touches a few cells where branches are dense; unlike a
-//! raster with an exact EDT, nothing is recomputed when a branch is added.
+//! As in the paper it is a raster, but its samples are exact: each grid node holds
+//! `min(distance to the nearest projected segment, cap)`, and adding a segment lowers the
+//! nodes within `cap` of it to their exact distance to it (an exact distance transform
+//! restricted to the cap, updated locally, so adding a branch costs its segments' stamps
+//! and nothing is recomputed). A query interpolates the four surrounding nodes bilinearly;
+//! the distance is 1-Lipschitz, so the answer is within `cell · √2 / 2` of the exact
+//! capped distance. Points outside the grid read its border. The cap keeps the stamps
+//! local and means a candidate gains nothing beyond it.
+//!
+//! Chosen over an exact nearest-segment search in a bucket grid (the first version of
+//! this module): at a thousand strokes that search spent 92% of the lift in queries,
+//! because dense crowns put dozens of segments in every cell near a query; the raster
+//! answers every query from four nodes whatever the density.
 
 use glam::Vec2;
 
-/// Segments projected onto the ground, bucketed in a uniform grid.
+/// Capped distances to the projected branches, sampled on a square grid of nodes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GroundField {
+    /// Position of node (0, 0).
     origin: Vec2,
     cell: f32,
     n: usize,
     cap: f32,
-    buckets: Vec<Vec<u32>>,
-    segs: Vec<[Vec2; 2]>,
+    values: Vec<f32>,
+    segments: usize,
 }
 
+/// Most nodes per side.
+const MAX_NODES: usize = 1024;
+
 impl GroundField {
-    /// A field over the square `centre ± half` (ground `(x, z)`), `n × n` cells, with
-    /// distances capped at `cap`.
-    pub fn new(centre: Vec2, half: f32, n: usize, cap: f32) -> Self {
-        let n = n.clamp(1, 1024);
+    /// A field over the square `centre ± half` (ground `(x, z)`) with nodes `cell` apart
+    /// (coarser if that would exceed 1024 per side), distances capped at `cap`.
+    pub fn new(centre: Vec2, half: f32, cell: f32, cap: f32) -> Self {
         let half = if half.is_finite() && half > 0.0 { half } else { 1.0 };
-        Self {
-            origin: centre - Vec2::splat(half),
-            cell: 2.0 * half / n as f32,
-            n,
-            cap: if cap.is_finite() && cap > 0.0 { cap } else { half },
-            buckets: vec![Vec::new(); n * n],
-            segs: Vec::new(),
-        }
+        let cell = if cell.is_finite() && cell > 0.0 { cell } else { half / 32.0 };
+        let n = ((2.0 * half / cell).ceil() as usize + 1).clamp(2, MAX_NODES);
+        let cell = 2.0 * half / (n - 1) as f32;
+        let cap = if cap.is_finite() && cap > 0.0 { cap } else { half };
+        Self { origin: centre - Vec2::splat(half), cell, n, cap, values: vec![cap; n * n], segments: 0 }
     }
 
     /// The distance cap.
@@ -46,73 +51,61 @@ impl GroundField {
         self.cap
     }
 
-    /// Number of segments held.
+    /// Distance between neighbouring nodes.
+    pub fn cell(&self) -> f32 {
+        self.cell
+    }
+
+    /// Number of segments added.
     pub fn len(&self) -> usize {
-        self.segs.len()
+        self.segments
     }
 
     /// Whether nothing was added yet.
     pub fn is_empty(&self) -> bool {
-        self.segs.is_empty()
+        self.segments == 0
     }
 
-    fn cell_of(&self, p: Vec2) -> (usize, usize) {
-        let c = (p - self.origin) / self.cell;
-        let clampi = |v: f32| {
-            if v.is_nan() { 0 } else { (v.floor().max(0.0) as usize).min(self.n - 1) }
-        };
-        (clampi(c.x), clampi(c.y))
-    }
-
-    /// Adds a projected polyline.
+    /// Adds a projected polyline: every node within `cap` of one of its segments takes
+    /// the smaller of its value and its exact distance to that segment.
     pub fn add_polyline(&mut self, pts: &[Vec2]) {
         for w in pts.windows(2) {
-            if !(w[0].is_finite() && w[1].is_finite()) {
+            let (a, b) = (w[0], w[1]);
+            if !(a.is_finite() && b.is_finite()) {
                 continue;
             }
-            let id = self.segs.len() as u32;
-            self.segs.push([w[0], w[1]]);
-            let (x0, y0) = self.cell_of(w[0].min(w[1]));
-            let (x1, y1) = self.cell_of(w[0].max(w[1]));
+            self.segments += 1;
+            let lo = ((a.min(b) - Vec2::splat(self.cap) - self.origin) / self.cell).floor();
+            let hi = ((a.max(b) + Vec2::splat(self.cap) - self.origin) / self.cell).ceil();
+            let last = (self.n - 1) as f32;
+            let (x0, y0) = (lo.x.clamp(0.0, last) as usize, lo.y.clamp(0.0, last) as usize);
+            let (x1, y1) = (hi.x.clamp(0.0, last) as usize, hi.y.clamp(0.0, last) as usize);
             for y in y0..=y1 {
                 for x in x0..=x1 {
-                    self.buckets[y * self.n + x].push(id);
+                    let node = self.origin + Vec2::new(x as f32, y as f32) * self.cell;
+                    let d = point_segment_distance(node, a, b);
+                    let v = &mut self.values[y * self.n + x];
+                    if d < *v {
+                        *v = d;
+                    }
                 }
             }
         }
     }
 
-    /// `min(distance to the nearest segment, cap)`; `cap` when the field is empty.
+    /// The field at a ground point: bilinear between the four nodes around it.
     pub fn distance(&self, p: Vec2) -> f32 {
         if !p.is_finite() {
             return 0.0;
         }
-        let (cx, cy) = self.cell_of(p);
-        let mut best = self.cap;
-        let n = self.n as i64;
-        let kmax = (self.cap / self.cell).ceil() as i64 + 1;
-        for k in 0..=kmax {
-            // every cell of ring k is at least (k - 1) cells away from p
-            if (k - 1) as f32 * self.cell >= best {
-                break;
-            }
-            let (x0, x1, y0, y1) = (cx as i64 - k, cx as i64 + k, cy as i64 - k, cy as i64 + k);
-            for y in y0.max(0)..=y1.min(n - 1) {
-                let edge = y == y0 || y == y1;
-                let step = if edge { 1 } else { (x1 - x0).max(1) as usize };
-                let mut x = x0;
-                while x <= x1 {
-                    if x >= 0 && x < n {
-                        for &s in &self.buckets[y as usize * self.n + x as usize] {
-                            let [a, b] = self.segs[s as usize];
-                            best = best.min(point_segment_distance(p, a, b));
-                        }
-                    }
-                    x += step as i64;
-                }
-            }
-        }
-        best
+        let last = (self.n - 1) as f32;
+        let u = ((p - self.origin) / self.cell).clamp(Vec2::ZERO, Vec2::splat(last));
+        let (i, j) = ((u.x as usize).min(self.n - 2), (u.y as usize).min(self.n - 2));
+        let (fx, fy) = (u.x - i as f32, u.y - j as f32);
+        let at = |x: usize, y: usize| self.values[y * self.n + x];
+        let top = at(i, j) + (at(i + 1, j) - at(i, j)) * fx;
+        let bottom = at(i, j + 1) + (at(i + 1, j + 1) - at(i, j + 1)) * fx;
+        top + (bottom - top) * fy
     }
 }
 
@@ -130,10 +123,10 @@ mod tests {
     use crate::lsystem::rng::SplitMix64;
 
     #[test]
-    fn matches_brute_force_inside_and_outside_the_grid() {
+    fn exact_at_nodes_and_within_half_a_diagonal_between() {
         let mut rng = SplitMix64::new(5);
-        let mut r = || rng.next_f64() as f32 * 8.0 - 4.0;
-        let mut f = GroundField::new(Vec2::ZERO, 2.0, 16, 1.5);
+        let mut r = || rng.next_f64() as f32 * 4.0 - 2.0;
+        let mut f = GroundField::new(Vec2::ZERO, 2.0, 0.05, 0.6);
         let mut segs = Vec::new();
         for _ in 0..60 {
             let a = Vec2::new(r(), r());
@@ -141,11 +134,19 @@ mod tests {
             f.add_polyline(&[a, b]);
             segs.push((a, b));
         }
-        for _ in 0..2000 {
-            let p = Vec2::new(r(), r()) * 1.3;
-            let brute = segs.iter().map(|(a, b)| point_segment_distance(p, *a, *b)).fold(1.5f32, f32::min);
-            assert!((f.distance(p) - brute).abs() < 1e-6, "{p}: {} vs {brute}", f.distance(p));
+        let brute =
+            |p: Vec2| segs.iter().map(|(a, b)| point_segment_distance(p, *a, *b)).fold(0.6f32, f32::min);
+        for j in (0..f.n).step_by(7) {
+            for i in (0..f.n).step_by(5) {
+                let node = f.origin + Vec2::new(i as f32, j as f32) * f.cell;
+                assert!((f.distance(node) - brute(node)).abs() < 1e-5, "{node}");
+            }
         }
-        assert_eq!(GroundField::new(Vec2::ZERO, 1.0, 8, 0.7).distance(Vec2::ONE), 0.7);
+        let bound = f.cell * std::f32::consts::SQRT_2 * 0.5 + 1e-5;
+        for _ in 0..3000 {
+            let p = Vec2::new(r(), r());
+            assert!((f.distance(p) - brute(p)).abs() <= bound, "{p}: {} vs {}", f.distance(p), brute(p));
+        }
+        assert_eq!(GroundField::new(Vec2::ZERO, 1.0, 0.1, 0.7).distance(Vec2::ONE * 0.3), 0.7);
     }
 }

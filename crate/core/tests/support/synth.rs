@@ -141,7 +141,7 @@ pub fn distance_to_stroke(p: Vec2, stroke: &[[f32; 2]]) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
-/// The same strokes with random depth profiles (uniform tilt in ±60°, bend in ±0.5, the
+/// The same strokes with random depth profiles (uniform tilt in ±60°, bend in ±0.5, about the
 /// search's own ranges), each base on its randomised parent: the baseline the search
 /// must beat.
 pub fn random_depths(branches: &[LiftedBranch], seed: u64) -> Vec<LiftedBranch> {
