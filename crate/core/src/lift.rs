@@ -561,7 +561,7 @@ impl Search {
         let mut behind = false;
         for k in 1..self.dirs.len() {
             let mut d = self.depth(a, b, self.sigma[k]);
-            if !(d > NEAR * 2.0) {
+            if d.is_nan() || d <= NEAR * 2.0 {
                 behind = true;
                 d = NEAR * 2.0;
             }

@@ -67,7 +67,7 @@ impl Hull {
     pub fn profile_point(&self, camera: &Camera, px: Vec2) -> Vec2 {
         let on_axis = Vec3::new(self.axis.x, camera.target[1], self.axis.y);
         let mut depth = camera.depth_of(on_axis);
-        if !(depth > NEAR * 2.0) {
+        if depth.is_nan() || depth <= NEAR * 2.0 {
             depth = camera.distance;
         }
         let q = camera.point_at_depth(px, depth);

@@ -116,7 +116,7 @@ fn mean_nearest(pts: &[Vec2]) -> f32 {
 /// farther than `exclude` from either branch's base. A dense grid of `thr`-sized cells
 /// holds the segments.
 pub fn near_collisions(branches: &[LiftedBranch], thr: f32, exclude: f32) -> usize {
-    if branches.len() < 2 || !(thr > 0.0) {
+    if branches.len() < 2 || thr.is_nan() || thr <= 0.0 {
         return 0;
     }
     let bases: Vec<Vec3> = branches.iter().map(|b| b.points.first().copied().unwrap_or(Vec3::ZERO)).collect();
