@@ -3,10 +3,12 @@
 //! [`build`] runs document validation → [`lift`](crate::lift::lift_document) →
 //! [`skeleton_from_lift`] → [`mesh_skeleton`]. Callers
 //! that time stages (the CLI) call the stage functions themselves in the same order.
+//! [`build_incremental`] does the same with a kept [`Lifter`], so an interactive caller
+//! that appends strokes re-lifts only the new ones (same result as [`build`]).
 
 use crate::document::{Document, Settings};
 use crate::error::Error;
-use crate::lift::{LiftReport, LiftedBranch, lift_document};
+use crate::lift::{LiftReport, LiftedBranch, Lifter, lift_document};
 use crate::mesh::{Mesh, MeshSettings, mesh_skeleton};
 use crate::skeleton::{Branch, RadiusSettings, Skeleton, assign_radii};
 
@@ -58,4 +60,61 @@ pub fn build(doc: &Document) -> Result<Built, Error> {
     let skeleton = skeleton_from_lift(&lifted, &doc.settings);
     let mesh = mesh_skeleton(&skeleton, mesh_settings(&doc.settings))?;
     Ok(Built { lifted, report, skeleton, mesh })
+}
+
+/// [`build`] with a kept [`Lifter`]: validates, brings `lifter` up to date with
+/// [`Lifter::sync`] (appending strokes when only strokes were appended, lifting everything
+/// otherwise, or creating it when `None`), then builds the skeleton and the mesh. The
+/// result equals [`build`]'s. On a lift error `lifter` is reset to `None`.
+pub fn build_incremental(doc: &Document, lifter: &mut Option<Lifter>) -> Result<Built, Error> {
+    doc.validate()?;
+    let synced = match lifter {
+        Some(l) => l.sync(doc).map(|_| ()),
+        None => Lifter::from_document(doc).map(|l| *lifter = Some(l)),
+    };
+    if let Err(e) = synced {
+        *lifter = None;
+        return Err(e.into());
+    }
+    let l = lifter.as_ref().ok_or(crate::error::LiftError::NoStrokes)?;
+    let lifted = l.branches().to_vec();
+    let report = l.report();
+    let skeleton = skeleton_from_lift(&lifted, &doc.settings);
+    let mesh = mesh_skeleton(&skeleton, mesh_settings(&doc.settings))?;
+    Ok(Built { lifted, report, skeleton, mesh })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::document::Stroke;
+
+    #[test]
+    fn incremental_build_equals_build() {
+        let strokes: Vec<Vec<[f32; 2]>> = vec![
+            vec![[400.0, 560.0], [402.0, 400.0], [398.0, 200.0]],
+            vec![[400.0, 380.0], [520.0, 260.0], [600.0, 220.0]],
+            vec![[399.0, 300.0], [300.0, 200.0]],
+            vec![[401.0, 250.0], [460.0, 150.0]],
+            vec![[5.0, 5.0]],
+            vec![[520.0, 262.0], [560.0, 300.0]],
+        ];
+        let mut lifter = None;
+        let mut doc = Document::default();
+        assert!(build_incremental(&doc, &mut lifter).is_err());
+        assert!(lifter.is_none());
+        for s in strokes {
+            doc.strokes.push(Stroke { points: s, ..Stroke::default() });
+            let a = build_incremental(&doc, &mut lifter).unwrap();
+            let b = build(&doc).unwrap();
+            assert_eq!(a.lifted, b.lifted);
+            assert_eq!(a.report, b.report);
+            assert_eq!(a.skeleton, b.skeleton);
+            assert_eq!(a.mesh, b.mesh);
+        }
+        // an edit (undo) goes back to a full lift with the same result
+        doc.strokes.truncate(2);
+        let a = build_incremental(&doc, &mut lifter).unwrap();
+        assert_eq!(a.skeleton, build(&doc).unwrap().skeleton);
+    }
 }
