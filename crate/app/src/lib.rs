@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
 use egui::{Color32, Key, KeyboardShortcut, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke as UiStroke};
-use treesketch_core::{Built, Document, Stroke, Tool, build, export};
+use treesketch_core::{Built, Document, Stroke, Tool, export};
 
 use crate::history::History;
 use crate::view::{Orbit, ViewCallback, ViewResources};
@@ -110,6 +110,8 @@ pub struct TreesketchApp {
     history: History,
     built: Option<Built>,
     build_error: Option<String>,
+    /// The kept lift: appending a stroke lifts only that stroke (see `lift::Lifter`).
+    lifter: Option<treesketch_core::lift::Lifter>,
     mesh_dirty: bool,
     orbit: Orbit,
     tool: ToolMode,
@@ -157,6 +159,7 @@ impl TreesketchApp {
             history: History::default(),
             built: None,
             build_error: None,
+            lifter: None,
             mesh_dirty: true,
             orbit: Orbit::default(),
             tool: ToolMode::Draw,
@@ -271,7 +274,7 @@ impl TreesketchApp {
     }
 
     fn rebuild(&mut self) {
-        match build(&self.doc) {
+        match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.lifter) {
             Ok(b) => {
                 self.built = Some(b);
                 self.build_error = None;
