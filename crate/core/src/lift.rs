@@ -47,6 +47,9 @@
 //! and the stroke is appended; otherwise (or when an earlier stroke, the canvas, the
 //! document camera or the snap radius changed) the lift starts over.
 //!
+//! The search's own trigonometry uses `libm` (the same code on native and wasm, as the
+//! L-system engine does); the camera's rays still use `std`'s `sin`/`cos`.
+//!
 //! Thin: the objective samples at most [`SAMPLES`] points per branch and the hull is
 //! checked on those samples with a 10% tighter margin (so whole branches stay inside the
 //! real margin in practice; [`LiftReport::metrics`] counts every point); the axis of the
@@ -445,7 +448,7 @@ impl Lifter {
             camera,
             profile: DepthProfile {
                 base_depth: d0,
-                tilt_deg: best.a.atan().to_degrees(),
+                tilt_deg: libm::atanf(best.a).to_degrees(),
                 bend: best.b,
                 fitted: best.feasible,
             },
@@ -597,20 +600,20 @@ impl Search {
         };
         for &bend in &BENDS {
             for &t in &TILTS_DEG {
-                consider(t.to_radians().tan(), bend, &mut best);
+                consider(libm::tanf(t.to_radians()), bend, &mut best);
             }
         }
         let (mut dt, mut db) = (7.5f32, 0.2f32);
         for _ in 0..2 {
             let Some(c) = best else { break };
-            let t0 = c.a.atan().to_degrees();
+            let t0 = libm::atanf(c.a).to_degrees();
             for j in -1i32..=1 {
                 for i in -1i32..=1 {
                     if i == 0 && j == 0 {
                         continue;
                     }
                     let t = (t0 + i as f32 * dt).clamp(-80.0, 80.0);
-                    consider(t.to_radians().tan(), c.b + j as f32 * db, &mut best);
+                    consider(libm::tanf(t.to_radians()), c.b + j as f32 * db, &mut best);
                 }
             }
             dt *= 0.5;
