@@ -1,12 +1,14 @@
 //! Lifting 2D strokes to 3D branches: depth by distance-field spreading inside the swept
 //! hull (Okabe, Owada & Igarashi, "Interactive design of botanical trees using freehand
-//! sketches and example-based editing", Computer Graphics Forum 24(3), 2005, §4; seed
-//! `002_…` §2.2; DESIGN §2).
+//! sketches and example-based editing", Computer Graphics Forum 24(3), 2005, pp. 487–496:
+//! its depth inference for sketched branches, as summarised in seed `002_…` §2.2 and
+//! Figure 2.2 — the paper itself was not at hand, so no section of it is cited; DESIGN §2).
 //!
 //! Each stroke is cleaned ([`clean_stroke`]), attached to the branch whose screen
 //! projection under the stroke's own camera passes nearest its first point
 //! ([`find_attachment`], within the snap radius; otherwise it starts a new trunk on the
-//! ground), and lifted: every output point is `camera.point_at_depth(cleaned point,
+//! ground, or on the plane through the hull's axis when that ground spot is outside the
+//! hull), and lifted: every output point is `camera.point_at_depth(cleaned point,
 //! depth)`, so the branch projects exactly onto what was drawn from the view it was drawn
 //! in, whatever that view was.
 //!
