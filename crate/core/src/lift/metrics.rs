@@ -93,19 +93,28 @@ fn tip_sets(branches: &[LiftedBranch]) -> (Vec<Vec2>, Vec<Vec2>) {
     (tips, flat)
 }
 
-/// Mean nearest-neighbour distance (0 for fewer than two points). Quadratic, which is a
-/// few milliseconds at a thousand branches.
+/// Mean nearest-neighbour distance (0 for fewer than two points): points sorted by `x`,
+/// each scanning outwards until the `x` gap alone exceeds its best distance.
 fn mean_nearest(pts: &[Vec2]) -> f32 {
     if pts.len() < 2 {
         return 0.0;
     }
+    let mut sorted = pts.to_vec();
+    sorted.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     let mut sum = 0.0f64;
-    for (i, p) in pts.iter().enumerate() {
+    for (i, p) in sorted.iter().enumerate() {
         let mut best = f32::INFINITY;
-        for (j, q) in pts.iter().enumerate() {
-            if i != j {
-                best = best.min(p.distance_squared(*q));
+        for q in sorted[i + 1..].iter() {
+            if (q.x - p.x) * (q.x - p.x) > best {
+                break;
             }
+            best = best.min(p.distance_squared(*q));
+        }
+        for q in sorted[..i].iter().rev() {
+            if (p.x - q.x) * (p.x - q.x) > best {
+                break;
+            }
+            best = best.min(p.distance_squared(*q));
         }
         sum += best.sqrt() as f64;
     }
@@ -208,4 +217,30 @@ fn point_segment_3d(p: Vec3, a: Vec3, b: Vec3) -> f32 {
 /// Total 3D length of every branch, metres (used by the tests and the CLI).
 pub fn total_length(branches: &[LiftedBranch]) -> f32 {
     branches.iter().map(|b| polyline_length(&b.points)).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_sweep_matches_brute_force() {
+        let mut rng = crate::lsystem::rng::SplitMix64::new(3);
+        let pts: Vec<Vec2> =
+            (0..300).map(|_| Vec2::new(rng.next_f64() as f32 * 5.0, rng.next_f64() as f32 * 2.0)).collect();
+        let brute: f64 = pts
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                pts.iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, q)| p.distance(*q))
+                    .fold(f32::INFINITY, f32::min) as f64
+            })
+            .sum::<f64>()
+            / pts.len() as f64;
+        assert!((mean_nearest(&pts) as f64 - brute).abs() < 1e-5);
+        assert_eq!(mean_nearest(&pts[..1]), 0.0);
+    }
 }
