@@ -44,8 +44,10 @@
 //! hull (the sketch's hull grows with every stroke). Each placement records the smallest
 //! `|hull excess|` over the candidates it evaluated (its slack). If the new hull changes
 //! any point's excess by less than every earlier branch's slack (bounded by
-//! [`hull::Hull::max_change`]) and no earlier branch needed the least-violating fallback,
-//! every accept/reject decision of every earlier search is unchanged, so is every result,
+//! [`hull::Hull::max_change`]) and no earlier search compared two infeasible candidates
+//! (it ended feasible and refined only around feasible candidates — only those
+//! comparisons read violation sizes), every accept/reject decision of every earlier
+//! search is unchanged, so is every result,
 //! and the stroke is appended; otherwise (or when an earlier stroke, the canvas, the
 //! document camera or the snap radius changed) the lift starts over.
 //!
@@ -158,7 +160,10 @@ struct Frame {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Placement {
     slack: f32,
-    fitted: bool,
+    /// The outcome never depended on comparing two infeasible candidates (the result is
+    /// feasible and every refinement round was centred on a feasible candidate), so it
+    /// depends on the hull only through accept/reject decisions.
+    robust: bool,
 }
 
 /// How [`Lifter::sync`] brought the lift up to date.
@@ -315,7 +320,7 @@ impl Lifter {
         let append = match (&grown, self.frame) {
             (Some(grown), Some(frame)) => {
                 let safe = self.hull.max_change(grown) * 1.001 + 1e-5 * frame.scale;
-                *grown == self.hull || (self.placements.iter().all(|p| p.fitted) && safe < self.min_slack)
+                *grown == self.hull || (self.placements.iter().all(|p| p.robust) && safe < self.min_slack)
             }
             _ => false,
         };
@@ -402,6 +407,8 @@ impl Lifter {
         let camera = self.cameras[si];
         let pts = &self.cleaned[si];
         let attach = attach_with_bounds(&self.branches, &self.bounds, &camera, pts[0], self.snap_px);
+        // |excess| of the hull test below, part of this placement's slack
+        let mut base_slack = f32::INFINITY;
         let (parent, t, anchor, d0) = match attach {
             Some((p, t, _)) => {
                 let anchor = point_at(&self.branches[p].points, t);
@@ -413,7 +420,9 @@ impl Lifter {
                 // down meets the ground far behind the tree), it starts on the plane
                 // through the axis facing the camera instead.
                 let mut d = trunk_base_depth(&camera, pts[0]);
-                if self.hull.excess(camera.point_at_depth(pts[0], d)) > 0.0 {
+                let e = self.hull.excess(camera.point_at_depth(pts[0], d));
+                base_slack = e.abs();
+                if e > 0.0 {
                     let axis = Vec3::new(frame.axis.x, camera.target[1], frame.axis.y);
                     let da = camera.depth_of(axis);
                     if da > NEAR * 2.0 {
@@ -427,7 +436,8 @@ impl Lifter {
             return Err(LiftError::Unprojectable { stroke: si });
         }
         let search = Search::new(&camera, pts, d0, frame.scale);
-        let (best, slack) = search.run(&self.hull, &self.field);
+        let (best, slack, robust) = search.run(&self.hull, &self.field);
+        let slack = slack.min(base_slack);
         let depths = search.depths_all(best.a, best.b);
         let points: Vec<Vec3> = pts.iter().zip(&depths).map(|(p, d)| camera.point_at_depth(*p, *d)).collect();
         if points.iter().any(|p| !p.is_finite()) {
@@ -439,7 +449,7 @@ impl Lifter {
             .collect();
         self.field.add_polyline(&ground);
         self.bounds.push(bounding_sphere(&points));
-        self.placements.push(Placement { slack, fitted: best.feasible });
+        self.placements.push(Placement { slack, robust });
         self.min_slack = self.min_slack.min(slack);
         self.branches.push(LiftedBranch {
             stroke: si,
@@ -587,9 +597,11 @@ impl Search {
     }
 
     /// Coarse grid, then two 3 × 3 refinements at half the step. Returns the best
-    /// candidate and the smallest `|hull excess|` of the candidates the hull decided.
-    fn run(&self, hull: &hull::Hull, field: &field::GroundField) -> (Eval, f32) {
+    /// candidate, the smallest `|hull excess|` of the candidates the hull decided, and
+    /// whether the outcome is robust (see [`Placement::robust`]).
+    fn run(&self, hull: &hull::Hull, field: &field::GroundField) -> (Eval, f32, bool) {
         let mut slack = f32::INFINITY;
+        let mut robust = true;
         let mut best: Option<Eval> = None;
         let mut consider = |a: f32, b: f32, best: &mut Option<Eval>| {
             let (e, g) = self.eval(a, b, hull, field);
@@ -608,6 +620,7 @@ impl Search {
         let (mut dt, mut db) = (7.5f32, 0.2f32);
         for _ in 0..2 {
             let Some(c) = best else { break };
+            robust &= c.feasible;
             let t0 = libm::atanf(c.a).to_degrees();
             for j in -1i32..=1 {
                 for i in -1i32..=1 {
@@ -622,7 +635,8 @@ impl Search {
             db *= 0.5;
         }
         let fallback = Eval { a: 0.0, b: 0.0, feasible: false, violation: f32::INFINITY, score: 0.0 };
-        (best.unwrap_or(fallback), slack)
+        let best = best.unwrap_or(fallback);
+        (best, slack, robust && best.feasible)
     }
 }
 

@@ -144,6 +144,40 @@ fn incremental_lifter_equals_full_lift() {
     assert_eq!(lifter.sync(&edited).unwrap(), SyncKind::Unchanged);
 }
 
+/// The same equality over more trees, with every third stroke under a rotated camera
+/// and a dot now and then, pushed one stroke at a time.
+#[test]
+fn incremental_equals_full_on_more_trees() {
+    for seed in [32, 33, 34, 35] {
+        let mut full = synth::document(seed, 36);
+        let side = Camera { yaw: 50.0 + seed as f32, pitch: 15.0, ..Camera::default() };
+        let truth = synth::tree(seed, 36);
+        let mut rng = synth::Rng::new(seed + 7);
+        for (i, s) in full.strokes.iter_mut().enumerate().skip(1) {
+            if i % 3 == 0 {
+                s.points = synth::draw(&mut rng, &side, &truth[i].points, 0.6, true);
+                s.camera = Some(side);
+            }
+            if i % 11 == 0 {
+                s.points.truncate(1);
+            }
+        }
+        let mut first = full.clone();
+        first.strokes.truncate(1);
+        let mut lifter = Lifter::from_document(&first).unwrap();
+        for n in 2..=full.strokes.len() {
+            let s = &full.strokes[n - 1];
+            lifter.push_stroke(s, full.camera_for(s)).unwrap();
+            let mut doc = full.clone();
+            doc.strokes.truncate(n);
+            let (b, r) = lift::lift_document(&doc).unwrap();
+            assert_eq!(lifter.branches(), &b[..], "seed {seed}, {n} strokes");
+            assert_eq!(lifter.report(), r, "seed {seed}, {n} strokes");
+        }
+        eprintln!("seed {seed}: {} full lifts for {} pushes", lifter.full_lifts(), full.strokes.len() - 1);
+    }
+}
+
 /// Strokes drawn under rotated cameras on the lifted tree, one after another as a person
 /// would after orbiting, attach to it and lift under their own camera.
 #[test]
