@@ -140,7 +140,7 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let skeleton_ms = ms(t);
 
     let t = Instant::now();
-    let mesh = mesh::mesh_skeleton(&skeleton, pipeline::mesh_settings(&doc.settings))
+    let mesh = mesh::mesh_skeleton(&skeleton, pipeline::mesh_settings_seeded(&doc.settings, doc.seed))
         .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let mesh_ms = ms(t);
 

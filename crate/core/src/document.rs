@@ -68,11 +68,29 @@ pub struct Settings {
     pub snap_radius_px: f32,
     /// Mesh detail: ring vertices on the thickest branch (thinner ones get fewer).
     pub radial_segments: u32,
+    /// Overall mesh detail factor in `[0.1, 4]`: scales vertices per ring and rings per
+    /// metre together (1 is the default).
+    pub detail: f32,
+    /// Whether the tree gets leaves.
+    pub leaves: bool,
+    /// Leaves per metre along leafy branches, `[0, 500]`.
+    pub leaf_density: f32,
+    /// Leaf length in metres, `[0.005, 2]`; each leaf varies ±25 % (seeded).
+    pub leaf_size: f32,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { tip_radius: 0.012, taper: 0.03, snap_radius_px: 40.0, radial_segments: 16 }
+        Self {
+            tip_radius: 0.012,
+            taper: 0.03,
+            snap_radius_px: 40.0,
+            radial_segments: 16,
+            detail: 1.0,
+            leaves: true,
+            leaf_density: 30.0,
+            leaf_size: 0.12,
+        }
     }
 }
 
@@ -172,10 +190,13 @@ impl Document {
 impl Settings {
     /// Checks that every setting is finite and in range.
     pub fn validate(&self) -> Result<(), DocumentError> {
-        let checks: [(&'static str, f32, f32, f32); 3] = [
+        let checks: [(&'static str, f32, f32, f32); 6] = [
             ("tip_radius", self.tip_radius, 1e-4, 1.0),
             ("taper", self.taper, 0.0, 1.0),
             ("snap_radius_px", self.snap_radius_px, 0.0, 10_000.0),
+            ("detail", self.detail, 0.1, 4.0),
+            ("leaf_density", self.leaf_density, 0.0, 500.0),
+            ("leaf_size", self.leaf_size, 0.005, 2.0),
         ];
         for (name, value, lo, hi) in checks {
             if !(value.is_finite() && (lo..=hi).contains(&value)) {

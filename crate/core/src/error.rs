@@ -169,6 +169,27 @@ pub enum ExportError {
     /// Serialising the glTF JSON failed.
     #[error("could not write glTF JSON: {0}")]
     Json(String),
+    /// Encoding a texture as PNG failed.
+    #[error("could not encode a texture as PNG: {0}")]
+    Png(String),
+    /// The vertex attribute arrays differ in length.
+    #[error("mesh has {positions} positions but {normals} normals and {uvs} uvs")]
+    AttributeLengths {
+        /// Positions.
+        positions: usize,
+        /// Normals.
+        normals: usize,
+        /// UVs.
+        uvs: usize,
+    },
+    /// A mesh part's index lies outside the part's vertex range.
+    #[error("mesh part {part}: index {index} lies outside its vertex range")]
+    IndexOutsidePart {
+        /// The part's name.
+        part: String,
+        /// The offending index.
+        index: u32,
+    },
 }
 
 /// Any error of the pipeline.

@@ -1,13 +1,19 @@
-//! Mesh → glTF 2.0 binary (.glb), written with `gltf-json`.
+//! Mesh → glTF 2.0 binary (.glb), written with `gltf-json` (DESIGN §7).
 //!
-//! Layout: one buffer (the GLB BIN chunk) holding, per attribute, a tightly packed
-//! block (positions, normals, UVs, then indices), each 4-byte aligned; one accessor per
-//! block with `min`/`max`; one mesh whose primitives are the mesh parts, each with its
-//! PBR metallic-roughness material ("bark"); one node "tree"; Y up, metres. The GLB
-//! container (header, JSON chunk padded with spaces, BIN chunk padded with zeros) is
-//! written here by hand as the glTF 2.0 specification §4.4 lays it out.
+//! Layout: one buffer (the GLB BIN chunk). Each mesh part gets its own tightly packed,
+//! 4-byte aligned buffer views (positions, normals, UVs, indices rebased to the part's
+//! first vertex) and accessors with `min`/`max`, one glTF mesh and one node named after
+//! the part ("branches", "leaves"), children of a root node "tree"; Y up, metres.
+//! Materials are PBR metallic-roughness: "bark" (base colour and normal map, REPEAT
+//! sampler) and "leaf" (RGBA base colour, `alphaMode` MASK with cutoff 0.5,
+//! double-sided, CLAMP_TO_EDGE sampler). The textures ([`Textures`]) are PNGs stored in
+//! buffer views (`mimeType` image/png); only the materials and images a part uses are
+//! written. The GLB container (header, JSON chunk padded with spaces, BIN chunk padded
+//! with zeros) is written by hand as glTF 2.0 §4.4 lays it out.
 //!
-//! Output is a pure function of the mesh: the same mesh gives the same bytes.
+//! Output is a pure function of the mesh (and the textures): the same mesh gives the
+//! same bytes. Not done yet: `EXT_mesh_gpu_instancing` for leaves and
+//! `KHR_mesh_quantization` (leaves are merged into one buffer instead).
 
 use std::collections::BTreeMap;
 
@@ -16,23 +22,194 @@ use json::validation::Checked::Valid;
 use json::validation::USize64;
 
 use crate::error::ExportError;
-use crate::mesh::{Material, Mesh};
+use crate::mesh::{Material, Mesh, MeshPart};
+use crate::texture::Textures;
 
 /// The `asset.generator` string.
 pub const GENERATOR: &str = concat!("treesketch ", env!("CARGO_PKG_VERSION"));
 
-/// Writes a mesh as a .glb file's bytes.
+/// Writes a mesh as a .glb file's bytes, generating the textures.
 pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
+    to_glb_with_textures(mesh, &Textures::generate()?)
+}
+
+/// Builder state: the JSON root and the binary chunk.
+struct Writer {
+    root: json::Root,
+    bin: Vec<u8>,
+    buffer: json::Index<json::Buffer>,
+}
+
+impl Writer {
+    fn align(&mut self) {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+    }
+
+    fn view(
+        &mut self,
+        data: &[u8],
+        target: Option<json::buffer::Target>,
+        name: &str,
+    ) -> json::Index<json::buffer::View> {
+        self.align();
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(data);
+        self.root.push(json::buffer::View {
+            buffer: self.buffer,
+            byte_length: USize64::from(data.len()),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            name: Some(name.to_owned()),
+            target: target.map(Valid),
+            extensions: None,
+            extras: Default::default(),
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn accessor(
+        &mut self,
+        view: json::Index<json::buffer::View>,
+        count: usize,
+        ty: json::accessor::Type,
+        ct: json::accessor::ComponentType,
+        min: Vec<f64>,
+        max: Vec<f64>,
+        name: &str,
+    ) -> json::Index<json::Accessor> {
+        self.root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(count),
+            component_type: Valid(json::accessor::GenericComponentType(ct)),
+            extensions: None,
+            extras: Default::default(),
+            type_: Valid(ty),
+            min: Some(json::Value::from(min)),
+            max: Some(json::Value::from(max)),
+            name: Some(name.to_owned()),
+            normalized: false,
+            sparse: None,
+        })
+    }
+
+    fn image(&mut self, png: &[u8], name: &str) -> json::Index<json::Image> {
+        let view = self.view(png, None, name);
+        self.root.push(json::Image {
+            buffer_view: Some(view),
+            mime_type: Some(json::image::MimeType("image/png".to_owned())),
+            name: Some(name.to_owned()),
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        })
+    }
+
+    fn texture(&mut self, png: &[u8], name: &str, wrap: json::texture::WrappingMode) -> json::texture::Info {
+        let source = self.image(png, name);
+        let sampler = self.root.push(json::texture::Sampler {
+            mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+            min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+            name: Some(name.to_owned()),
+            wrap_s: Valid(wrap),
+            wrap_t: Valid(wrap),
+            extensions: None,
+            extras: Default::default(),
+        });
+        let index = self.root.push(json::Texture {
+            name: Some(name.to_owned()),
+            sampler: Some(sampler),
+            source,
+            extensions: None,
+            extras: Default::default(),
+        });
+        json::texture::Info { index, tex_coord: 0, extensions: None, extras: Default::default() }
+    }
+
+    /// The PBR material for a mesh part, with its textures.
+    fn material(&mut self, m: Material, textures: &Textures) -> json::Index<json::Material> {
+        use json::texture::WrappingMode::{ClampToEdge, Repeat};
+        let material = match m {
+            Material::Bark => {
+                let color = self.texture(&textures.bark_color, "bark_color", Repeat);
+                let normal = self.texture(&textures.bark_normal, "bark_normal", Repeat);
+                json::Material {
+                    name: Some(m.name().to_owned()),
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        base_color_texture: Some(color),
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        roughness_factor: json::material::StrengthFactor(0.92),
+                        ..Default::default()
+                    },
+                    normal_texture: Some(json::material::NormalTexture {
+                        index: normal.index,
+                        scale: 1.0,
+                        tex_coord: 0,
+                        extensions: None,
+                        extras: Default::default(),
+                    }),
+                    ..Default::default()
+                }
+            }
+            Material::Leaf => {
+                let color = self.texture(&textures.leaf_color, "leaf_color", ClampToEdge);
+                json::Material {
+                    name: Some(m.name().to_owned()),
+                    alpha_mode: Valid(json::material::AlphaMode::Mask),
+                    alpha_cutoff: Some(json::material::AlphaCutoff(0.5)),
+                    double_sided: true,
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        base_color_texture: Some(color),
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        roughness_factor: json::material::StrengthFactor(0.6),
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                }
+            }
+        };
+        self.root.push(material)
+    }
+}
+
+/// Writes a mesh as a .glb file's bytes with textures generated beforehand (so repeated
+/// exports can share one [`Textures::generate`]).
+pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, ExportError> {
     if mesh.indices.is_empty() || mesh.positions.is_empty() {
         return Err(ExportError::EmptyMesh);
     }
     let vertex_count = mesh.positions.len();
-    let bytes_needed = vertex_count * (12 + 12 + 8) + mesh.indices.len() * 4 + 64;
+    if mesh.normals.len() != vertex_count || mesh.uvs.len() != vertex_count {
+        return Err(ExportError::AttributeLengths {
+            positions: vertex_count,
+            normals: mesh.normals.len(),
+            uvs: mesh.uvs.len(),
+        });
+    }
+    let bytes_needed = vertex_count * (12 + 12 + 8 + 16)
+        + mesh.indices.len() * 4
+        + textures.bark_color.len()
+        + textures.bark_normal.len()
+        + textures.leaf_color.len()
+        + 64 * (mesh.parts.len() + 4);
     if bytes_needed > (u32::MAX as usize) / 2 {
         return Err(ExportError::TooLarge { bytes: bytes_needed });
     }
+    let whole;
+    let parts: &[MeshPart] = if mesh.parts.is_empty() {
+        whole = [MeshPart {
+            name: "branches".to_owned(),
+            material: Material::Bark,
+            indices: 0..mesh.indices.len() as u32,
+            vertices: 0..vertex_count as u32,
+        }];
+        &whole
+    } else {
+        &mesh.parts
+    };
 
-    let mut bin: Vec<u8> = Vec::with_capacity(bytes_needed);
     let mut root = json::Root {
         asset: json::Asset {
             generator: Some(GENERATOR.to_owned()),
@@ -51,91 +228,72 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
         extensions: None,
         extras: Default::default(),
     });
+    let mut w = Writer { root, bin: Vec::with_capacity(bytes_needed), buffer };
 
-    let view =
-        |root: &mut json::Root, bin: &mut Vec<u8>, data: &[u8], target: json::buffer::Target, name: &str| {
-            while !bin.len().is_multiple_of(4) {
-                bin.push(0);
-            }
-            let offset = bin.len();
-            bin.extend_from_slice(data);
-            root.push(json::buffer::View {
-                buffer,
-                byte_length: USize64::from(data.len()),
-                byte_offset: Some(USize64::from(offset)),
-                byte_stride: None,
-                name: Some(name.to_owned()),
-                target: Some(Valid(target)),
-                extensions: None,
-                extras: Default::default(),
-            })
-        };
-
-    let positions = flatten3(&mesh.positions);
-    let normals = flatten3(&mesh.normals);
-    let uvs: Vec<u8> = mesh.uvs.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
-    let indices: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-
-    let (pmin, pmax) = min_max3(&mesh.positions);
-    let (nmin, nmax) = min_max3(&mesh.normals);
-    let (uvmin, uvmax) = min_max2(&mesh.uvs);
-
-    let v_pos = view(&mut root, &mut bin, &positions, json::buffer::Target::ArrayBuffer, "positions");
-    let v_nrm = view(&mut root, &mut bin, &normals, json::buffer::Target::ArrayBuffer, "normals");
-    let v_uv = view(&mut root, &mut bin, &uvs, json::buffer::Target::ArrayBuffer, "uvs");
-    let v_idx = view(&mut root, &mut bin, &indices, json::buffer::Target::ElementArrayBuffer, "indices");
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-
-    let accessor = |view: json::Index<json::buffer::View>,
-                    offset: usize,
-                    count: usize,
-                    ty: json::accessor::Type,
-                    ct: json::accessor::ComponentType,
-                    min: Vec<f64>,
-                    max: Vec<f64>,
-                    name: &str| json::Accessor {
-        buffer_view: Some(view),
-        byte_offset: Some(USize64::from(offset)),
-        count: USize64::from(count),
-        component_type: Valid(json::accessor::GenericComponentType(ct)),
-        extensions: None,
-        extras: Default::default(),
-        type_: Valid(ty),
-        min: Some(json::Value::from(min)),
-        max: Some(json::Value::from(max)),
-        name: Some(name.to_owned()),
-        normalized: false,
-        sparse: None,
-    };
+    let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
+    let mut nodes = Vec::with_capacity(parts.len());
+    let mut scratch: Vec<u8> = Vec::new();
     use json::accessor::{ComponentType as C, Type as T};
-    let a_pos = root.push(accessor(v_pos, 0, vertex_count, T::Vec3, C::F32, pmin, pmax, "POSITION"));
-    let a_nrm = root.push(accessor(v_nrm, 0, vertex_count, T::Vec3, C::F32, nmin, nmax, "NORMAL"));
-    let a_uv = root.push(accessor(v_uv, 0, vertex_count, T::Vec2, C::F32, uvmin, uvmax, "TEXCOORD_0"));
-
-    let mut materials: BTreeMap<&'static str, json::Index<json::Material>> = BTreeMap::new();
-    let mut primitives = Vec::with_capacity(mesh.parts.len());
-    for part in &mesh.parts {
-        let range = part.indices.start as usize..part.indices.end as usize;
-        let slice = &mesh.indices[range.clone()];
-        let (imin, imax) = slice.iter().fold((u32::MAX, 0u32), |(lo, hi), &i| (lo.min(i), hi.max(i)));
-        let a_idx = root.push(accessor(
-            v_idx,
-            range.start * 4,
-            slice.len(),
+    use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
+    for part in parts {
+        let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+        let (i0, i1) = (part.indices.start as usize, part.indices.end as usize);
+        if v1 > vertex_count || v0 >= v1 || i1 > mesh.indices.len() || i0 >= i1 {
+            continue;
+        }
+        let name = &part.name;
+        let count = v1 - v0;
+        let positions = &mesh.positions[v0..v1];
+        let normals = &mesh.normals[v0..v1];
+        let uvs = &mesh.uvs[v0..v1];
+        let (pmin, pmax) = min_max(positions);
+        let (nmin, nmax) = min_max(normals);
+        let (umin, umax) = min_max(uvs);
+        flatten(positions, &mut scratch);
+        let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_positions"));
+        let a_pos = w.accessor(view, count, T::Vec3, C::F32, pmin, pmax, &format!("{name}_POSITION"));
+        flatten(normals, &mut scratch);
+        let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_normals"));
+        let a_nrm = w.accessor(view, count, T::Vec3, C::F32, nmin, nmax, &format!("{name}_NORMAL"));
+        flatten(uvs, &mut scratch);
+        let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_uvs"));
+        let a_uv = w.accessor(view, count, T::Vec2, C::F32, umin, umax, &format!("{name}_TEXCOORD_0"));
+        // Tangents only where the material has a normal map (bark).
+        let a_tan = if part.material == Material::Bark && mesh.tangents.len() == vertex_count {
+            let tangents = &mesh.tangents[v0..v1];
+            let (tmin, tmax) = min_max(tangents);
+            flatten(tangents, &mut scratch);
+            let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_tangents"));
+            Some(w.accessor(view, count, T::Vec4, C::F32, tmin, tmax, &format!("{name}_TANGENT")))
+        } else {
+            None
+        };
+        scratch.clear();
+        let (mut imin, mut imax) = (u32::MAX, 0u32);
+        for &i in &mesh.indices[i0..i1] {
+            let local = i.wrapping_sub(part.vertices.start);
+            if local as usize >= count {
+                return Err(ExportError::IndexOutsidePart { part: name.clone(), index: i });
+            }
+            imin = imin.min(local);
+            imax = imax.max(local);
+            scratch.extend_from_slice(&local.to_le_bytes());
+        }
+        let view = w.view(&scratch, Some(ElementArrayBuffer), &format!("{name}_indices"));
+        let a_idx = w.accessor(
+            view,
+            i1 - i0,
             T::Scalar,
             C::U32,
             vec![imin as f64],
             vec![imax as f64],
-            &format!("{}_indices", part.name),
-        ));
-        let name = part.material.name();
-        let material = match materials.get(name) {
+            &format!("{name}_indices"),
+        );
+        let material = match materials.get(&part.material) {
             Some(m) => *m,
             None => {
-                let m = root.push(material(part.material));
-                materials.insert(name, m);
+                let m = w.material(part.material, textures);
+                materials.insert(part.material, m);
                 m
             }
         };
@@ -143,53 +301,50 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
         attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
         attributes.insert(Valid(json::mesh::Semantic::Normals), a_nrm);
         attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), a_uv);
-        primitives.push(json::mesh::Primitive {
-            attributes,
+        if let Some(a_tan) = a_tan {
+            attributes.insert(Valid(json::mesh::Semantic::Tangents), a_tan);
+        }
+        let gmesh = w.root.push(json::Mesh {
             extensions: None,
             extras: Default::default(),
-            indices: Some(a_idx),
-            material: Some(material),
-            mode: Valid(json::mesh::Mode::Triangles),
-            targets: None,
+            name: Some(name.clone()),
+            primitives: vec![json::mesh::Primitive {
+                attributes,
+                extensions: None,
+                extras: Default::default(),
+                indices: Some(a_idx),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            }],
+            weights: None,
         });
+        nodes.push(w.root.push(json::Node {
+            mesh: Some(gmesh),
+            name: Some(name.clone()),
+            ..Default::default()
+        }));
     }
-    let gmesh = root.push(json::Mesh {
-        extensions: None,
-        extras: Default::default(),
+    if nodes.is_empty() {
+        return Err(ExportError::EmptyMesh);
+    }
+    w.align();
+    let tree = w.root.push(json::Node {
+        children: Some(nodes),
         name: Some("tree".to_owned()),
-        primitives,
-        weights: None,
+        ..Default::default()
     });
-    let node =
-        root.push(json::Node { mesh: Some(gmesh), name: Some("tree".to_owned()), ..Default::default() });
-    let scene = root.push(json::Scene {
+    let scene = w.root.push(json::Scene {
         extensions: None,
         extras: Default::default(),
         name: Some("treesketch".to_owned()),
-        nodes: vec![node],
+        nodes: vec![tree],
     });
-    root.scene = Some(scene);
-    root.buffers[0].byte_length = USize64::from(bin.len());
+    w.root.scene = Some(scene);
+    w.root.buffers[0].byte_length = USize64::from(w.bin.len());
 
-    let text = json::serialize::to_string(&root).map_err(|e| ExportError::Json(e.to_string()))?;
-    Ok(glb_container(text.into_bytes(), bin))
-}
-
-/// The PBR material for a mesh part.
-fn material(m: Material) -> json::Material {
-    let (color, roughness) = match m {
-        Material::Bark => ([0.33, 0.22, 0.14, 1.0], 0.92),
-    };
-    json::Material {
-        name: Some(m.name().to_owned()),
-        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-            base_color_factor: json::material::PbrBaseColorFactor(color),
-            metallic_factor: json::material::StrengthFactor(0.0),
-            roughness_factor: json::material::StrengthFactor(roughness),
-            ..Default::default()
-        },
-        ..Default::default()
-    }
+    let text = json::serialize::to_string(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
+    Ok(glb_container(text.into_bytes(), w.bin))
 }
 
 /// GLB container: 12-byte header, JSON chunk, BIN chunk (glTF 2.0 §4.4).
@@ -214,33 +369,22 @@ fn glb_container(mut json_bytes: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
     out
 }
 
-fn flatten3(v: &[[f32; 3]]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(v.len() * 12);
+/// Little-endian bytes of `v` into `out` (cleared first).
+fn flatten<const N: usize>(v: &[[f32; N]], out: &mut Vec<u8>) {
+    out.clear();
+    out.reserve(v.len() * N * 4);
     for p in v {
         for c in p {
             out.extend_from_slice(&c.to_le_bytes());
         }
     }
-    out
 }
 
-fn min_max3(v: &[[f32; 3]]) -> (Vec<f64>, Vec<f64>) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
+fn min_max<const N: usize>(v: &[[f32; N]]) -> (Vec<f64>, Vec<f64>) {
+    let mut lo = [f32::INFINITY; N];
+    let mut hi = [f32::NEG_INFINITY; N];
     for p in v {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    (lo.iter().map(|&x| x as f64).collect(), hi.iter().map(|&x| x as f64).collect())
-}
-
-fn min_max2(v: &[[f32; 2]]) -> (Vec<f64>, Vec<f64>) {
-    let mut lo = [f32::INFINITY; 2];
-    let mut hi = [f32::NEG_INFINITY; 2];
-    for p in v {
-        for k in 0..2 {
+        for k in 0..N {
             lo[k] = lo[k].min(p[k]);
             hi[k] = hi[k].max(p[k]);
         }
@@ -266,16 +410,60 @@ mod tests {
     #[test]
     fn reads_back_with_gltf_crate() {
         let (mesh, glb) = sample_glb();
-        let (doc, buffers, _images) = gltf::import_slice(&glb).unwrap();
-        let gmesh = doc.meshes().next().unwrap();
-        let prim = gmesh.primitives().next().unwrap();
-        assert_eq!(prim.material().name(), Some("bark"));
-        let reader = prim.reader(|b| Some(&buffers[b.index()]));
-        let pos: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
-        assert_eq!(pos, mesh.positions);
-        let idx: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
-        assert_eq!(idx, mesh.indices);
-        assert_eq!(doc.nodes().next().unwrap().name(), Some("tree"));
+        let (doc, buffers, images) = gltf::import_slice(&glb).unwrap();
+        let root = doc.default_scene().unwrap().nodes().next().unwrap();
+        assert_eq!(root.name(), Some("tree"));
+        let children: Vec<_> = root.children().map(|n| n.name().unwrap().to_owned()).collect();
+        assert_eq!(children, ["branches", "leaves"]);
+        for (node, part) in root.children().zip(&mesh.parts) {
+            let gmesh = node.mesh().unwrap();
+            assert_eq!(gmesh.name(), Some(part.name.as_str()));
+            let prim = gmesh.primitives().next().unwrap();
+            let reader = prim.reader(|b| Some(&buffers[b.index()]));
+            let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+            let pos: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+            assert_eq!(pos, mesh.positions[v0..v1]);
+            let uv: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
+            assert_eq!(uv, mesh.uvs[v0..v1]);
+            let tangents = reader.read_tangents().map(|t| t.collect::<Vec<_>>());
+            assert_eq!(tangents.is_some(), part.material == Material::Bark);
+            let idx: Vec<u32> =
+                reader.read_indices().unwrap().into_u32().map(|i| i + part.vertices.start).collect();
+            assert_eq!(idx, mesh.indices[part.indices.start as usize..part.indices.end as usize]);
+            let m = prim.material();
+            assert_eq!(m.name(), Some(part.material.name()));
+            let pbr = m.pbr_metallic_roughness();
+            let tex = pbr.base_color_texture().expect("base colour texture").texture();
+            let img = &images[tex.source().index()];
+            match part.material {
+                Material::Bark => {
+                    assert_eq!(m.alpha_mode(), gltf::material::AlphaMode::Opaque);
+                    assert!(!m.double_sided());
+                    assert!(m.normal_texture().is_some());
+                    assert_eq!(tex.sampler().wrap_s(), gltf::texture::WrappingMode::Repeat);
+                    assert_eq!(img.format, gltf::image::Format::R8G8B8);
+                    assert_eq!(
+                        (img.width, img.height),
+                        (crate::texture::BARK_SIZE, crate::texture::BARK_SIZE)
+                    );
+                }
+                Material::Leaf => {
+                    assert_eq!(m.alpha_mode(), gltf::material::AlphaMode::Mask);
+                    assert_eq!(m.alpha_cutoff(), Some(0.5));
+                    assert!(m.double_sided());
+                    assert_eq!(img.format, gltf::image::Format::R8G8B8A8);
+                    assert!(
+                        img.pixels.chunks(4).any(|p| p[3] == 0) && img.pixels.chunks(4).any(|p| p[3] == 255)
+                    );
+                }
+            }
+            match tex.source().source() {
+                gltf::image::Source::View { mime_type, .. } => assert_eq!(mime_type, "image/png"),
+                gltf::image::Source::Uri { .. } => panic!("image must be embedded"),
+            }
+        }
+        assert_eq!(doc.materials().count(), 2);
+        assert_eq!(doc.images().count(), 3);
     }
 
     #[test]
@@ -286,6 +474,29 @@ mod tests {
         assert_eq!(glb.len() % 4, 0);
         let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
         assert_eq!(json_len % 4, 0);
+        let text = std::str::from_utf8(&glb[20..20 + json_len]).unwrap();
+        let v: serde_json::Value = serde_json::from_str(text.trim_end()).unwrap();
+        for view in v["bufferViews"].as_array().unwrap() {
+            assert_eq!(view["byteOffset"].as_u64().unwrap() % 4, 0);
+        }
+        for a in v["accessors"].as_array().unwrap() {
+            assert!(a["min"].is_array() && a["max"].is_array());
+        }
+    }
+
+    #[test]
+    fn bark_only_mesh_writes_no_leaf_material() {
+        let (mut mesh, _) = sample_glb();
+        let bark = mesh.parts[0].clone();
+        mesh.parts.truncate(1);
+        mesh.positions.truncate(bark.vertices.end as usize);
+        mesh.normals.truncate(bark.vertices.end as usize);
+        mesh.uvs.truncate(bark.vertices.end as usize);
+        mesh.tangents.truncate(bark.vertices.end as usize);
+        mesh.indices.truncate(bark.indices.end as usize);
+        let (doc, _, _) = gltf::import_slice(to_glb(&mesh).unwrap()).unwrap();
+        assert_eq!(doc.materials().count(), 1);
+        assert_eq!(doc.images().count(), 2);
     }
 
     #[test]

@@ -28,6 +28,7 @@ pub mod lsystem;
 pub mod mesh;
 pub mod pipeline;
 pub mod skeleton;
+pub mod texture;
 
 pub use camera::Camera;
 pub use document::{Document, Settings, Stroke, Tool};

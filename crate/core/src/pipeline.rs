@@ -7,7 +7,7 @@
 use crate::document::{Document, Settings};
 use crate::error::Error;
 use crate::lift::{LiftReport, LiftedBranch, lift_document};
-use crate::mesh::{Mesh, MeshSettings, mesh_skeleton};
+use crate::mesh::{LeafSettings, Mesh, MeshSettings, mesh_skeleton};
 use crate::skeleton::{Branch, RadiusSettings, Skeleton, assign_radii};
 
 /// Everything one build produces.
@@ -46,9 +46,23 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
     skeleton
 }
 
-/// Mesh settings from document settings.
+/// Mesh settings from document settings, with leaf seed 0 (see [`mesh_settings_seeded`]).
 pub fn mesh_settings(settings: &Settings) -> MeshSettings {
-    MeshSettings { radial_segments: settings.radial_segments }
+    mesh_settings_seeded(settings, 0)
+}
+
+/// Mesh settings from document settings and the document seed (leaf jitter).
+pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
+    MeshSettings {
+        radial_segments: settings.radial_segments,
+        detail: settings.detail,
+        leaves: LeafSettings {
+            enabled: settings.leaves,
+            density: settings.leaf_density,
+            size: settings.leaf_size,
+            seed,
+        },
+    }
 }
 
 /// Runs the whole pipeline on a document.
@@ -56,6 +70,6 @@ pub fn build(doc: &Document) -> Result<Built, Error> {
     doc.validate()?;
     let (lifted, report) = lift_document(doc)?;
     let skeleton = skeleton_from_lift(&lifted, &doc.settings);
-    let mesh = mesh_skeleton(&skeleton, mesh_settings(&doc.settings))?;
+    let mesh = mesh_skeleton(&skeleton, mesh_settings_seeded(&doc.settings, doc.seed))?;
     Ok(Built { lifted, report, skeleton, mesh })
 }

@@ -1,0 +1,120 @@
+//! Meshing and .glb export throughput (criterion), DESIGN §6–7.
+//!
+//! Skeletons are generated here: a tree grown breadth first, every branch a bent
+//! 10-point polyline carrying four children, until it has `n` branches, with radii from
+//! the pipe model (`assign_radii`); `n` is searched so the mesh (tubes and leaves at
+//! the default settings) has about 10 k, 100 k and 1 M triangles.
+//!
+//! - `mesh/…`: skeleton → [`Mesh`] (`mesh_skeleton`), throughput in triangles.
+//! - `glb/…`: skeleton → mesh → .glb bytes, textures generated once outside the timing
+//!   (`to_glb_with_textures`), as an app that caches them would.
+//!
+//! Run: `cargo bench -p treesketch-core --bench mesh -- --warm-up-time 1 --measurement-time 3`
+
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::Vec3;
+use treesketch_core::export::to_glb_with_textures;
+use treesketch_core::lsystem::rng::SplitMix64;
+use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
+use treesketch_core::skeleton::{Attachment, Branch, RadiusSettings, Skeleton, assign_radii, point_at};
+use treesketch_core::texture::Textures;
+
+/// A tree of `n` branches grown breadth first.
+fn tree(n: usize) -> Skeleton {
+    let mut rng = SplitMix64::new(7);
+    let mut rnd = move || rng.next_f64() as f32;
+    let mut s = Skeleton::default();
+    let polyline = |start: Vec3, dir: Vec3, len: f32, bend: Vec3| -> Vec<Vec3> {
+        (0..10)
+            .map(|k| {
+                let t = k as f32 / 9.0;
+                start + dir * (len * t) + bend * (len * 0.15 * t * t)
+            })
+            .collect()
+    };
+    s.branches.push(Branch {
+        points: polyline(Vec3::ZERO, Vec3::Y, 6.0, Vec3::X),
+        radii: Vec::new(),
+        parent: None,
+        attach: Attachment { t: 0.0, point: Vec3::ZERO },
+        stroke: None,
+        order: 0,
+    });
+    let mut next_parent = 0;
+    while s.branches.len() < n {
+        let parent = next_parent;
+        next_parent += 1;
+        for c in 0..4 {
+            if s.branches.len() >= n {
+                break;
+            }
+            let p = &s.branches[parent];
+            let t = 0.3 + 0.17 * c as f32 + 0.05 * rnd();
+            let point = point_at(&p.points, t);
+            let axis = (p.points[9] - p.points[0]).normalize();
+            let side = axis.any_orthonormal_vector();
+            let angle = c as f32 * 2.4 + rnd();
+            let radial = side * angle.cos() + axis.cross(side) * angle.sin();
+            let dir = (axis * 0.6 + radial).normalize();
+            let len = polyline_len(&p.points) * 0.55;
+            let order = p.order + 1;
+            s.branches.push(Branch {
+                points: polyline(point, dir, len, Vec3::Y),
+                radii: Vec::new(),
+                parent: Some(parent),
+                attach: Attachment { t, point },
+                stroke: None,
+                order,
+            });
+        }
+    }
+    assign_radii(&mut s, RadiusSettings { tip_radius: 0.01, taper: 0.02 });
+    s
+}
+
+fn polyline_len(p: &[Vec3]) -> f32 {
+    p.windows(2).map(|w| w[0].distance(w[1])).sum()
+}
+
+/// The smallest tree (by bisection on branch count) with at least `target` triangles.
+fn tree_with_about(target: usize) -> (Skeleton, usize) {
+    let tris = |n| mesh_skeleton(&tree(n), MeshSettings::default()).unwrap().triangle_count();
+    let (mut lo, mut hi) = (1usize, 2usize);
+    while tris(hi) < target {
+        lo = hi;
+        hi *= 2;
+    }
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if tris(mid) < target { lo = mid } else { hi = mid }
+    }
+    (tree(hi), tris(hi))
+}
+
+fn bench(c: &mut Criterion) {
+    let textures = Textures::generate().unwrap();
+    for (label, target) in [("10k", 10_000), ("100k", 100_000), ("1M", 1_000_000)] {
+        let (skeleton, tris) = tree_with_about(target);
+        eprintln!("{label}: {} branches, {tris} triangles", skeleton.branches.len());
+        let mut g = c.benchmark_group("mesh");
+        g.throughput(Throughput::Elements(tris as u64));
+        g.bench_function(label, |b| b.iter(|| mesh_skeleton(black_box(&skeleton), MeshSettings::default())));
+        g.finish();
+        let mut g = c.benchmark_group("glb");
+        g.throughput(Throughput::Elements(tris as u64));
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                let mesh = mesh_skeleton(black_box(&skeleton), MeshSettings::default()).unwrap();
+                to_glb_with_textures(&mesh, &textures).unwrap()
+            })
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
