@@ -1,0 +1,181 @@
+//! Property tests of the mesher and exporter on random skeletons (DESIGN §6–7):
+//! indices in range, unit normals and tangents, no degenerate triangles, every tube
+//! closed after welding coincident vertices, bark UVs without seam jumps inside a
+//! triangle, parts that index only their own vertices, and byte-identical .glb output
+//! that the `gltf` crate reads back.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+use proptest::prelude::*;
+use treesketch_core::export::to_glb_with_textures;
+use treesketch_core::mesh::{LeafSettings, Material, Mesh, MeshSettings, mesh_skeleton};
+use treesketch_core::skeleton::{Attachment, Branch, RadiusSettings, Skeleton, assign_radii, point_at};
+use treesketch_core::texture::Textures;
+
+/// A random branch: a start, then `steps` of 5–40 cm turning by up to ~60° each.
+fn branch_points() -> impl Strategy<Value = Vec<(f32, f32, f32)>> {
+    prop::collection::vec((-1.0f32..1.0, 0.2f32..1.0, -1.0f32..1.0), 2..9)
+}
+
+fn skeleton_strategy() -> impl Strategy<Value = (Skeleton, u64)> {
+    (
+        prop::collection::vec((branch_points(), 0.05f32..0.95, any::<prop::sample::Index>()), 1..6),
+        0.004f32..0.03,
+        0.0f32..0.06,
+        any::<u64>(),
+    )
+        .prop_map(|(branches, tip, taper, seed)| {
+            let mut s = Skeleton::default();
+            for (i, (dirs, t, parent)) in branches.into_iter().enumerate() {
+                let parent = (i > 0).then(|| parent.index(i));
+                let start = match parent {
+                    Some(p) => point_at(&s.branches[p].points, t),
+                    None => Vec3::new(i as f32, 0.0, 0.0),
+                };
+                let mut points = vec![start];
+                let mut dir = Vec3::Y;
+                for (x, y, z) in dirs {
+                    dir = (dir + Vec3::new(x, y, z) * 0.8).normalize_or(Vec3::Y);
+                    let step = 0.05 + 0.35 * (y - 0.2) / 0.8;
+                    let next = *points.last().unwrap() + dir * step;
+                    points.push(next);
+                }
+                let order = parent.map_or(0, |p: usize| s.branches[p].order + 1);
+                s.branches.push(Branch {
+                    points,
+                    radii: Vec::new(),
+                    parent,
+                    attach: Attachment { t: if parent.is_some() { t } else { 0.0 }, point: start },
+                    stroke: None,
+                    order,
+                });
+            }
+            assign_radii(&mut s, RadiusSettings { tip_radius: tip, taper });
+            (s, seed)
+        })
+}
+
+fn settings(seed: u64, detail: f32) -> MeshSettings {
+    MeshSettings {
+        detail,
+        leaves: LeafSettings { seed, ..LeafSettings::default() },
+        ..MeshSettings::default()
+    }
+}
+
+fn part_indices(m: &Mesh, material: Material) -> &[u32] {
+    m.part(material).map_or(&[], |p| &m.indices[p.indices.start as usize..p.indices.end as usize])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mesh_is_well_formed((skeleton, seed) in skeleton_strategy(), detail in 0.3f32..2.5) {
+        let m = mesh_skeleton(&skeleton, settings(seed, detail)).unwrap();
+        prop_assert!(m.triangle_count() > 0);
+        prop_assert_eq!(m.normals.len(), m.positions.len());
+        prop_assert_eq!(m.uvs.len(), m.positions.len());
+        prop_assert_eq!(m.tangents.len(), m.positions.len());
+        prop_assert!(m.indices.iter().all(|&i| (i as usize) < m.positions.len()));
+        for part in &m.parts {
+            let idx = &m.indices[part.indices.start as usize..part.indices.end as usize];
+            prop_assert!(idx.iter().all(|i| part.vertices.contains(i)));
+        }
+        for (n, t) in m.normals.iter().zip(&m.tangents) {
+            let n = Vec3::from(*n);
+            let tv = Vec3::new(t[0], t[1], t[2]);
+            prop_assert!((n.length() - 1.0).abs() < 1e-4, "normal length {}", n.length());
+            prop_assert!((tv.length() - 1.0).abs() < 1e-4 && tv.dot(n).abs() < 1e-3);
+        }
+        prop_assert!(m.uvs.iter().all(|uv| uv[0].is_finite() && uv[1].is_finite()));
+        for t in m.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(m.positions[t[k] as usize]));
+            prop_assert!((b - a).cross(c - a).length() > 1e-10, "degenerate triangle {:?}", t);
+        }
+    }
+
+    #[test]
+    fn tubes_are_closed_and_uvs_continuous((skeleton, seed) in skeleton_strategy()) {
+        let m = mesh_skeleton(&skeleton, settings(seed, 1.0)).unwrap();
+        let bark = part_indices(&m, Material::Bark);
+        let mut weld: HashMap<[u32; 3], u32> = HashMap::new();
+        let ids: Vec<u32> = m.positions.iter().map(|p| {
+            let next = weld.len() as u32;
+            *weld.entry(p.map(f32::to_bits)).or_insert(next)
+        }).collect();
+        let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in bark.chunks(3) {
+            for k in 0..3 {
+                let (a, b) = (ids[t[k] as usize], ids[t[(k + 1) % 3] as usize]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        prop_assert!(edges.values().all(|&c| c == 2), "an edge is not shared by exactly two triangles");
+        // Side triangles (vertex normals differ; cap normals are all equal) never jump
+        // across the u seam: neighbouring ring vertices are at most 1/5 apart in u.
+        for t in bark.chunks(3) {
+            let n = [0, 1, 2].map(|k| m.normals[t[k] as usize]);
+            if n[0] == n[1] && n[1] == n[2] {
+                continue;
+            }
+            let u = [0, 1, 2].map(|k| m.uvs[t[k] as usize][0]);
+            let du = u.iter().fold(f32::MIN, |a, &b| a.max(b)) - u.iter().fold(f32::MAX, |a, &b| a.min(b));
+            prop_assert!(du <= 0.2 + 1e-6, "u jumps by {du}");
+        }
+    }
+
+    #[test]
+    fn glb_is_deterministic_and_reads_back((skeleton, seed) in skeleton_strategy()) {
+        let textures = Textures::generate().unwrap();
+        let m = mesh_skeleton(&skeleton, settings(seed, 1.0)).unwrap();
+        let a = to_glb_with_textures(&m, &textures).unwrap();
+        let again = mesh_skeleton(&skeleton, settings(seed, 1.0)).unwrap();
+        prop_assert_eq!(&a, &to_glb_with_textures(&again, &textures).unwrap());
+        let (doc, buffers, _) = gltf::import_slice(&a).unwrap();
+        let mut triangles = 0;
+        for gmesh in doc.meshes() {
+            for prim in gmesh.primitives() {
+                let reader = prim.reader(|b| Some(&buffers[b.index()]));
+                triangles += reader.read_indices().unwrap().into_u32().count() / 3;
+            }
+        }
+        prop_assert_eq!(triangles, m.triangle_count());
+    }
+}
+
+#[test]
+fn leaves_only_on_the_outer_part_of_childless_branches() {
+    // A trunk with one child near the top: leaves sit on the child and on the trunk
+    // above the child's attachment, none low on the trunk.
+    let trunk: Vec<Vec3> = (0..6).map(|i| Vec3::Y * i as f32).collect();
+    let child: Vec<Vec3> = (0..5).map(|i| Vec3::new(i as f32 * 0.4, 4.0 + i as f32 * 0.2, 0.0)).collect();
+    let mut s = Skeleton {
+        branches: vec![
+            Branch {
+                points: trunk,
+                radii: vec![],
+                parent: None,
+                attach: Attachment { t: 0.0, point: Vec3::ZERO },
+                stroke: None,
+                order: 0,
+            },
+            Branch {
+                points: child,
+                radii: vec![],
+                parent: Some(0),
+                attach: Attachment { t: 0.8, point: Vec3::Y * 4.0 },
+                stroke: None,
+                order: 1,
+            },
+        ],
+    };
+    assign_radii(&mut s, RadiusSettings::default());
+    let m = mesh_skeleton(&s, MeshSettings::default()).unwrap();
+    let leaf = m.part(Material::Leaf).unwrap();
+    let lowest = m.positions[leaf.vertices.start as usize..].iter().map(|p| p[1]).fold(f32::MAX, f32::min);
+    assert!(lowest > 3.5, "a leaf hangs at {lowest} m, below the leafy zone");
+}
