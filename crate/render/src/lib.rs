@@ -3,7 +3,11 @@
 //! tests (read back with [`SceneRenderer::read_pixels`]).
 //!
 //! It only uses what WebGL2 offers (`wgpu::Limits::downlevel_webgl2_defaults`): uniform
-//! buffers, vertex buffers, one sampled texture in the blit, no storage buffers.
+//! buffers, vertex buffers, sampled textures (the leaf texture, the blit source), no
+//! storage buffers. Bark is drawn with a procedural groove pattern; the leaf part of the
+//! mesh ([`Material::Leaf`]) with a second pipeline that samples the same RGBA leaf
+//! texture the exporter embeds (`treesketch_core::texture::leaf_rgba`), alpha-tested at
+//! 0.5 like glTF's MASK mode, double-sided without culling.
 //!
 //! ```no_run
 //! # async fn demo(device: wgpu::Device, queue: wgpu::Queue, mesh: treesketch_core::Mesh) {
@@ -18,6 +22,8 @@
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
+use treesketch_core::mesh::Material;
+use treesketch_core::texture::{LEAF_HEIGHT, LEAF_WIDTH, leaf_rgba};
 use treesketch_core::{Camera, Mesh};
 use wgpu::util::DeviceExt as _;
 
@@ -65,7 +71,8 @@ struct Vertex {
 struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
-    index_count: u32,
+    /// Index ranges and their materials, in drawing order.
+    parts: Vec<(Material, std::ops::Range<u32>)>,
     /// Contact shadow centre (x, z) and radius.
     shadow: [f32; 3],
 }
@@ -81,6 +88,10 @@ struct Target {
 /// Draws a tree mesh and the ground into its own offscreen target.
 pub struct SceneRenderer {
     tree: wgpu::RenderPipeline,
+    leaf: wgpu::RenderPipeline,
+    leaf_bind_group: wgpu::BindGroup,
+    leaf_texture: wgpu::Texture,
+    leaf_uploaded: bool,
     ground: wgpu::RenderPipeline,
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -126,6 +137,12 @@ impl SceneRenderer {
             bind_group_layouts: &[Some(&bgl)],
             immediate_size: 0,
         });
+        let (leaf_layout, leaf_bind_group, leaf_texture) = leaf_texture(device);
+        let leaf_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("treesketch leaf"),
+            bind_group_layouts: &[Some(&bgl), Some(&leaf_layout)],
+            immediate_size: 0,
+        });
         let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<Vertex>() as u64,
@@ -141,7 +158,7 @@ impl SceneRenderer {
                 module: &shader,
                 entry_point: Some("vs_tree"),
                 compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout)],
+                buffers: &[Some(vertex_layout.clone())],
             },
             primitive: wgpu::PrimitiveState {
                 cull_mode: Some(wgpu::Face::Back),
@@ -159,6 +176,37 @@ impl SceneRenderer {
             fragment: Some(wgpu::FragmentState {
                 module: &shader,
                 entry_point: Some("fs_tree"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: SCENE_FORMAT,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let leaf = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("treesketch leaf"),
+            layout: Some(&leaf_pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_tree"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex_layout.clone())],
+            },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_leaf"),
                 compilation_options: Default::default(),
                 targets: &[Some(wgpu::ColorTargetState {
                     format: SCENE_FORMAT,
@@ -200,7 +248,19 @@ impl SceneRenderer {
             multiview_mask: None,
             cache: None,
         });
-        Self { tree, ground, globals, bind_group, mesh: None, target: None, sample_count }
+        Self {
+            tree,
+            leaf,
+            leaf_bind_group,
+            leaf_texture,
+            leaf_uploaded: false,
+            ground,
+            globals,
+            bind_group,
+            mesh: None,
+            target: None,
+            sample_count,
+        }
     }
 
     /// Uploads a mesh to draw (replacing the previous one); an empty mesh draws nothing.
@@ -233,7 +293,12 @@ impl SceneRenderer {
             }
             None => [0.0, 0.0, 1.0],
         };
-        self.mesh = Some(GpuMesh { vertices, indices, index_count: mesh.indices.len() as u32, shadow });
+        let parts = if mesh.parts.is_empty() {
+            vec![(Material::Bark, 0..mesh.indices.len() as u32)]
+        } else {
+            mesh.parts.iter().map(|p| (p.material, p.indices.clone())).collect()
+        };
+        self.mesh = Some(GpuMesh { vertices, indices, parts, shadow });
     }
 
     /// The resolved colour texture of the last render, if any.
@@ -270,6 +335,24 @@ impl SceneRenderer {
             ground: [shadow[0], shadow[1], shadow[2], 14.0],
         };
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        if !self.leaf_uploaded {
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.leaf_texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                &leaf_rgba(),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(LEAF_WIDTH * 4),
+                    rows_per_image: Some(LEAF_HEIGHT),
+                },
+                wgpu::Extent3d { width: LEAF_WIDTH, height: LEAF_HEIGHT, depth_or_array_layers: 1 },
+            );
+            self.leaf_uploaded = true;
+        }
         let Some(target) = self.target.as_ref() else { return reallocated };
         let (view_tex, resolve) = match &target.msaa {
             Some(msaa) => (msaa, Some(&target.resolve_view)),
@@ -297,10 +380,18 @@ impl SceneRenderer {
         });
         pass.set_bind_group(0, &self.bind_group, &[]);
         if let Some(mesh) = &self.mesh {
-            pass.set_pipeline(&self.tree);
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            for (material, range) in &mesh.parts {
+                match material {
+                    Material::Bark => pass.set_pipeline(&self.tree),
+                    Material::Leaf => {
+                        pass.set_pipeline(&self.leaf);
+                        pass.set_bind_group(1, &self.leaf_bind_group, &[]);
+                    }
+                }
+                pass.draw_indexed(range.clone(), 0, 0..1);
+            }
         }
         pass.set_pipeline(&self.ground);
         pass.draw(0..6, 0..1);
@@ -347,6 +438,57 @@ pub fn supported_sample_count(adapter: &wgpu::Adapter) -> u32 {
     let colour = adapter.get_texture_format_features(SCENE_FORMAT).flags;
     let depth = adapter.get_texture_format_features(DEPTH_FORMAT).flags;
     if colour.sample_count_supported(4) && depth.sample_count_supported(4) { 4 } else { 1 }
+}
+
+/// The leaf texture (filled on the first render), its sampler and bind group.
+fn leaf_texture(device: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu::BindGroup, wgpu::Texture) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("treesketch leaf"),
+        size: wgpu::Extent3d { width: LEAF_WIDTH, height: LEAF_HEIGHT, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("treesketch leaf"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("treesketch leaf"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    });
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("treesketch leaf"),
+        layout: &layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+        ],
+    });
+    (layout, bind_group, texture)
 }
 
 fn create_target(device: &wgpu::Device, size: [u32; 2], sample_count: u32) -> Target {

@@ -3,7 +3,7 @@
 // Lighting: a key light (Lambert with wrap) plus a sky/ground hemisphere ambient, all in
 // linear colour; the render target is sRGB so the hardware encodes on store. Bark gets a
 // procedural groove pattern from its UVs (a sawtooth with value noise, after the bark
-// function in the lecture notes) until textures arrive.
+// function in the lecture notes); leaves sample the leaf texture (fs_leaf).
 
 struct Globals {
     view_proj: mat4x4<f32>,
@@ -72,6 +72,24 @@ fn fs_tree(i: VsOut) -> @location(0) vec4<f32> {
     let grain = 0.9 + 0.1 * value_noise(vec2<f32>(i.uv.x * 40.0, i.uv.y * 12.0));
     let albedo = g.bark.rgb * groove * grain;
     return vec4<f32>(albedo * lighting(n), 1.0);
+}
+
+@group(1) @binding(0) var leaf_tex: texture_2d<f32>;
+@group(1) @binding(1) var leaf_smp: sampler;
+
+// Leaves: the exporter's RGBA leaf texture, alpha-tested at 0.5 (glTF MASK), lit on
+// whichever side faces the camera.
+@fragment
+fn fs_leaf(i: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let c = textureSample(leaf_tex, leaf_smp, i.uv);
+    if (c.a < 0.5) {
+        discard;
+    }
+    var n = normalize(i.normal);
+    if (!front) {
+        n = -n;
+    }
+    return vec4<f32>(c.rgb * lighting(n), 1.0);
 }
 
 struct GroundOut {
