@@ -56,9 +56,38 @@ impl Writer {
         self.align();
         let offset = self.bin.len();
         self.bin.extend_from_slice(data);
+        self.close_view(offset, target, name)
+    }
+
+    /// Writes `v` as little-endian floats straight into the binary chunk as a new view.
+    fn float_view<const N: usize>(
+        &mut self,
+        v: &[[f32; N]],
+        target: Option<json::buffer::Target>,
+        name: &str,
+    ) -> json::Index<json::buffer::View> {
+        self.align();
+        let offset = self.bin.len();
+        self.bin.resize(offset + v.len() * N * 4, 0);
+        for (dst, p) in self.bin[offset..].chunks_exact_mut(N * 4).zip(v) {
+            for (d, c) in dst.chunks_exact_mut(4).zip(p) {
+                d.copy_from_slice(&c.to_le_bytes());
+            }
+        }
+        self.close_view(offset, target, name)
+    }
+
+    /// A view over the bytes written since `offset`.
+    fn close_view(
+        &mut self,
+        offset: usize,
+        target: Option<json::buffer::Target>,
+        name: &str,
+    ) -> json::Index<json::buffer::View> {
+        let len = self.bin.len() - offset;
         self.root.push(json::buffer::View {
             buffer: self.buffer,
-            byte_length: USize64::from(data.len()),
+            byte_length: USize64::from(len),
             byte_offset: Some(USize64::from(offset)),
             byte_stride: None,
             name: Some(name.to_owned()),
@@ -232,7 +261,7 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
 
     let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
     let mut nodes = Vec::with_capacity(parts.len());
-    let mut scratch: Vec<u8> = Vec::new();
+
     use json::accessor::{ComponentType as C, Type as T};
     use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
     for part in parts {
@@ -249,37 +278,36 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
         let (pmin, pmax) = min_max(positions);
         let (nmin, nmax) = min_max(normals);
         let (umin, umax) = min_max(uvs);
-        flatten(positions, &mut scratch);
-        let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_positions"));
+        let view = w.float_view(positions, Some(ArrayBuffer), &format!("{name}_positions"));
         let a_pos = w.accessor(view, count, T::Vec3, C::F32, pmin, pmax, &format!("{name}_POSITION"));
-        flatten(normals, &mut scratch);
-        let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_normals"));
+        let view = w.float_view(normals, Some(ArrayBuffer), &format!("{name}_normals"));
         let a_nrm = w.accessor(view, count, T::Vec3, C::F32, nmin, nmax, &format!("{name}_NORMAL"));
-        flatten(uvs, &mut scratch);
-        let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_uvs"));
+        let view = w.float_view(uvs, Some(ArrayBuffer), &format!("{name}_uvs"));
         let a_uv = w.accessor(view, count, T::Vec2, C::F32, umin, umax, &format!("{name}_TEXCOORD_0"));
         // Tangents only where the material has a normal map (bark).
         let a_tan = if part.material == Material::Bark && mesh.tangents.len() == vertex_count {
             let tangents = &mesh.tangents[v0..v1];
             let (tmin, tmax) = min_max(tangents);
-            flatten(tangents, &mut scratch);
-            let view = w.view(&scratch, Some(ArrayBuffer), &format!("{name}_tangents"));
+            let view = w.float_view(tangents, Some(ArrayBuffer), &format!("{name}_tangents"));
             Some(w.accessor(view, count, T::Vec4, C::F32, tmin, tmax, &format!("{name}_TANGENT")))
         } else {
             None
         };
-        scratch.clear();
+        w.align();
+        let offset = w.bin.len();
+        w.bin.resize(offset + (i1 - i0) * 4, 0);
         let (mut imin, mut imax) = (u32::MAX, 0u32);
-        for &i in &mesh.indices[i0..i1] {
+        for (d, &i) in w.bin[offset..].chunks_exact_mut(4).zip(&mesh.indices[i0..i1]) {
             let local = i.wrapping_sub(part.vertices.start);
-            if local as usize >= count {
-                return Err(ExportError::IndexOutsidePart { part: name.clone(), index: i });
-            }
             imin = imin.min(local);
             imax = imax.max(local);
-            scratch.extend_from_slice(&local.to_le_bytes());
+            d.copy_from_slice(&local.to_le_bytes());
         }
-        let view = w.view(&scratch, Some(ElementArrayBuffer), &format!("{name}_indices"));
+        if imax as usize >= count {
+            let index = imax.wrapping_add(part.vertices.start);
+            return Err(ExportError::IndexOutsidePart { part: name.clone(), index });
+        }
+        let view = w.close_view(offset, Some(ElementArrayBuffer), &format!("{name}_indices"));
         let a_idx = w.accessor(
             view,
             i1 - i0,
@@ -367,17 +395,6 @@ fn glb_container(mut json_bytes: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
     out
-}
-
-/// Little-endian bytes of `v` into `out` (cleared first).
-fn flatten<const N: usize>(v: &[[f32; N]], out: &mut Vec<u8>) {
-    out.clear();
-    out.reserve(v.len() * N * 4);
-    for p in v {
-        for c in p {
-            out.extend_from_slice(&c.to_le_bytes());
-        }
-    }
 }
 
 fn min_max<const N: usize>(v: &[[f32; N]]) -> (Vec<f64>, Vec<f64>) {

@@ -403,7 +403,8 @@ fn tube(mesh: &mut Mesh, s: &Scratch, ring: usize) {
             let [cos, sin] = s.ring[j % ring];
             let dir = rv * cos + bv * sin;
             mesh.positions.push((c + dir * rad).to_array());
-            mesh.normals.push(dir.normalize().to_array());
+            // rv ⟂ bv, both unit, cos² + sin² = 1: dir is unit already.
+            mesh.normals.push(dir.to_array());
             mesh.uvs.push([j as f32 / ring as f32, v]);
             // Along growing u; normal × tangent is the axis direction (growing v), so w = -1.
             let tan = bv * cos - rv * sin;
