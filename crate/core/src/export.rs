@@ -33,58 +33,71 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
     to_glb_with_textures(mesh, &Textures::generate()?)
 }
 
-/// Builder state: the JSON root and the binary chunk.
-struct Writer {
+/// Data for one buffer view, copied into the BIN chunk once the layout is known.
+enum Chunk<'a> {
+    F2(&'a [[f32; 2]]),
+    F3(&'a [[f32; 3]]),
+    F4(&'a [[f32; 4]]),
+    /// Indices with the part's first vertex subtracted.
+    Indices(&'a [u32], u32),
+    Bytes(&'a [u8]),
+}
+
+impl Chunk<'_> {
+    fn byte_len(&self) -> usize {
+        match self {
+            Chunk::F2(v) => v.len() * 8,
+            Chunk::F3(v) => v.len() * 12,
+            Chunk::F4(v) => v.len() * 16,
+            Chunk::Indices(v, _) => v.len() * 4,
+            Chunk::Bytes(v) => v.len(),
+        }
+    }
+
+    /// Writes the little-endian bytes into `out` (exactly `byte_len` long).
+    fn write(&self, out: &mut [u8]) {
+        fn floats<const N: usize>(v: &[[f32; N]], out: &mut [u8]) {
+            for (dst, p) in out.chunks_exact_mut(N * 4).zip(v) {
+                for (d, c) in dst.chunks_exact_mut(4).zip(p) {
+                    d.copy_from_slice(&c.to_le_bytes());
+                }
+            }
+        }
+        match self {
+            Chunk::F2(v) => floats(v, out),
+            Chunk::F3(v) => floats(v, out),
+            Chunk::F4(v) => floats(v, out),
+            Chunk::Indices(v, base) => {
+                for (d, &i) in out.chunks_exact_mut(4).zip(v.iter()) {
+                    d.copy_from_slice(&i.wrapping_sub(*base).to_le_bytes());
+                }
+            }
+            Chunk::Bytes(v) => out.copy_from_slice(v),
+        }
+    }
+}
+
+/// Builder state: the JSON root and the layout of the binary chunk. Data is only
+/// referenced here and copied once, into the final .glb buffer (no intermediate BIN).
+struct Writer<'a> {
     root: json::Root,
-    bin: Vec<u8>,
+    len: usize,
+    chunks: Vec<(usize, Chunk<'a>)>,
     buffer: json::Index<json::Buffer>,
 }
 
-impl Writer {
-    fn align(&mut self) {
-        while !self.bin.len().is_multiple_of(4) {
-            self.bin.push(0);
-        }
-    }
-
+impl<'a> Writer<'a> {
     fn view(
         &mut self,
-        data: &[u8],
+        data: Chunk<'a>,
         target: Option<json::buffer::Target>,
         name: &str,
     ) -> json::Index<json::buffer::View> {
-        self.align();
-        let offset = self.bin.len();
-        self.bin.extend_from_slice(data);
-        self.close_view(offset, target, name)
-    }
-
-    /// Writes `v` as little-endian floats straight into the binary chunk as a new view.
-    fn float_view<const N: usize>(
-        &mut self,
-        v: &[[f32; N]],
-        target: Option<json::buffer::Target>,
-        name: &str,
-    ) -> json::Index<json::buffer::View> {
-        self.align();
-        let offset = self.bin.len();
-        self.bin.resize(offset + v.len() * N * 4, 0);
-        for (dst, p) in self.bin[offset..].chunks_exact_mut(N * 4).zip(v) {
-            for (d, c) in dst.chunks_exact_mut(4).zip(p) {
-                d.copy_from_slice(&c.to_le_bytes());
-            }
-        }
-        self.close_view(offset, target, name)
-    }
-
-    /// A view over the bytes written since `offset`.
-    fn close_view(
-        &mut self,
-        offset: usize,
-        target: Option<json::buffer::Target>,
-        name: &str,
-    ) -> json::Index<json::buffer::View> {
-        let len = self.bin.len() - offset;
+        self.len = self.len.next_multiple_of(4);
+        let offset = self.len;
+        let len = data.byte_len();
+        self.len += len;
+        self.chunks.push((offset, data));
         self.root.push(json::buffer::View {
             buffer: self.buffer,
             byte_length: USize64::from(len),
@@ -124,8 +137,8 @@ impl Writer {
         })
     }
 
-    fn image(&mut self, png: &[u8], name: &str) -> json::Index<json::Image> {
-        let view = self.view(png, None, name);
+    fn image(&mut self, png: &'a [u8], name: &str) -> json::Index<json::Image> {
+        let view = self.view(Chunk::Bytes(png), None, name);
         self.root.push(json::Image {
             buffer_view: Some(view),
             mime_type: Some(json::image::MimeType("image/png".to_owned())),
@@ -136,7 +149,12 @@ impl Writer {
         })
     }
 
-    fn texture(&mut self, png: &[u8], name: &str, wrap: json::texture::WrappingMode) -> json::texture::Info {
+    fn texture(
+        &mut self,
+        png: &'a [u8],
+        name: &str,
+        wrap: json::texture::WrappingMode,
+    ) -> json::texture::Info {
         let source = self.image(png, name);
         let sampler = self.root.push(json::texture::Sampler {
             mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
@@ -158,7 +176,7 @@ impl Writer {
     }
 
     /// The PBR material for a mesh part, with its textures.
-    fn material(&mut self, m: Material, textures: &Textures) -> json::Index<json::Material> {
+    fn material(&mut self, m: Material, textures: &'a Textures) -> json::Index<json::Material> {
         use json::texture::WrappingMode::{ClampToEdge, Repeat};
         let material = match m {
             Material::Bark => {
@@ -257,7 +275,7 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
         extensions: None,
         extras: Default::default(),
     });
-    let mut w = Writer { root, bin: Vec::with_capacity(bytes_needed), buffer };
+    let mut w = Writer { root, len: 0, chunks: Vec::with_capacity(parts.len() * 5 + 3), buffer };
 
     let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
     let mut nodes = Vec::with_capacity(parts.len());
@@ -278,36 +296,36 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
         let (pmin, pmax) = min_max(positions);
         let (nmin, nmax) = min_max(normals);
         let (umin, umax) = min_max(uvs);
-        let view = w.float_view(positions, Some(ArrayBuffer), &format!("{name}_positions"));
+        let view = w.view(Chunk::F3(positions), Some(ArrayBuffer), &format!("{name}_positions"));
         let a_pos = w.accessor(view, count, T::Vec3, C::F32, pmin, pmax, &format!("{name}_POSITION"));
-        let view = w.float_view(normals, Some(ArrayBuffer), &format!("{name}_normals"));
+        let view = w.view(Chunk::F3(normals), Some(ArrayBuffer), &format!("{name}_normals"));
         let a_nrm = w.accessor(view, count, T::Vec3, C::F32, nmin, nmax, &format!("{name}_NORMAL"));
-        let view = w.float_view(uvs, Some(ArrayBuffer), &format!("{name}_uvs"));
+        let view = w.view(Chunk::F2(uvs), Some(ArrayBuffer), &format!("{name}_uvs"));
         let a_uv = w.accessor(view, count, T::Vec2, C::F32, umin, umax, &format!("{name}_TEXCOORD_0"));
         // Tangents only where the material has a normal map (bark).
         let a_tan = if part.material == Material::Bark && mesh.tangents.len() == vertex_count {
             let tangents = &mesh.tangents[v0..v1];
             let (tmin, tmax) = min_max(tangents);
-            let view = w.float_view(tangents, Some(ArrayBuffer), &format!("{name}_tangents"));
+            let view = w.view(Chunk::F4(tangents), Some(ArrayBuffer), &format!("{name}_tangents"));
             Some(w.accessor(view, count, T::Vec4, C::F32, tmin, tmax, &format!("{name}_TANGENT")))
         } else {
             None
         };
-        w.align();
-        let offset = w.bin.len();
-        w.bin.resize(offset + (i1 - i0) * 4, 0);
         let (mut imin, mut imax) = (u32::MAX, 0u32);
-        for (d, &i) in w.bin[offset..].chunks_exact_mut(4).zip(&mesh.indices[i0..i1]) {
+        for &i in &mesh.indices[i0..i1] {
             let local = i.wrapping_sub(part.vertices.start);
             imin = imin.min(local);
             imax = imax.max(local);
-            d.copy_from_slice(&local.to_le_bytes());
         }
         if imax as usize >= count {
             let index = imax.wrapping_add(part.vertices.start);
             return Err(ExportError::IndexOutsidePart { part: name.clone(), index });
         }
-        let view = w.close_view(offset, Some(ElementArrayBuffer), &format!("{name}_indices"));
+        let view = w.view(
+            Chunk::Indices(&mesh.indices[i0..i1], part.vertices.start),
+            Some(ElementArrayBuffer),
+            &format!("{name}_indices"),
+        );
         let a_idx = w.accessor(
             view,
             i1 - i0,
@@ -356,7 +374,7 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
     if nodes.is_empty() {
         return Err(ExportError::EmptyMesh);
     }
-    w.align();
+    w.len = w.len.next_multiple_of(4);
     let tree = w.root.push(json::Node {
         children: Some(nodes),
         name: Some("tree".to_owned()),
@@ -369,21 +387,19 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
         nodes: vec![tree],
     });
     w.root.scene = Some(scene);
-    w.root.buffers[0].byte_length = USize64::from(w.bin.len());
+    w.root.buffers[0].byte_length = USize64::from(w.len);
 
     let text = json::serialize::to_string(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
-    Ok(glb_container(text.into_bytes(), w.bin))
+    Ok(glb_container(text.into_bytes(), w.len, &w.chunks))
 }
 
-/// GLB container: 12-byte header, JSON chunk, BIN chunk (glTF 2.0 §4.4).
-fn glb_container(mut json_bytes: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
+/// GLB container: 12-byte header, JSON chunk, BIN chunk (glTF 2.0 §4.4), written into
+/// one buffer of the exact final size; `bin_len` is a multiple of 4.
+fn glb_container(mut json_bytes: Vec<u8>, bin_len: usize, chunks: &[(usize, Chunk<'_>)]) -> Vec<u8> {
     while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
+    let total = 12 + 8 + json_bytes.len() + 8 + bin_len;
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -391,9 +407,14 @@ fn glb_container(mut json_bytes: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
     out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
     out.extend_from_slice(b"JSON");
     out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(&(bin_len as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
+    let bin_start = out.len();
+    out.resize(total, 0);
+    for (offset, chunk) in chunks {
+        let start = bin_start + offset;
+        chunk.write(&mut out[start..start + chunk.byte_len()]);
+    }
     out
 }
 
