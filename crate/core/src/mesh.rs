@@ -214,6 +214,7 @@ pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh
         && leaves.size > 0.0;
 
     let mut mesh = Mesh::default();
+    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, leafy);
     let mut s = Scratch::default();
     let mut anchors: Vec<LeafAnchor> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
@@ -288,6 +289,40 @@ pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh
         });
     }
     Ok(mesh)
+}
+
+/// Reserves the output arrays once from a generous estimate (twice the skeleton's
+/// points as rings, leaves at full density over every branch); a mesh that outgrows it
+/// grows as usual. Capacity that is never written costs address space, not memory.
+fn reserve_estimate(
+    mesh: &mut Mesh,
+    skeleton: &Skeleton,
+    settings: &MeshSettings,
+    detail: f32,
+    max_r: f32,
+    leafy: bool,
+) {
+    let (mut verts, mut tris, mut length) = (0usize, 0usize, 0.0f32);
+    for b in &skeleton.branches {
+        let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
+        let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
+        let rings = (b.points.len() + 1) * 2;
+        verts += rings * (ring + 1) + 2 * (ring + 1);
+        tris += rings * ring * 2 + 2 * ring;
+        length += crate::skeleton::polyline_length(&b.points);
+    }
+    if leafy {
+        let leaves = (settings.leaves.density * length) as usize + skeleton.branches.len();
+        verts += leaves * LEAF_VERTICES;
+        tris += leaves * LEAF_TRIANGLES;
+    }
+    let verts = verts.min(MAX_VERTICES);
+    let tris = tris.min(2 * MAX_VERTICES);
+    mesh.positions.reserve(verts);
+    mesh.normals.reserve(verts);
+    mesh.tangents.reserve(verts);
+    mesh.uvs.reserve(verts);
+    mesh.indices.reserve(tris * 3);
 }
 
 /// Ring vertex count for a branch of base radius `r`: `max_segments · detail · √(r / max_r)`,
