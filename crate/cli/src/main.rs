@@ -99,7 +99,8 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// `treesketch lsystem`: interpret, then mesh and export through the same path as
-/// `build`. Leaf polygons and `~` surfaces are not meshed yet (branches only).
+/// `build`. The system's own leaf polygons and `~` surfaces are not meshed yet: the
+/// tree gets branches and the mesher's placeholder leaves (default leaf settings).
 fn lsystem(args: &[String]) -> Result<String, Failure> {
     let start = Instant::now();
     let (skeleton, output) = lsystem_cmd::lsystem_skeleton(args).map_err(Failure::input)?;
