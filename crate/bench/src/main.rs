@@ -1,0 +1,104 @@
+//! Native-versus-wasm timing: runs the same workloads of the core and prints one JSON
+//! line of medians (milliseconds). `scripts/bench-wasm.sh` builds it for the host and for
+//! `wasm32-wasip1`, runs the wasm build under node's WASI, and prints the ratios.
+//!
+//! The criterion benches in `crate/core/benches/` are the reference figures for native;
+//! this harness exists because criterion does not run on wasm. Both builds measure with
+//! `std::time::Instant` (the WASI clock under node), median of several runs.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark binary: fail loudly
+
+#[path = "../../core/tests/support/synth.rs"]
+mod synth;
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use treesketch_core::lift::{self, Lifter};
+use treesketch_core::lsystem;
+
+const HONDA: &str = "n = 19
+#define r1 0.9
+#define r2 0.6
+#define a0 45
+#define a2 45
+#define d 137.5
+#define wr 0.707
+ω : A(1,10)
+p1: A(l,w) : * → !(w)F(l)[&(a0)B(l*r2,w*wr)]/(d)A(l*r1,w*wr)
+p2: B(l,w) : * → !(w)F(l)[- (a2)$C(l*r2,w*wr)]C(l*r1,w*wr)
+p3: C(l,w) : * → !(w)F(l)[+ (a2)$B(l*r2,w*wr)]B(l*r1,w*wr)
+";
+
+/// Median wall time of `runs` calls of `f`, milliseconds.
+fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
+    f(); // warm up
+    let mut t: Vec<f64> = (0..runs)
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+fn main() {
+    let mut out = Vec::new();
+
+    // The same systems as the criterion bench `crate/core/benches/lsystem.rs`.
+    let big = lsystem::Limits {
+        max_modules: 100_000_000,
+        max_params: 200_000_000,
+        max_steps: 100,
+        max_work: u64::MAX,
+    };
+    let fig = lsystem::parse("n = 9\nδ = 25.7\nω : F\np1 : F → F[+F]F[-F]F\n").unwrap();
+    let symbols = fig.derive(None, 0, &big).unwrap().len();
+    let ms = median_ms(9, || {
+        black_box(fig.derive(None, 0, &big).unwrap());
+    });
+    out.push(format!("\"lsystem_bracketed\":{{\"ms\":{ms:.3},\"symbols\":{symbols}}}"));
+
+    let honda = lsystem::parse(HONDA).unwrap();
+    let modules = honda.derive(None, 1, &big).unwrap().len();
+    let ms = median_ms(5, || {
+        black_box(honda.derive(None, 1, &big).unwrap());
+    });
+    out.push(format!("\"lsystem_parametric\":{{\"ms\":{ms:.3},\"modules\":{modules}}}"));
+
+    for strokes in [100usize, 1000] {
+        let doc = synth::document(7, strokes);
+        let ms = median_ms(5, || {
+            black_box(lift::lift_document(&doc).unwrap());
+        });
+        out.push(format!("\"lift_{strokes}\":{{\"ms\":{ms:.3}}}"));
+    }
+
+    let full = synth::document(8, 501);
+    let mut base = full.clone();
+    base.strokes.truncate(500);
+    let lifter = Lifter::from_document(&base).unwrap();
+    let last = full.strokes[500].clone();
+    let cam = full.camera_for(&last);
+    let ms = median_ms(21, || {
+        let mut l = lifter.clone();
+        l.push_stroke(black_box(&last), cam).unwrap();
+        black_box(l);
+    });
+    let clone_ms = median_ms(21, || {
+        black_box(lifter.clone());
+    });
+    out.push(format!("\"lift_append_onto_500\":{{\"ms\":{:.3}}}", (ms - clone_ms).max(0.0)));
+
+    let oak =
+        treesketch_core::Document::from_json(include_str!("../../../static/examples/oak.json")).unwrap();
+    let ms = median_ms(21, || {
+        let built = treesketch_core::build(&oak).unwrap();
+        black_box(treesketch_core::export::to_glb(&built.mesh).unwrap());
+    });
+    out.push(format!("\"oak_to_glb_with_textures\":{{\"ms\":{ms:.3}}}"));
+
+    println!("{{\"target\":\"{}\",{}}}", std::env::consts::ARCH, out.join(","));
+}

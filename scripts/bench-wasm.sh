@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Times the same core workloads natively and as wasm (wasm32-wasip1 under node's WASI)
+# and prints the medians and the wasm/native ratio of each. Not part of the tests:
+# timings belong in benchmarks. Usage: scripts/bench-wasm.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+: "${CARGO_TARGET_DIR:=$PWD/target}"
+export CARGO_TARGET_DIR
+rustup target list --installed | grep -qx wasm32-wasip1 || rustup target add wasm32-wasip1
+cargo build --locked --release -p treesketch-bench
+cargo build --locked --release -p treesketch-bench --target wasm32-wasip1
+native=$("$CARGO_TARGET_DIR/release/treesketch-bench")
+wasm=$(node --no-warnings scripts/run-wasi.mjs "$CARGO_TARGET_DIR/wasm32-wasip1/release/treesketch-bench.wasm")
+node -e '
+const [n, w] = [JSON.parse(process.argv[1]), JSON.parse(process.argv[2])];
+console.log("workload".padEnd(24), "native ms".padStart(10), "wasm ms".padStart(10), "wasm/native".padStart(12));
+for (const k of Object.keys(n)) if (k !== "target")
+  console.log(k.padEnd(24), n[k].ms.toFixed(3).padStart(10), w[k].ms.toFixed(3).padStart(10), (w[k].ms / n[k].ms).toFixed(2).padStart(12));
+' "$native" "$wasm"
