@@ -70,6 +70,18 @@ async function stats(page) {
   return JSON.parse(await page.evaluate(() => window.treesketch.stats()));
 }
 
+/** Polls the stats until `pred` holds (up to 10 s); returns the last stats. Frames are
+ * drawn on demand, so an input's effect shows up a frame or two later. */
+async function until(page, pred) {
+  let s;
+  for (let i = 0; i < 100; i++) {
+    s = await stats(page);
+    if (pred(s)) return s;
+    await page.waitForTimeout(100);
+  }
+  return s;
+}
+
 async function rect(page, name) {
   const r = await page.evaluate((n) => window.treesketch.widgetRect(n), name);
   assert.ok(r, `widget ${name} has a rectangle`);
@@ -128,7 +140,7 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
 
       log(`example shown (${backend})`);
       await click(page, "New");
-      s = await stats(page);
+      s = await until(page, (x) => x.strokes === 0);
       assert.equal(s.strokes, 0);
       const empty = await shoot(page, view);
       const emptyStats = await measure(page, empty);
@@ -139,8 +151,12 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       await draw(page, view, [[cx, view.h * 0.9], [cx - 3, view.h * 0.7], [cx + 4, view.h * 0.45], [cx, view.h * 0.2]]);
       await draw(page, view, [[cx + 1, view.h * 0.55], [cx + 80, view.h * 0.45], [cx + 170, view.h * 0.38]]);
       await draw(page, view, [[cx, view.h * 0.42], [cx - 90, view.h * 0.33], [cx - 160, view.h * 0.3]]);
-      s = await stats(page);
+      s = await until(page, (x) => x.strokes === 3);
       assert.equal(s.strokes, 3, `three strokes recorded: ${JSON.stringify(s)}`);
+      const saved = JSON.parse(await page.evaluate(() => window.treesketch.save()));
+      const [x0, y0] = saved.strokes[0].points[0];
+      assert.ok(Math.hypot(x0 - cx, y0 - view.h * 0.9) < 1.5, `the stroke starts where the button went down: ${x0},${y0}`);
+      assert.equal(s.trunks, 1, "both branches grow from the trunk");
       assert.equal(s.branches, 3);
       assert.ok(s.triangles > 500);
       await page.waitForTimeout(300);
@@ -155,19 +171,18 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       const orbited = await measure(page, await shoot(page, view, `orbited-${backend}.png`), drawn);
       assert.ok(orbited.changed > 0.005, `orbiting changed the view (${(orbited.changed * 100).toFixed(2)}% pixels)`);
       await draw(page, view, [[cx, view.h * 0.5], [cx + 70, view.h * 0.4], [cx + 120, view.h * 0.36]]);
-      s = await stats(page);
+      s = await until(page, (x) => x.strokes === 4);
       assert.equal(s.strokes, 4);
       assert.equal(s.cameras, 2, "strokes record the camera they were drawn under");
+      assert.equal(s.trunks, 1, "the stroke drawn from the side grows from the trunk");
       await shoot(page, view, `side-${backend}.png`);
 
       log(`drawn from the side (${backend})`);
       // Undo with the keyboard, redo with the shortcut.
       await page.keyboard.press("Control+z");
-      await page.waitForTimeout(150);
-      assert.equal((await stats(page)).strokes, 3, "Ctrl+Z undoes");
+      assert.equal((await until(page, (x) => x.strokes === 3)).strokes, 3, "Ctrl+Z undoes");
       await page.keyboard.press("Control+Shift+z");
-      await page.waitForTimeout(150);
-      assert.equal((await stats(page)).strokes, 4, "Ctrl+Shift+Z redoes");
+      assert.equal((await until(page, (x) => x.strokes === 4)).strokes, 4, "Ctrl+Shift+Z redoes");
 
       log(`undo/redo (${backend})`);
       // Export through the button: a real download, validated.
@@ -183,6 +198,7 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
 
       log(`exported and validated (${backend})`);
       await page.screenshot({ path: join(out, `app-${backend}.png`) });
+      writeFileSync(join(out, `document-${backend}.json`), await page.evaluate(() => window.treesketch.save()));
       assert.deepEqual(errors, [], "no uncaught page errors");
     } finally {
       await browser.close();

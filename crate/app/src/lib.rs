@@ -532,40 +532,48 @@ impl TreesketchApp {
             }
         }
 
+        // Strokes are recorded from the raw pointer events, in order: several can arrive
+        // in one frame, and waiting for egui's drag detection would drop the first few
+        // pixels of every stroke (the press point is where the person started drawing).
         let primary_draws = self.tool == ToolMode::Draw && !two_fingers;
-        if primary_draws
-            && response.drag_started_by(PointerButton::Primary)
-            && let Some(p) = response.interact_pointer_pos()
-        {
-            self.drawing = Some(vec![to_local(p, rect)]);
+        let layer = ui.layer_id();
+        let ctx = ui.ctx().clone();
+        let events: Vec<egui::Event> = ui.input(|i| i.events.clone());
+        let mut finished: Option<Vec<[f32; 2]>> = None;
+        for event in &events {
+            match event {
+                egui::Event::PointerButton { pos, button: PointerButton::Primary, pressed: true, .. }
+                    if primary_draws && rect.contains(*pos) && ctx.layer_id_at(*pos) == Some(layer) =>
+                {
+                    self.drawing = Some(vec![to_local(*pos, rect)]);
+                }
+                egui::Event::PointerMoved(pos) => {
+                    if let Some(points) = self.drawing.as_mut() {
+                        push_point(points, to_local(*pos, rect));
+                    }
+                }
+                egui::Event::PointerButton {
+                    pos, button: PointerButton::Primary, pressed: false, ..
+                } => {
+                    if let Some(mut points) = self.drawing.take() {
+                        push_point(&mut points, to_local(*pos, rect));
+                        finished = Some(points);
+                    }
+                }
+                egui::Event::PointerGone => {
+                    // The pointer left the canvas mid-stroke: keep what was drawn.
+                    finished = self.drawing.take().or(finished);
+                }
+                _ => {}
+            }
         }
-        if let Some(points) = self.drawing.as_mut() {
-            let moves: Vec<Pos2> = ui.input(|i| {
-                i.events
-                    .iter()
-                    .filter_map(|e| match e {
-                        egui::Event::PointerMoved(p) => Some(*p),
-                        _ => None,
-                    })
-                    .collect()
-            });
-            for p in moves {
-                let q = to_local(p, rect);
-                if points.last().is_none_or(|l| (l[0] - q[0]).hypot(l[1] - q[1]) >= 0.5) {
-                    points.push(q);
-                }
-            }
-            if response.drag_stopped() || !ui.input(|i| i.pointer.primary_down()) {
-                let points = self.drawing.take().unwrap_or_default();
-                if points.len() >= 2 {
-                    self.add_stroke(Stroke {
-                        points,
-                        camera: Some(camera),
-                        tool: Tool::Branch,
-                        pressure: None,
-                    });
-                }
-            }
+        if self.drawing.is_some() && !ui.input(|i| i.pointer.primary_down()) {
+            finished = self.drawing.take();
+        }
+        if let Some(points) = finished
+            && points.len() >= 2
+        {
+            self.add_stroke(Stroke { points, camera: Some(camera), tool: Tool::Branch, pressure: None });
         }
         if !two_fingers {
             let d = response.drag_delta();
@@ -620,6 +628,13 @@ impl TreesketchApp {
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
         self.upload_mesh();
         self.frames += 1;
+    }
+}
+
+/// Appends a stroke point unless it repeats the last one.
+fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) {
+    if points.last().is_none_or(|l| (l[0] - q[0]).hypot(l[1] - q[1]) >= 0.5) {
+        points.push(q);
     }
 }
 

@@ -119,8 +119,8 @@ impl Handle {
         self.with_app(|a| a.backend().to_owned())
     }
 
-    /// A JSON summary: strokes, branches, triangles, backend, frames, cameras (the
-    /// distinct cameras strokes were drawn under).
+    /// A JSON summary: strokes, branches, trunks, triangles, backend, frames, cameras
+    /// (the distinct cameras strokes were drawn under).
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -134,6 +134,7 @@ impl Handle {
             serde_json::json!({
                 "strokes": doc.strokes.len(),
                 "branches": a.built().map_or(0, |b| b.skeleton.branches.len()),
+                "trunks": a.built().map_or(0, |b| b.skeleton.branches.iter().filter(|x| x.parent.is_none()).count()),
                 "triangles": a.built().map_or(0, |b| b.mesh.triangle_count()),
                 "backend": a.backend(),
                 "frames": a.frames(),
