@@ -13,7 +13,12 @@ native=$("$CARGO_TARGET_DIR/release/treesketch-bench")
 wasm=$(node --no-warnings scripts/run-wasi.mjs "$CARGO_TARGET_DIR/wasm32-wasip1/release/treesketch-bench.wasm")
 node -e '
 const [n, w] = [JSON.parse(process.argv[1]), JSON.parse(process.argv[2])];
-console.log("workload".padEnd(24), "native ms".padStart(10), "wasm ms".padStart(10), "wasm/native".padStart(12));
-for (const k of Object.keys(n)) if (k !== "target")
-  console.log(k.padEnd(24), n[k].ms.toFixed(3).padStart(10), w[k].ms.toFixed(3).padStart(10), (w[k].ms / n[k].ms).toFixed(2).padStart(12));
+console.log("workload".padEnd(26), "native ms".padStart(10), "wasm ms".padStart(10), "wasm/native".padStart(12), "  same output");
+let differ = 0;
+for (const k of Object.keys(n)) if (k !== "target") {
+  const same = n[k].hash === undefined ? "" : n[k].hash === w[k].hash ? "  yes" : "  NO";
+  if (same === "  NO") differ++;
+  console.log(k.padEnd(26), n[k].ms.toFixed(3).padStart(10), w[k].ms.toFixed(3).padStart(10), (w[k].ms / n[k].ms).toFixed(2).padStart(12), same);
+}
+if (differ) { console.error(`${differ} workloads gave different bytes on native and wasm`); process.exit(1); }
 ' "$native" "$wasm"

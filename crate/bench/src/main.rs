@@ -30,6 +30,11 @@ p2: B(l,w) : * → !(w)F(l)[- (a2)$C(l*r2,w*wr)]C(l*r1,w*wr)
 p3: C(l,w) : * → !(w)F(l)[+ (a2)$B(l*r2,w*wr)]B(l*r1,w*wr)
 ";
 
+/// FNV-1a over bytes: a fingerprint to compare native and wasm outputs.
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
 /// Median wall time of `runs` calls of `f`, milliseconds.
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     f(); // warm up
@@ -73,7 +78,13 @@ fn main() {
         let ms = median_ms(5, || {
             black_box(lift::lift_document(&doc).unwrap());
         });
-        out.push(format!("\"lift_{strokes}\":{{\"ms\":{ms:.3}}}"));
+        let (branches, _) = lift::lift_document(&doc).unwrap();
+        let hash = fnv(branches
+            .iter()
+            .flat_map(|b| b.points.iter())
+            .flat_map(|p| p.to_array())
+            .flat_map(f32::to_le_bytes));
+        out.push(format!("\"lift_{strokes}\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
     }
 
     let full = synth::document(8, 501);
@@ -98,7 +109,8 @@ fn main() {
         let built = treesketch_core::build(&oak).unwrap();
         black_box(treesketch_core::export::to_glb(&built.mesh).unwrap());
     });
-    out.push(format!("\"oak_to_glb_with_textures\":{{\"ms\":{ms:.3}}}"));
+    let glb = treesketch_core::export::to_glb(&treesketch_core::build(&oak).unwrap().mesh).unwrap();
+    out.push(format!("\"oak_to_glb_with_textures\":{{\"ms\":{ms:.3},\"hash\":\"{:016x}\"}}", fnv(glb)));
 
     println!("{{\"target\":\"{}\",{}}}", std::env::consts::ARCH, out.join(","));
 }

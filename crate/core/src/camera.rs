@@ -4,6 +4,9 @@
 //! `distance`; `yaw = 0, pitch = 0` puts the eye on +Z looking along −Z (the default
 //! front view). Clip space is wgpu's (x, y in [−1, 1], depth in [0, 1]); canvas pixels
 //! have x right and y down: `px = ((ndc.x + 1)/2 · w, (1 − ndc.y)/2 · h)`.
+//!
+//! Trigonometry goes through `libm` (the same code on native and wasm32), so lifting
+//! gives the same bits on both.
 
 use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
 use serde::{Deserialize, Serialize};
@@ -63,7 +66,8 @@ impl Camera {
     /// Eye position in world space.
     pub fn eye(&self) -> Vec3 {
         let (yaw, pitch) = (self.yaw.to_radians(), self.pitch.to_radians());
-        let offset = Vec3::new(yaw.sin() * pitch.cos(), pitch.sin(), yaw.cos() * pitch.cos());
+        let (sy, cy, sp, cp) = (libm::sinf(yaw), libm::cosf(yaw), libm::sinf(pitch), libm::cosf(pitch));
+        let offset = Vec3::new(sy * cp, sp, cy * cp);
         Vec3::from(self.target) + offset * self.distance
     }
 
@@ -115,7 +119,7 @@ impl Camera {
         let f = self.forward();
         let right = f.cross(Vec3::Y).normalize_or(Vec3::X);
         let up = right.cross(f);
-        let half_h = (self.fov_y.to_radians() * 0.5).tan();
+        let half_h = libm::tanf(self.fov_y.to_radians() * 0.5);
         let half_w = half_h * self.viewport[0] / self.viewport[1].max(1.0);
         let dir = (f + right * (ndc.x * half_w) + up * (ndc.y * half_h)).normalize_or(f);
         Ray { origin: self.eye(), dir }
@@ -135,7 +139,7 @@ impl Camera {
 
     /// World units per canvas pixel at a given depth (vertical, at the view centre).
     pub fn world_per_px(&self, depth: f32) -> f32 {
-        2.0 * depth * (self.fov_y.to_radians() * 0.5).tan() / self.viewport[1].max(1.0)
+        2.0 * depth * libm::tanf(self.fov_y.to_radians() * 0.5) / self.viewport[1].max(1.0)
     }
 
     /// Whether every field is finite and in range.
@@ -171,7 +175,7 @@ pub fn look_at_rh(eye: Vec3, target: Vec3, up: Vec3) -> Mat4 {
 
 /// Right-handed perspective projection with wgpu's depth range `[0, 1]`.
 pub fn perspective_rh(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
-    let h = 1.0 / (0.5 * fov_y).tan();
+    let h = 1.0 / libm::tanf(0.5 * fov_y);
     let w = h / aspect;
     let r = far / (near - far);
     Mat4::from_cols(

@@ -51,8 +51,8 @@
 //! and the stroke is appended; otherwise (or when an earlier stroke, the canvas, the
 //! document camera or the snap radius changed) the lift starts over.
 //!
-//! The search's own trigonometry uses `libm` (the same code on native and wasm, as the
-//! L-system engine does); the camera's rays still use `std`'s `sin`/`cos`.
+//! All trigonometry, the search's and the camera's, uses `libm` (the same code on native
+//! and wasm, as the L-system engine does).
 //!
 //! Thin: the objective samples at most [`SAMPLES`] points per branch and the hull is
 //! checked on those samples with a 10% tighter margin (so whole branches stay inside the
@@ -716,7 +716,7 @@ fn attach_with_bounds(
         let c = vp * p.extend(1.0);
         (c.w > 1e-6).then(|| camera.ndc_to_px(glam::Vec2::new(c.x, c.y) / c.w))
     };
-    let focal = camera.viewport[1] * 0.5 / (camera.fov_y.to_radians() * 0.5).tan();
+    let focal = camera.viewport[1] * 0.5 / libm::tanf(camera.fov_y.to_radians() * 0.5);
     let centre_px = Vec2::new(camera.viewport[0], camera.viewport[1]) * 0.5;
     let mut best: Option<(usize, f32, f32)> = None;
     for (bi, b) in branches.iter().enumerate() {

@@ -1,6 +1,7 @@
 //! Synthetic ground truth for the lift: seeded 3D trees built in code, drawn as hand-like
 //! strokes (uneven spacing, jitter, starts a little off the parent) from given cameras.
-//! Shared by `tests/lift.rs` and `benches/lift.rs`.
+//! Shared by `tests/lift.rs`, `benches/lift.rs` and the native-vs-wasm harness; its
+//! trigonometry goes through `libm` so the inputs are the same bits on every platform.
 
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
@@ -47,7 +48,7 @@ pub fn tree(seed: u64, n: usize) -> Vec<TrueBranch> {
         trunk.push(Vec3::new(0.0, height * f, 0.0) + lean * f * f);
     }
     let mut out = vec![TrueBranch { points: trunk, parent: None, order: 0 }];
-    let shrink = (20.0 / n.max(20) as f32).powf(0.35);
+    let shrink = libm::powf(20.0 / n.max(20) as f32, 0.35);
     while out.len() < n {
         // parents: the trunk for a third of the branches, otherwise a branch of order < 3
         let p = if rng.range(0.0, 1.0) < 0.35 || out.len() < 4 {
@@ -63,7 +64,8 @@ pub fn tree(seed: u64, n: usize) -> Vec<TrueBranch> {
         let len = (plen * rng.range(0.3, 0.6) * if p == 0 { shrink } else { 1.0 }).max(0.15);
         let az = rng.range(0.0, std::f32::consts::TAU);
         let el = rng.range(15f32.to_radians(), 60f32.to_radians());
-        let mut dir = Vec3::new(az.cos() * el.cos(), el.sin(), az.sin() * el.cos());
+        let mut dir =
+            Vec3::new(libm::cosf(az) * libm::cosf(el), libm::sinf(el), libm::sinf(az) * libm::cosf(el));
         let steps = ((len / 0.06).ceil() as usize).clamp(4, 60);
         let droop = rng.range(-0.3, 0.3);
         let mut pts = vec![base];
@@ -104,8 +106,8 @@ pub fn draw(rng: &mut Rng, camera: &Camera, pts: &[Vec3], jitter: f32, off_paren
     if off_parent && !out.is_empty() {
         let a = rng.range(0.0, std::f32::consts::TAU);
         let r = rng.range(1.0, 4.0);
-        out[0][0] += a.cos() * r;
-        out[0][1] += a.sin() * r;
+        out[0][0] += libm::cosf(a) * r;
+        out[0][1] += libm::sinf(a) * r;
     }
     out
 }
@@ -155,7 +157,7 @@ pub fn random_depths(branches: &[LiftedBranch], seed: u64) -> Vec<LiftedBranch> 
         };
         let flat: Vec<Vec3> = b.points_2d.iter().map(|p| cam.point_at_depth(*p, d0)).collect();
         let total = polyline_length(&flat).max(1e-9);
-        let a = rng.range(-60f32.to_radians(), 60f32.to_radians()).tan();
+        let a = libm::tanf(rng.range(-60f32.to_radians(), 60f32.to_radians()));
         let bend = rng.range(-0.5, 0.5);
         let mut s = 0.0;
         let mut pts = Vec::with_capacity(flat.len());
