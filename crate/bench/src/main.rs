@@ -10,25 +10,14 @@
 
 #[path = "../../core/tests/support/synth.rs"]
 mod synth;
+#[path = "../../core/benches/support/systems.rs"]
+mod systems;
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use treesketch_core::lift::{self, Lifter};
 use treesketch_core::lsystem;
-
-const HONDA: &str = "n = 19
-#define r1 0.9
-#define r2 0.6
-#define a0 45
-#define a2 45
-#define d 137.5
-#define wr 0.707
-ω : A(1,10)
-p1: A(l,w) : * → !(w)F(l)[&(a0)B(l*r2,w*wr)]/(d)A(l*r1,w*wr)
-p2: B(l,w) : * → !(w)F(l)[- (a2)$C(l*r2,w*wr)]C(l*r1,w*wr)
-p3: C(l,w) : * → !(w)F(l)[+ (a2)$B(l*r2,w*wr)]B(l*r1,w*wr)
-";
 
 /// FNV-1a over bytes: a fingerprint to compare native and wasm outputs.
 fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
@@ -66,7 +55,7 @@ fn main() {
     });
     out.push(format!("\"lsystem_bracketed\":{{\"ms\":{ms:.3},\"symbols\":{symbols}}}"));
 
-    let honda = lsystem::parse(HONDA).unwrap();
+    let honda = lsystem::parse(systems::HONDA).unwrap();
     let modules = honda.derive(None, 1, &big).unwrap().len();
     let ms = median_ms(5, || {
         black_box(honda.derive(None, 1, &big).unwrap());

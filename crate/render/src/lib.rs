@@ -85,6 +85,18 @@ struct Target {
     depth: wgpu::TextureView,
 }
 
+/// What differs between the scene's pipelines.
+struct ScenePipeline<'a> {
+    label: &'static str,
+    layout: &'a wgpu::PipelineLayout,
+    vertex: &'static str,
+    fragment: &'static str,
+    buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
+    cull: Option<wgpu::Face>,
+    depth_write: bool,
+    blend: Option<wgpu::BlendState>,
+}
+
 /// Draws a tree mesh and the ground into its own offscreen target.
 pub struct SceneRenderer {
     tree: wgpu::RenderPipeline,
@@ -151,102 +163,75 @@ impl SceneRenderer {
         };
         let multisample =
             wgpu::MultisampleState { count: sample_count, mask: !0, alpha_to_coverage_enabled: false };
-        let tree = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("treesketch tree"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_tree"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: Some(wgpu::Face::Back),
-                front_face: wgpu::FrontFace::Ccw,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_tree"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: SCENE_FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
+        let pipeline = |spec: ScenePipeline<'_>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(spec.label),
+                layout: Some(spec.layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(spec.vertex),
+                    compilation_options: Default::default(),
+                    buffers: spec.buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: spec.cull,
+                    front_face: wgpu::FrontFace::Ccw,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(spec.depth_write),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample,
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(spec.fragment),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: SCENE_FORMAT,
+                        blend: spec.blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let mesh_buffers = [Some(vertex_layout)];
+        let tree = pipeline(ScenePipeline {
+            label: "treesketch tree",
+            layout: &layout,
+            vertex: "vs_tree",
+            fragment: "fs_tree",
+            buffers: &mesh_buffers,
+            cull: Some(wgpu::Face::Back),
+            depth_write: true,
+            blend: None,
         });
-        let leaf = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("treesketch leaf"),
-            layout: Some(&leaf_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_tree"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_leaf"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: SCENE_FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
+        // Leaves are cards seen from both sides, alpha-tested in the shader.
+        let leaf = pipeline(ScenePipeline {
+            label: "treesketch leaf",
+            layout: &leaf_pipeline_layout,
+            vertex: "vs_tree",
+            fragment: "fs_leaf",
+            buffers: &mesh_buffers,
+            cull: None,
+            depth_write: true,
+            blend: None,
         });
-        let ground = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("treesketch ground"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_ground"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(false),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_ground"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: SCENE_FORMAT,
-                    blend: Some(wgpu::BlendState::ALPHA_BLENDING),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
+        // The ground fades out at its rim, so it blends and writes no depth.
+        let ground = pipeline(ScenePipeline {
+            label: "treesketch ground",
+            layout: &layout,
+            vertex: "vs_ground",
+            fragment: "fs_ground",
+            buffers: &[],
+            cull: None,
+            depth_write: false,
+            blend: Some(wgpu::BlendState::ALPHA_BLENDING),
         });
         Self {
             tree,
