@@ -16,7 +16,7 @@ mod systems;
 use std::hint::black_box;
 use std::time::Instant;
 
-use treesketch_core::lift::{self, Lifter};
+use treesketch_core::lift;
 use treesketch_core::lsystem;
 
 /// FNV-1a over bytes: a fingerprint to compare native and wasm outputs.
@@ -76,12 +76,7 @@ fn main() {
         out.push(format!("\"lift_{strokes}\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
     }
 
-    let full = synth::document(8, 501);
-    let mut base = full.clone();
-    base.strokes.truncate(500);
-    let lifter = Lifter::from_document(&base).unwrap();
-    let last = full.strokes[500].clone();
-    let cam = full.camera_for(&last);
+    let (lifter, last, cam) = synth::append_case();
     let ms = median_ms(21, || {
         let mut l = lifter.clone();
         l.push_stroke(black_box(&last), cam).unwrap();

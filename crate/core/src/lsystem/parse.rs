@@ -70,6 +70,18 @@ impl<'a> Cursor<'a> {
             self.i += 1;
         }
     }
+    /// After an item of `NAME(…, …)`: `true` past a `,`, `false` past the closing `)`,
+    /// an error naming `module` otherwise.
+    pub(crate) fn list_continues(&mut self, module: impl std::fmt::Display) -> Result<bool, ParseError> {
+        self.skip_ws();
+        if self.eat(',') {
+            Ok(true)
+        } else if self.eat(')') {
+            Ok(false)
+        } else {
+            Err(self.expected(&format!("')' to close the parameters of {module}")))
+        }
+    }
     pub(crate) fn eat(&mut self, c: char) -> bool {
         if self.peek() == Some(c) {
             self.i += 1;
@@ -475,14 +487,9 @@ impl Builder {
                     };
                     let e = expr::compile(cur, &mut self.sys.code, &resolve)?;
                     self.sys.exprs.push(e);
-                    cur.skip_ws();
-                    if cur.eat(',') {
-                        continue;
-                    }
-                    if cur.eat(')') {
+                    if !cur.list_continues(c)? {
                         break;
                     }
-                    return Err(cur.expected(&format!("')' to close the parameters of {c}")));
                 }
             }
             let p1 = self.sys.exprs.len() as u32;
@@ -545,14 +552,9 @@ impl Builder {
                     let k = formals.len() as u8;
                     formals.insert(name, k);
                     slots.push(k);
-                    cur.skip_ws();
-                    if cur.eat(',') {
-                        continue;
-                    }
-                    if cur.eat(')') {
+                    if !cur.list_continues(c)? {
                         break;
                     }
-                    return Err(cur.expected(&format!("')' to close the parameters of {c}")));
                 }
             }
             out.push((sym, slots));

@@ -7,7 +7,7 @@
 
 use glam::{Vec2, Vec3};
 use treesketch_core::camera::Camera;
-use treesketch_core::lift::LiftedBranch;
+use treesketch_core::lift::{LiftedBranch, Lifter};
 use treesketch_core::lsystem::rng::SplitMix64;
 use treesketch_core::skeleton::{point_at, polyline_length};
 use treesketch_core::{Document, Stroke};
@@ -173,4 +173,19 @@ pub fn random_depths(branches: &[LiftedBranch], seed: u64) -> Vec<LiftedBranch> 
         out.push(nb);
     }
     out
+}
+
+/// The append case the benchmarks time: a [`Lifter`] holding a 500-stroke tree, the
+/// 501st stroke and its camera. Asserts that pushing it takes the append path.
+pub fn append_case() -> (Lifter, Stroke, Camera) {
+    let full = document(8, 501);
+    let mut base = full.clone();
+    base.strokes.truncate(500);
+    let lifter = Lifter::from_document(&base).unwrap();
+    let last = full.strokes[500].clone();
+    let cam = full.camera_for(&last);
+    let mut probe = lifter.clone();
+    probe.push_stroke(&last, cam).unwrap();
+    assert_eq!(probe.full_lifts(), lifter.full_lifts(), "stroke 501 should append");
+    (lifter, last, cam)
 }
