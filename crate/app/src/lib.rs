@@ -573,7 +573,13 @@ impl TreesketchApp {
         if let Some(points) = finished
             && points.len() >= 2
         {
-            self.add_stroke(Stroke { points, camera: Some(camera), tool: Tool::Branch, pressure: None });
+            self.add_stroke(Stroke {
+                points,
+                camera: Some(camera),
+                tool: Tool::Branch,
+                pressure: None,
+                ..Stroke::default()
+            });
         }
         if !two_fingers {
             let d = response.drag_delta();

@@ -20,7 +20,9 @@ use glam::Vec3;
 use treesketch_core::export::to_glb_with_textures;
 use treesketch_core::lsystem::rng::SplitMix64;
 use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
-use treesketch_core::skeleton::{Attachment, Branch, RadiusSettings, Skeleton, assign_radii, point_at};
+use treesketch_core::skeleton::{
+    Attachment, Branch, RadiusSettings, Skeleton, Source, assign_radii, point_at,
+};
 use treesketch_core::texture::Textures;
 
 /// A tree of `n` branches grown breadth first.
@@ -43,6 +45,7 @@ fn tree(n: usize) -> Skeleton {
         attach: Attachment { t: 0.0, point: Vec3::ZERO },
         stroke: None,
         order: 0,
+        source: Source::Turtle,
     });
     let mut next_parent = 0;
     while s.branches.len() < n {
@@ -69,6 +72,7 @@ fn tree(n: usize) -> Skeleton {
                 attach: Attachment { t, point },
                 stroke: None,
                 order,
+                source: Source::Turtle,
             });
         }
     }

@@ -6,6 +6,8 @@
 //! Loading checks the format name, the version and every number; problems come back
 //! as a [`DocumentError`] that names the stroke and point.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
@@ -19,6 +21,10 @@ pub const VERSION: u32 = 1;
 pub const MAX_TOTAL_POINTS: usize = 2_000_000;
 /// Most strokes a document may hold.
 pub const MAX_STROKES: usize = 100_000;
+/// Most bytes of L-system rules text one brush stroke may carry.
+pub const MAX_RULES_BYTES: usize = 64 * 1024;
+/// Most operations a document may hold.
+pub const MAX_OPERATIONS: usize = 1_000;
 
 /// A whole drawing.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -39,6 +45,11 @@ pub struct Document {
     pub settings: Settings,
     /// The strokes in drawing order; the first is the trunk.
     pub strokes: Vec<Stroke>,
+    /// Operations applied to the branches after lifting and growing, in order
+    /// (multiplication, propagation). Kept as operations, not baked geometry, so they
+    /// re-apply when the sketch changes.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub operations: Vec<Operation>,
 }
 
 impl Default for Document {
@@ -51,6 +62,7 @@ impl Default for Document {
             camera: None,
             settings: Settings::default(),
             strokes: Vec::new(),
+            operations: Vec::new(),
         }
     }
 }
@@ -75,8 +87,94 @@ pub struct Settings {
     pub leaves: bool,
     /// Leaves per metre along leafy branches, `[0, 500]`.
     pub leaf_density: f32,
-    /// Leaf length in metres, `[0.005, 2]`; each leaf varies ±25 % (seeded).
+    /// Leaf length in metres, `[0.005, 2]`.
     pub leaf_size: f32,
+    /// Relative size variation of leaves, `[0, 1]`: each leaf is `leaf_size · (1 ± v)`
+    /// (seeded).
+    pub leaf_size_variation: f32,
+    /// How leaves sit around a branch (phyllotaxis).
+    pub leaf_arrangement: LeafArrangement,
+    /// Angle between a leaf's petiole and its branch, degrees `[0, 90]`.
+    pub leaf_petiole_angle: f32,
+    /// Which branches carry leaves: `0` only branches without children; `k ≥ 1` also
+    /// every branch whose order is among the `k` highest orders of its tree.
+    pub leaf_orders: u32,
+    /// How radii add up at a fork, from the tips down.
+    pub allometry: Allometry,
+    /// Turn generated branches to the Murray branching angle of their radii.
+    pub murray_angle: bool,
+    /// Gravity tropism on generated branches, `[-1, 1]`: positive bends them down,
+    /// negative up.
+    pub gravity: f32,
+}
+
+/// How the radii of child branches add up to the radius of their parent.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Allometry {
+    /// Pipe model (da Vinci): `r_p² = Σ r_c²`.
+    #[default]
+    Pipe,
+    /// Murray's law as measured on trees: `r_p^2.49 = Σ r_c^2.49`.
+    Murray,
+}
+
+/// Leaf arrangement around a branch (phyllotaxis, ABOP §4.1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum LeafArrangement {
+    /// One leaf per node, successive leaves 180° apart.
+    Alternate,
+    /// Two leaves per node, 180° apart, every pair in the same plane.
+    Opposite,
+    /// Two leaves per node, 180° apart, each pair turned 90° from the last.
+    Decussate,
+    /// `n` leaves per node, evenly spaced, each whorl turned half a step from the last.
+    Whorled {
+        /// Leaves per node, `[3, 12]`.
+        n: u32,
+    },
+    /// One leaf per node, each turned `angle` degrees from the last.
+    Spiral {
+        /// Divergence angle, degrees `(0, 360)`; 137.5 is the golden angle.
+        angle: f32,
+    },
+}
+
+impl Default for LeafArrangement {
+    fn default() -> Self {
+        LeafArrangement::Spiral { angle: 137.5 }
+    }
+}
+
+/// An operation on the branches, applied after lifting and growing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "op", rename_all = "lowercase")]
+pub enum Operation {
+    /// Copies the example branch's children onto other bare branches of its order.
+    Multiply(Multiply),
+    /// The same pattern one order down: onto the bare branches of the example's order + 1.
+    Propagate(Multiply),
+}
+
+/// Parameters of [`Operation::Multiply`] and [`Operation::Propagate`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Multiply {
+    /// The stroke whose branch, with its drawn children, is the example.
+    pub example: usize,
+    /// Strokes whose branches receive the copies; `None` means every bare branch of the
+    /// target order (drawn or generated).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub targets: Option<Vec<usize>>,
+    /// Seeded jitter of positions, angles and lengths, `[0, 1]`.
+    pub jitter: f32,
+}
+
+impl Default for Multiply {
+    fn default() -> Self {
+        Self { example: 0, targets: None, jitter: 0.15 }
+    }
 }
 
 impl Default for Settings {
@@ -90,6 +188,13 @@ impl Default for Settings {
             leaves: true,
             leaf_density: 30.0,
             leaf_size: 0.12,
+            leaf_size_variation: 0.25,
+            leaf_arrangement: LeafArrangement::default(),
+            leaf_petiole_angle: 50.0,
+            leaf_orders: 0,
+            allometry: Allometry::Pipe,
+            murray_angle: false,
+            gravity: 0.0,
         }
     }
 }
@@ -101,6 +206,11 @@ pub enum Tool {
     /// A branch: lifted to 3D and meshed as a tube.
     #[default]
     Branch,
+    /// The sketch L-system brush: lifted like a branch, then grown along by the
+    /// stroke's L-system (Ijiri et al. 2006).
+    Lsystem,
+    /// The leaf tool: not a branch; branches whose projection it paints over carry leaves.
+    Leaf,
 }
 
 /// One freehand stroke.
@@ -117,6 +227,14 @@ pub struct Stroke {
     /// The camera it was drawn under; `None` means the document's camera.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub camera: Option<Camera>,
+    /// For the `lsystem` tool: a preset name or the rules text (`None`: the default
+    /// preset).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lsystem: Option<String>,
+    /// For the `lsystem` tool: values replacing the rules' `#define` constants, and the
+    /// brush parameters (see `docs/FORMAT.md`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub params: BTreeMap<String, f64>,
 }
 
 impl Document {
@@ -182,6 +300,43 @@ impl Document {
             if s.camera.is_some_and(|c| !c.is_valid()) {
                 return Err(DocumentError::InvalidCamera { stroke: Some(i) });
             }
+            if let Some(rules) = &s.lsystem
+                && rules.len() > MAX_RULES_BYTES
+            {
+                return Err(DocumentError::RulesTooLong {
+                    stroke: i,
+                    bytes: rules.len(),
+                    limit: MAX_RULES_BYTES,
+                });
+            }
+            if let Some((name, _)) = s.params.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(DocumentError::InvalidParam { stroke: i, name: name.clone() });
+            }
+        }
+        if self.operations.len() > MAX_OPERATIONS {
+            return Err(DocumentError::TooManyOperations {
+                count: self.operations.len(),
+                limit: MAX_OPERATIONS,
+            });
+        }
+        for (i, op) in self.operations.iter().enumerate() {
+            let (Operation::Multiply(m) | Operation::Propagate(m)) = op;
+            let strokes = self.strokes.len();
+            let bad = std::iter::once(m.example)
+                .chain(m.targets.iter().flatten().copied())
+                .find(|&s| s >= strokes || self.strokes[s].tool == Tool::Leaf);
+            if let Some(stroke) = bad {
+                return Err(DocumentError::InvalidOperation {
+                    operation: i,
+                    reason: format!("stroke {stroke} is not a branch of this document"),
+                });
+            }
+            if !(m.jitter.is_finite() && (0.0..=1.0).contains(&m.jitter)) {
+                return Err(DocumentError::InvalidOperation {
+                    operation: i,
+                    reason: format!("jitter {} is outside [0, 1]", m.jitter),
+                });
+            }
         }
         Ok(())
     }
@@ -190,13 +345,16 @@ impl Document {
 impl Settings {
     /// Checks that every setting is finite and in range.
     pub fn validate(&self) -> Result<(), DocumentError> {
-        let checks: [(&'static str, f32, f32, f32); 6] = [
+        let checks: [(&'static str, f32, f32, f32); 9] = [
             ("tip_radius", self.tip_radius, 1e-4, 1.0),
             ("taper", self.taper, 0.0, 1.0),
             ("snap_radius_px", self.snap_radius_px, 0.0, 10_000.0),
             ("detail", self.detail, 0.1, 4.0),
             ("leaf_density", self.leaf_density, 0.0, 500.0),
             ("leaf_size", self.leaf_size, 0.005, 2.0),
+            ("leaf_size_variation", self.leaf_size_variation, 0.0, 1.0),
+            ("leaf_petiole_angle", self.leaf_petiole_angle, 0.0, 90.0),
+            ("gravity", self.gravity, -1.0, 1.0),
         ];
         for (name, value, lo, hi) in checks {
             if !(value.is_finite() && (lo..=hi).contains(&value)) {
@@ -207,6 +365,33 @@ impl Settings {
                     max: hi as f64,
                 });
             }
+        }
+        match self.leaf_arrangement {
+            LeafArrangement::Whorled { n } if !(3..=12).contains(&n) => {
+                return Err(DocumentError::InvalidSetting {
+                    name: "leaf_arrangement.n",
+                    value: n as f64,
+                    min: 3.0,
+                    max: 12.0,
+                });
+            }
+            LeafArrangement::Spiral { angle } if !(angle.is_finite() && angle > 0.0 && angle < 360.0) => {
+                return Err(DocumentError::InvalidSetting {
+                    name: "leaf_arrangement.angle",
+                    value: angle as f64,
+                    min: 0.0,
+                    max: 360.0,
+                });
+            }
+            _ => {}
+        }
+        if self.leaf_orders > 16 {
+            return Err(DocumentError::InvalidSetting {
+                name: "leaf_orders",
+                value: self.leaf_orders as f64,
+                min: 0.0,
+                max: 16.0,
+            });
         }
         if !(3..=64).contains(&self.radial_segments) {
             return Err(DocumentError::InvalidSetting {

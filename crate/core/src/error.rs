@@ -102,6 +102,40 @@ pub enum DocumentError {
         /// The limit.
         limit: usize,
     },
+    /// A brush stroke's rules text is longer than [`crate::document::MAX_RULES_BYTES`].
+    #[error("stroke {stroke}: L-system rules are {bytes} bytes; the limit is {limit}")]
+    RulesTooLong {
+        /// Stroke index.
+        stroke: usize,
+        /// Bytes found.
+        bytes: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A brush parameter is not a finite number.
+    #[error("stroke {stroke}: parameter `{name}` is not a finite number")]
+    InvalidParam {
+        /// Stroke index.
+        stroke: usize,
+        /// Parameter name.
+        name: String,
+    },
+    /// More operations than [`crate::document::MAX_OPERATIONS`].
+    #[error("document has {count} operations; the limit is {limit}")]
+    TooManyOperations {
+        /// Operations found.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// An operation refers to a stroke that is not a branch, or has a bad parameter.
+    #[error("operation {operation}: {reason}")]
+    InvalidOperation {
+        /// Operation index.
+        operation: usize,
+        /// What is wrong.
+        reason: String,
+    },
     /// More points than [`crate::document::MAX_TOTAL_POINTS`].
     #[error("document has {count} points; the limit is {limit}")]
     TooManyPoints {

@@ -63,7 +63,7 @@
 use glam::{Vec2, Vec3};
 
 use crate::camera::{Camera, NEAR};
-use crate::document::{Document, Stroke};
+use crate::document::{Document, Stroke, Tool};
 use crate::error::LiftError;
 use crate::skeleton::{Attachment, point_at, polyline_length};
 
@@ -234,7 +234,7 @@ impl Lifter {
             }
             l.strokes.push(s.clone());
             l.cameras.push(camera);
-            l.cleaned.push(clean_stroke(&s.points));
+            l.cleaned.push(branch_points(s));
         }
         l.relift()?;
         Ok(l)
@@ -304,7 +304,7 @@ impl Lifter {
         if !camera.is_valid() {
             return Err(LiftError::InvalidCamera { stroke: si });
         }
-        let pts = clean_stroke(&stroke.points);
+        let pts = branch_points(stroke);
         let usable = pts.len() >= 2;
         let grown = match self.frame {
             Some(_) if usable => Some(self.hull.with_points(&profile_points(&self.hull, &camera, &pts))),
@@ -314,7 +314,9 @@ impl Lifter {
         self.cameras.push(camera);
         self.cleaned.push(pts);
         if !usable {
-            self.skipped.push(si);
+            if stroke.tool != Tool::Leaf {
+                self.skipped.push(si);
+            }
             return Ok(());
         }
         let append = match (&grown, self.frame) {
@@ -394,7 +396,7 @@ impl Lifter {
         for si in 0..self.strokes.len() {
             if self.cleaned[si].len() >= 2 {
                 self.place(si)?;
-            } else {
+            } else if self.strokes[si].tool != Tool::Leaf {
                 self.skipped.push(si);
             }
         }
@@ -638,6 +640,12 @@ impl Search {
         let best = best.unwrap_or(fallback);
         (best, slack, robust && best.feasible)
     }
+}
+
+/// The cleaned points of a stroke that becomes a branch; none for a leaf-tool stroke,
+/// which paints leaves instead of drawing a branch.
+fn branch_points(stroke: &Stroke) -> Vec<Vec2> {
+    if stroke.tool == Tool::Leaf { Vec::new() } else { clean_stroke(&stroke.points) }
 }
 
 /// Drops repeated points, resamples by arc length and smooths lightly.

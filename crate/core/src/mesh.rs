@@ -625,7 +625,7 @@ fn emit_leaves(mesh: &mut Mesh, anchors: &[LeafAnchor]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skeleton::{Attachment, Branch, RadiusSettings, assign_radii};
+    use crate::skeleton::{Attachment, Branch, RadiusSettings, Source, assign_radii};
     use std::collections::HashMap;
 
     fn sample() -> Skeleton {
@@ -642,6 +642,7 @@ mod tests {
                     parent: None,
                     stroke: Some(0),
                     order: 0,
+                    source: Source::Drawn,
                 },
                 Branch {
                     attach: Attachment { t: 0.45, point: Vec3::new(0.0, 1.8, 0.0) },
@@ -650,6 +651,7 @@ mod tests {
                     parent: Some(0),
                     stroke: Some(1),
                     order: 1,
+                    source: Source::Drawn,
                 },
             ],
         };

@@ -10,7 +10,7 @@ use crate::document::{Document, Settings};
 use crate::error::Error;
 use crate::lift::{LiftReport, LiftedBranch, Lifter, lift_document};
 use crate::mesh::{LeafSettings, Mesh, MeshSettings, mesh_skeleton};
-use crate::skeleton::{Branch, RadiusSettings, Skeleton, assign_radii};
+use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii};
 
 /// Everything one build produces.
 #[derive(Clone, Debug)]
@@ -40,6 +40,7 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
                 attach: b.attach,
                 stroke: Some(b.stroke),
                 order: order[i],
+                source: Source::Drawn,
             }
         })
         .collect();

@@ -27,6 +27,39 @@ pub struct Branch {
     pub stroke: Option<usize>,
     /// Branching order: 0 for trunks, parent's order + 1 otherwise.
     pub order: u32,
+    /// What made the branch.
+    pub source: Source,
+}
+
+/// What made a branch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Source {
+    /// Lifted from a drawn stroke ([`Branch::stroke`] names it).
+    #[default]
+    Drawn,
+    /// Grown by the L-system of a brush stroke ([`Branch::stroke`] names it).
+    Brush,
+    /// Copied by a multiplication or propagation operation.
+    Multiplied,
+    /// Drawn by the turtle of an L-system that no stroke guided.
+    Turtle,
+}
+
+impl Source {
+    /// Name used in JSON output.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Drawn => "drawn",
+            Source::Brush => "brush",
+            Source::Multiplied => "multiplied",
+            Source::Turtle => "turtle",
+        }
+    }
+
+    /// Whether a generator (not a person's stroke) made the branch.
+    pub fn is_generated(self) -> bool {
+        self != Source::Drawn
+    }
 }
 
 /// The place on a parent branch where a child starts.
@@ -187,6 +220,7 @@ mod tests {
             parent,
             stroke: None,
             order: parent.map_or(0, |_| 1),
+            source: Source::Drawn,
         }
     }
 

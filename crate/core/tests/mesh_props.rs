@@ -12,7 +12,9 @@ use glam::Vec3;
 use proptest::prelude::*;
 use treesketch_core::export::to_glb_with_textures;
 use treesketch_core::mesh::{LeafSettings, Material, Mesh, MeshSettings, mesh_skeleton};
-use treesketch_core::skeleton::{Attachment, Branch, RadiusSettings, Skeleton, assign_radii, point_at};
+use treesketch_core::skeleton::{
+    Attachment, Branch, RadiusSettings, Skeleton, Source, assign_radii, point_at,
+};
 use treesketch_core::texture::Textures;
 
 /// A random branch: a start, then `steps` of 5–40 cm turning by up to ~60° each.
@@ -51,6 +53,7 @@ fn skeleton_strategy() -> impl Strategy<Value = (Skeleton, u64)> {
                     attach: Attachment { t: if parent.is_some() { t } else { 0.0 }, point: start },
                     stroke: None,
                     order,
+                    source: Source::Turtle,
                 });
             }
             assign_radii(&mut s, RadiusSettings { tip_radius: tip, taper });
@@ -162,6 +165,7 @@ fn leaves_only_on_the_outer_part_of_childless_branches() {
                 attach: Attachment { t: 0.0, point: Vec3::ZERO },
                 stroke: None,
                 order: 0,
+                source: Source::Turtle,
             },
             Branch {
                 points: child,
@@ -170,6 +174,7 @@ fn leaves_only_on_the_outer_part_of_childless_branches() {
                 attach: Attachment { t: 0.8, point: Vec3::Y * 4.0 },
                 stroke: None,
                 order: 1,
+                source: Source::Turtle,
             },
         ],
     };

@@ -48,7 +48,7 @@ use glam::Vec3;
 use super::derive::ModuleString;
 use super::error::InterpretError;
 use super::{ARITY_SHIFT, LSystem, SYM_MASK};
-use crate::skeleton::{Attachment, Branch, RadiusSettings, Skeleton, assign_radii};
+use crate::skeleton::{Attachment, Branch, RadiusSettings, Skeleton, Source, assign_radii};
 
 /// A 3-vector in f64: the turtle keeps its state in double precision (glam's f64
 /// types are not enabled in this workspace).
@@ -605,6 +605,7 @@ pub fn interpret(
                     attach: Attachment { t, point: v3(b.attach_point, scale) },
                     stroke: None,
                     order: b.order,
+                    source: Source::Turtle,
                 }
             })
             .collect(),
