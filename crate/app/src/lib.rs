@@ -111,7 +111,7 @@ pub struct TreesketchApp {
     built: Option<Built>,
     build_error: Option<String>,
     /// The kept lift: appending a stroke lifts only that stroke (see `lift::Lifter`).
-    lifter: Option<treesketch_core::lift::Lifter>,
+    cache: treesketch_core::pipeline::BuildCache,
     mesh_dirty: bool,
     orbit: Orbit,
     tool: ToolMode,
@@ -159,7 +159,7 @@ impl TreesketchApp {
             history: History::default(),
             built: None,
             build_error: None,
-            lifter: None,
+            cache: Default::default(),
             mesh_dirty: true,
             orbit: Orbit::default(),
             tool: ToolMode::Draw,
@@ -274,7 +274,7 @@ impl TreesketchApp {
     }
 
     fn rebuild(&mut self) {
-        match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.lifter) {
+        match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.cache) {
             Ok(b) => {
                 self.built = Some(b);
                 self.build_error = None;

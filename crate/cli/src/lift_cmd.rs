@@ -5,8 +5,10 @@
 //! ```text
 //! {"branches":[{"id":n,"parent":id|null,"stroke":index|null,"points":[[x,y,z],...],
 //!               "view_proj":[16 numbers, column-major, world→clip],"viewport":[w,h]
-//!               (,"radii":[...] for skeleton)}],
-//!  "metrics":{...}}
+//!               (,"order":n,"source":"drawn|brush|multiplied","generated":bool,
+//!                "radii":[...] for skeleton)}],
+//!  "metrics":{...} (,"grow":{"brushes":[{"stroke","steps","branches"}],
+//!                            "operations":[{...}]} for skeleton)}
 //! ```
 //!
 //! World is Y up; a point projects to canvas pixels as `((ndc.x+1)/2·w, (1−ndc.y)/2·h)`.
@@ -15,6 +17,7 @@ use std::path::PathBuf;
 
 use serde_json::{Value, json};
 use treesketch_core::camera::Camera;
+use treesketch_core::grow::{GrowReport, Grower};
 use treesketch_core::lift::{self, LiftReport};
 use treesketch_core::{Document, pipeline};
 
@@ -87,9 +90,12 @@ pub fn lift_main(args: &[String]) -> Result<String, CmdError> {
 /// `treesketch skeleton DOC.json`.
 pub fn skeleton_main(args: &[String]) -> Result<String, CmdError> {
     let (path, doc) = one_document(args)?;
-    let (lifted, report) =
-        lift::lift_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
-    let skeleton = pipeline::skeleton_from_lift(&lifted, &doc.settings);
+    let lifter =
+        lift::Lifter::from_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    let report = lifter.report();
+    let (skeleton, grown) =
+        pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut Grower::default())
+            .map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
     let out: Vec<Value> = skeleton
         .branches
         .iter()
@@ -106,6 +112,9 @@ pub fn skeleton_main(args: &[String]) -> Result<String, CmdError> {
                 "id": i,
                 "parent": b.parent,
                 "stroke": b.stroke,
+                "order": b.order,
+                "source": b.source.name(),
+                "generated": b.source.is_generated(),
                 "points": b.points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
                 "radii": b.radii,
                 "view_proj": vp,
@@ -113,5 +122,17 @@ pub fn skeleton_main(args: &[String]) -> Result<String, CmdError> {
             })
         })
         .collect();
-    Ok(json!({ "branches": out, "metrics": metrics_json(&report) }).to_string())
+    Ok(json!({ "branches": out, "metrics": metrics_json(&report), "grow": grow_json(&grown) }).to_string())
+}
+
+fn grow_json(g: &GrowReport) -> Value {
+    json!({
+        "brushes": g.brushes.iter().map(|&(stroke, steps, branches)| json!({
+            "stroke": stroke, "steps": steps, "branches": branches,
+        })).collect::<Vec<_>>(),
+        "operations": g.operations.iter().map(|o| json!({
+            "operation": o.operation, "example": o.example, "pattern": o.pattern,
+            "targets": o.targets, "branches": o.branches, "shrunk": o.shrunk, "skipped": o.skipped,
+        })).collect::<Vec<_>>(),
+    })
 }

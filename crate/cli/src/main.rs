@@ -148,12 +148,19 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let parse_ms = ms(t);
 
     let t = Instant::now();
-    let (lifted, report) =
-        lift::lift_document(&doc).map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let lifter =
+        lift::Lifter::from_document(&doc).map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let report = lifter.report();
     let lift_ms = ms(t);
 
     let t = Instant::now();
-    let skeleton = pipeline::skeleton_from_lift(&lifted, &doc.settings);
+    let (skeleton, grown) = pipeline::grow_skeleton(
+        &doc,
+        lifter.branches(),
+        Some(lifter.hull()),
+        &mut treesketch_core::grow::Grower::default(),
+    )
+    .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let skeleton_ms = ms(t);
 
     let t = Instant::now();
@@ -170,6 +177,10 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let stats = serde_json::json!({
         "strokes": doc.strokes.len(),
         "branches": skeleton.branches.len(),
+        "generated_branches": skeleton.branches.iter().filter(|b| b.source.is_generated()).count(),
+        "brushes": grown.brushes.iter().map(|&(stroke, steps, branches)| serde_json::json!({
+            "stroke": stroke, "steps": steps, "branches": branches,
+        })).collect::<Vec<_>>(),
         "skipped_strokes": report.skipped.len(),
         "vertices": mesh.positions.len(),
         "triangles": mesh.triangle_count(),

@@ -2,6 +2,8 @@
 
 use thiserror::Error;
 
+use crate::lsystem::LsystemError;
+
 /// Reading or validating a document.
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
@@ -173,6 +175,64 @@ pub enum LiftError {
     },
 }
 
+/// Growing brush strokes and applying operations.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum GrowError {
+    /// A brush stroke names a preset that does not exist.
+    #[error("stroke {stroke}: no L-system preset is called \"{name}\" (presets: {known})")]
+    UnknownPreset {
+        /// Stroke index.
+        stroke: usize,
+        /// The name given.
+        name: String,
+        /// The presets there are.
+        known: String,
+    },
+    /// A brush stroke's rules do not parse, derive or interpret.
+    #[error("stroke {stroke}: {error}")]
+    Rules {
+        /// Stroke index.
+        stroke: usize,
+        /// What the L-system engine reported (with line and column for parse errors).
+        error: LsystemError,
+    },
+    /// A brush parameter is out of range.
+    #[error("stroke {stroke}: brush parameter {name} = {value} is out of range")]
+    BadParam {
+        /// Stroke index.
+        stroke: usize,
+        /// Parameter name.
+        name: &'static str,
+        /// Value found.
+        value: f64,
+    },
+    /// A brush stroke would grow more branches than allowed.
+    #[error("stroke {stroke}: the L-system grows {count} branches; the limit is {limit}")]
+    TooManyBranches {
+        /// Stroke index.
+        stroke: usize,
+        /// Branches it would grow.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A brush stroke's L-system draws nothing to grow along.
+    #[error("stroke {stroke}: the L-system draws no branch (it needs an F)")]
+    NothingGrown {
+        /// Stroke index.
+        stroke: usize,
+    },
+    /// An operation cannot be applied.
+    #[error("operation {operation}: {reason}")]
+    Operation {
+        /// Operation index.
+        operation: usize,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
 /// Meshing a skeleton.
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
@@ -242,6 +302,9 @@ pub enum Error {
     /// Lifting.
     #[error(transparent)]
     Lift(#[from] LiftError),
+    /// Growing.
+    #[error(transparent)]
+    Grow(#[from] GrowError),
     /// Meshing.
     #[error(transparent)]
     Mesh(#[from] MeshError),

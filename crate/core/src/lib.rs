@@ -23,6 +23,7 @@ pub mod camera;
 pub mod document;
 pub mod error;
 pub mod export;
+pub mod grow;
 pub mod lift;
 pub mod lsystem;
 pub mod mesh;

@@ -1,14 +1,18 @@
 //! The whole pipeline in one call, and the stage functions it chains.
 //!
-//! [`build`] runs document validation → [`lift`](crate::lift::lift_document) →
-//! [`skeleton_from_lift`] → [`mesh_skeleton`]. Callers
-//! that time stages (the CLI) call the stage functions themselves in the same order.
-//! [`build_incremental`] does the same with a kept [`Lifter`], so an interactive caller
-//! that appends strokes re-lifts only the new ones (same result as [`build`]).
+//! [`build`] runs document validation → [`lift`](crate::lift::Lifter) →
+//! [`grow_skeleton`] (the drawn branches, then the brush strokes' growth and the
+//! operations of [`crate::grow`], then radii) → [`mesh_skeleton`]. Callers that time
+//! stages (the CLI) call the stage functions themselves in the same order.
+//! [`build_incremental`] does the same with a kept [`BuildCache`], so an interactive
+//! caller that appends strokes re-lifts only the new ones and re-grows brush strokes
+//! from cached derivations (same result as [`build`]).
 
 use crate::document::{Document, Settings};
-use crate::error::Error;
-use crate::lift::{LiftReport, LiftedBranch, Lifter, lift_document};
+use crate::error::{Error, GrowError};
+use crate::grow::{GrowReport, Grower};
+use crate::lift::hull::Hull;
+use crate::lift::{LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{LeafSettings, Mesh, MeshSettings, mesh_skeleton};
 use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii};
 
@@ -19,14 +23,43 @@ pub struct Built {
     pub lifted: Vec<LiftedBranch>,
     /// What lifting reported.
     pub report: LiftReport,
+    /// What growing reported.
+    pub grow: GrowReport,
     /// The branch graph with radii.
     pub skeleton: Skeleton,
     /// The triangle mesh.
     pub mesh: Mesh,
 }
 
-/// Turns lifted branches into a skeleton with radii.
+/// Turns lifted branches into a skeleton with radii (drawn branches only: no growth, no
+/// operations; [`grow_skeleton`] adds those).
 pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skeleton {
+    let mut skeleton = drawn_skeleton(lifted);
+    assign_radii(&mut skeleton, radius_settings(settings));
+    skeleton
+}
+
+/// The skeleton of a document: its drawn branches, then what its brush strokes grow and
+/// its operations copy (with `grower`'s cached derivations), then radii for all of it.
+pub fn grow_skeleton(
+    doc: &Document,
+    lifted: &[LiftedBranch],
+    hull: Option<&Hull>,
+    grower: &mut Grower,
+) -> Result<(Skeleton, GrowReport), GrowError> {
+    let mut skeleton = drawn_skeleton(lifted);
+    let report = grower.grow(&mut skeleton, doc, hull)?;
+    assign_radii(&mut skeleton, radius_settings(&doc.settings));
+    Ok((skeleton, report))
+}
+
+/// The radius settings of the document settings.
+pub fn radius_settings(settings: &Settings) -> RadiusSettings {
+    RadiusSettings { tip_radius: settings.tip_radius, taper: settings.taper }
+}
+
+/// The drawn branches as a skeleton without radii.
+fn drawn_skeleton(lifted: &[LiftedBranch]) -> Skeleton {
     let mut order = vec![0u32; lifted.len()];
     let branches = lifted
         .iter()
@@ -44,9 +77,7 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
             }
         })
         .collect();
-    let mut skeleton = Skeleton { branches };
-    assign_radii(&mut skeleton, RadiusSettings { tip_radius: settings.tip_radius, taper: settings.taper });
-    skeleton
+    Skeleton { branches }
 }
 
 /// Mesh settings from document settings, with leaf seed 0 (see [`mesh_settings_seeded`]).
@@ -70,19 +101,26 @@ pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
 
 /// Runs the whole pipeline on a document.
 pub fn build(doc: &Document) -> Result<Built, Error> {
-    doc.validate()?;
-    let (lifted, report) = lift_document(doc)?;
-    let skeleton = skeleton_from_lift(&lifted, &doc.settings);
-    let mesh = mesh_skeleton(&skeleton, mesh_settings_seeded(&doc.settings, doc.seed))?;
-    Ok(Built { lifted, report, skeleton, mesh })
+    build_incremental(doc, &mut BuildCache::default())
 }
 
-/// [`build`] with a kept [`Lifter`]: validates, brings `lifter` up to date with
+/// What [`build_incremental`] keeps between builds: the lift and the grown turtle trees.
+#[derive(Clone, Debug, Default)]
+pub struct BuildCache {
+    /// The incremental lift, `None` until the first build (and after a lift error).
+    pub lifter: Option<Lifter>,
+    /// Cached derivations of brush strokes.
+    pub grower: Grower,
+}
+
+/// [`build`] with a kept [`BuildCache`]: validates, brings the lifter up to date with
 /// [`Lifter::sync`] (appending strokes when only strokes were appended, lifting everything
-/// otherwise, or creating it when `None`), then builds the skeleton and the mesh. The
-/// result equals [`build`]'s. On a lift error `lifter` is reset to `None`.
-pub fn build_incremental(doc: &Document, lifter: &mut Option<Lifter>) -> Result<Built, Error> {
+/// otherwise, or creating it when `None`), grows from cached derivations, then builds the
+/// skeleton and the mesh. The result equals [`build`]'s. On a lift error the lifter is
+/// reset to `None`.
+pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built, Error> {
     doc.validate()?;
+    let lifter = &mut cache.lifter;
     let synced = match lifter {
         Some(l) => l.sync(doc).map(|_| ()),
         None => Lifter::from_document(doc).map(|l| *lifter = Some(l)),
@@ -92,11 +130,16 @@ pub fn build_incremental(doc: &Document, lifter: &mut Option<Lifter>) -> Result<
         return Err(e.into());
     }
     let l = lifter.as_ref().ok_or(crate::error::LiftError::NoStrokes)?;
-    let lifted = l.branches().to_vec();
-    let report = l.report();
-    let skeleton = skeleton_from_lift(&lifted, &doc.settings);
+    build_lifted(doc, l, &mut cache.grower)
+}
+
+/// The stages after lifting: grow, radii, mesh, from a lifter that is up to date with `doc`.
+pub fn build_lifted(doc: &Document, lifter: &Lifter, grower: &mut Grower) -> Result<Built, Error> {
+    let lifted = lifter.branches().to_vec();
+    let report = lifter.report();
+    let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(lifter.hull()), grower)?;
     let mesh = mesh_skeleton(&skeleton, mesh_settings_seeded(&doc.settings, doc.seed))?;
-    Ok(Built { lifted, report, skeleton, mesh })
+    Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 
 #[cfg(test)]
@@ -114,13 +157,13 @@ mod tests {
             vec![[5.0, 5.0]],
             vec![[520.0, 262.0], [560.0, 300.0]],
         ];
-        let mut lifter = None;
+        let mut cache = BuildCache::default();
         let mut doc = Document::default();
-        assert!(build_incremental(&doc, &mut lifter).is_err());
-        assert!(lifter.is_none());
+        assert!(build_incremental(&doc, &mut cache).is_err());
+        assert!(cache.lifter.is_none());
         for s in strokes {
             doc.strokes.push(Stroke { points: s, ..Stroke::default() });
-            let a = build_incremental(&doc, &mut lifter).unwrap();
+            let a = build_incremental(&doc, &mut cache).unwrap();
             let b = build(&doc).unwrap();
             assert_eq!(a.lifted, b.lifted);
             assert_eq!(a.report, b.report);
@@ -129,7 +172,7 @@ mod tests {
         }
         // an edit (undo) goes back to a full lift with the same result
         doc.strokes.truncate(2);
-        let a = build_incremental(&doc, &mut lifter).unwrap();
+        let a = build_incremental(&doc, &mut cache).unwrap();
         assert_eq!(a.skeleton, build(&doc).unwrap().skeleton);
     }
 }

@@ -125,14 +125,20 @@ fn mean_nearest(pts: &[Vec2]) -> f32 {
 /// farther than `exclude` from either branch's base. A dense grid of `thr`-sized cells
 /// holds the segments.
 pub fn near_collisions(branches: &[LiftedBranch], thr: f32, exclude: f32) -> usize {
+    let polylines: Vec<&[Vec3]> = branches.iter().map(|b| b.points.as_slice()).collect();
+    near_collisions_of(&polylines, thr, exclude)
+}
+
+/// [`near_collisions`] over any polylines (a skeleton's branches, for example).
+pub fn near_collisions_of(branches: &[&[Vec3]], thr: f32, exclude: f32) -> usize {
     if branches.len() < 2 || thr.is_nan() || thr <= 0.0 {
         return 0;
     }
-    let bases: Vec<Vec3> = branches.iter().map(|b| b.points.first().copied().unwrap_or(Vec3::ZERO)).collect();
+    let bases: Vec<Vec3> = branches.iter().map(|b| b.first().copied().unwrap_or(Vec3::ZERO)).collect();
     let far = |p: Vec3, i: usize| p.distance(bases[i]) >= exclude;
     let mut segs: Vec<(Vec3, Vec3, u32)> = Vec::new();
     for (i, b) in branches.iter().enumerate() {
-        for w in b.points.windows(2) {
+        for w in b.windows(2) {
             if far(w[0], i) && far(w[1], i) {
                 segs.push((w[0], w[1], i as u32));
             }
@@ -181,7 +187,7 @@ pub fn near_collisions(branches: &[LiftedBranch], thr: f32, exclude: f32) -> usi
     }
     let mut pairs: Vec<(u32, u32)> = Vec::new();
     for (i, b) in branches.iter().enumerate() {
-        for p in b.points.iter().copied().filter(|p| far(*p, i)) {
+        for p in b.iter().copied().filter(|p| far(*p, i)) {
             let c = idx(p);
             for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
                 for y in c[1].saturating_sub(1)..=(c[1] + 1).min(dims[1] - 1) {

@@ -44,7 +44,7 @@ mod turtle;
 
 pub use derive::{Limits, ModuleString};
 pub use error::{DeriveError, InterpretError, LsystemError, ParseError};
-pub use parse::{MAX_ARITY, MAX_FORMALS, is_module_char, parse};
+pub use parse::{MAX_ARITY, MAX_FORMALS, is_module_char, parse, parse_with};
 pub use turtle::{InterpretSettings, Interpretation, Polygon, SurfaceInstance, interpret};
 
 use expr::{Expr, Op};

@@ -19,7 +19,7 @@
 //! `/* … */` comments may span lines. Modules are single characters, optionally followed
 //! by a parenthesised parameter list; whitespace between modules is insignificant.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use super::error::ParseError;
 use super::expr::{self, Expr, Name, is_name_char, is_name_start};
@@ -299,13 +299,20 @@ fn end_of(chars: &[PChar]) -> (usize, usize) {
 }
 
 /// The parser's growing state.
-struct Builder {
+struct Builder<'o> {
     sys: LSystem,
     defines: HashMap<String, f64>,
     sym_ids: HashMap<char, u32>,
+    /// Values that replace those the text gives to constants and settings.
+    overrides: &'o BTreeMap<String, f64>,
 }
 
-impl Builder {
+impl Builder<'_> {
+    /// `v`, or the override for `name`.
+    fn value(&self, name: &str, v: f64) -> f64 {
+        self.overrides.get(name).copied().unwrap_or(v)
+    }
+
     fn intern(&mut self, c: char) -> u32 {
         if let Some(&id) = self.sym_ids.get(&c) {
             return id;
@@ -351,6 +358,7 @@ impl Builder {
                 if !cur.at_end() {
                     return Err(cur.expected("end of line after the #define value"));
                 }
+                let v = self.value(&name, v);
                 self.defines.insert(name.clone(), v);
                 self.sys.defines.push((name, v));
                 Ok(())
@@ -400,6 +408,7 @@ impl Builder {
             match name.as_str() {
                 "n" => {
                     let v = self.const_expr(&mut cur)?;
+                    let v = self.value("n", v);
                     if !(v >= 0.0 && v <= f64::from(u32::MAX) && v.fract() == 0.0) {
                         return Err(ParseError::Invalid {
                             line,
@@ -427,6 +436,7 @@ impl Builder {
                 }
                 _ => {
                     let v = self.const_expr(&mut cur)?;
+                    let v = self.value(&name, v);
                     if !v.is_finite() {
                         return Err(ParseError::Invalid {
                             line,
@@ -786,9 +796,18 @@ impl Builder {
 
 /// Parses and compiles an L-system. See the module docs for the notation.
 pub fn parse(src: &str) -> Result<LSystem, ParseError> {
+    parse_with(src, &BTreeMap::new())
+}
+
+/// [`parse`], with `overrides` replacing the values the text gives to `#define`d
+/// constants and `name = value` settings (`n`, `delta`, …) of the same name. Later
+/// constants computed from an overridden one see the new value. Names the text does not
+/// set are ignored.
+pub fn parse_with(src: &str, overrides: &BTreeMap<String, f64>) -> Result<LSystem, ParseError> {
     let lines = lines_without_comments(src)?;
     let stmts = statements(lines)?;
-    let mut b = Builder { sys: LSystem::empty(), defines: HashMap::new(), sym_ids: HashMap::new() };
+    let mut b =
+        Builder { sys: LSystem::empty(), defines: HashMap::new(), sym_ids: HashMap::new(), overrides };
     // Constants and settings first, in order, so productions may use any of them.
     for st in &stmts {
         match st.kind {
@@ -815,10 +834,12 @@ pub fn parse(src: &str) -> Result<LSystem, ParseError> {
 /// (`F[+F]A(1,2.5)`); parameters may be constant expressions and `#define`s of `sys`.
 /// Used to continue a derivation from printed text.
 pub fn with_axiom(sys: &LSystem, text: &str) -> Result<LSystem, ParseError> {
+    let none = BTreeMap::new();
     let mut b = Builder {
         sys: sys.clone(),
         defines: sys.defines.iter().cloned().collect(),
         sym_ids: sys.symbols.iter().enumerate().map(|(i, &c)| (c, i as u32)).collect(),
+        overrides: &none,
     };
     let chars: Vec<PChar> = lines_without_comments(text)?.into_iter().flatten().collect();
     let mut cur = Cursor::new(&chars, end_of(&chars));
