@@ -1,0 +1,91 @@
+//! Growing workloads shared by the criterion bench `benches/grow.rs` and the
+//! native-versus-wasm harness (`crate/bench`).
+
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+
+use glam::{Vec2, Vec3};
+use treesketch_core::document::{Multiply, Operation};
+use treesketch_core::lift::Lifter;
+use treesketch_core::lift::hull::Hull;
+use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
+use treesketch_core::{Document, Stroke, Tool};
+
+/// A document whose only stroke is a ternary-tree brush stroke grown 8 steps (9,841
+/// branches), and its lift.
+pub fn brush_case() -> (Document, Lifter) {
+    let points: Vec<[f32; 2]> =
+        (0..60).map(|i| [400.0 + 8.0 * (i as f32 * 0.1).sin(), 560.0 - 7.0 * i as f32]).collect();
+    let doc = Document {
+        strokes: vec![Stroke {
+            tool: Tool::Lsystem,
+            lsystem: Some("ternary".to_owned()),
+            params: BTreeMap::from([("n".to_owned(), 8.0), ("internode".to_owned(), 0.05)]),
+            points,
+            ..Stroke::default()
+        }],
+        ..Document::default()
+    };
+    let lifter = Lifter::from_document(&doc).expect("the brush stroke lifts");
+    (doc, lifter)
+}
+
+/// A trunk with 500 bare branches in a spiral and one example branch with three
+/// children, as a skeleton (branch `i` comes from stroke `i`), a document holding the
+/// multiply operation, and a hull around it.
+pub fn multiply_case() -> (Skeleton, Document, Hull) {
+    let trunk: Vec<Vec3> = (0..=20).map(|i| Vec3::new(0.0, i as f32 * 0.5, 0.0)).collect();
+    let mut branches = vec![Branch {
+        points: trunk,
+        radii: Vec::new(),
+        parent: None,
+        attach: Attachment { t: 0.0, point: Vec3::ZERO },
+        stroke: Some(0),
+        order: 0,
+        source: Source::Drawn,
+    }];
+    let line =
+        |from: Vec3, dir: Vec3, len: f32| (0..=8).map(|k| from + dir * (len * k as f32 / 8.0)).collect();
+    for i in 0..501 {
+        let t = 0.1 + 0.85 * i as f32 / 501.0;
+        let a = i as f32 * 2.399_963;
+        let from = Vec3::new(0.0, t * 10.0, 0.0);
+        let dir = Vec3::new(a.cos(), 0.6, a.sin()).normalize();
+        branches.push(Branch {
+            points: line(from, dir, 2.5 - 1.5 * t),
+            radii: Vec::new(),
+            parent: Some(0),
+            attach: Attachment { t, point: from },
+            stroke: Some(i + 1),
+            order: 1,
+            source: Source::Drawn,
+        });
+    }
+    // Three children on branch 1 (the example).
+    let ex = branches[1].points.clone();
+    for (k, f) in [0.3f32, 0.55, 0.8].into_iter().enumerate() {
+        let from = ex[0].lerp(ex[8], f);
+        let dir = Vec3::new(0.2 * k as f32 - 0.2, 1.0, 0.3).normalize();
+        branches.push(Branch {
+            points: line(from, dir, 0.6),
+            radii: Vec::new(),
+            parent: Some(1),
+            attach: Attachment { t: f, point: from },
+            stroke: Some(502 + k),
+            order: 2,
+            source: Source::Drawn,
+        });
+    }
+    let doc = Document {
+        operations: vec![Operation::Multiply(Multiply { example: 1, targets: None, jitter: 0.15 })],
+        ..Document::default()
+    };
+    let hull = Hull::new(Vec2::ZERO, 1.0).with_points(&[
+        Vec2::new(0.0, 0.5),
+        Vec2::new(3.0, 3.5),
+        Vec2::new(7.0, 3.0),
+        Vec2::new(11.5, 0.5),
+    ]);
+    (Skeleton { branches }, doc, hull)
+}
