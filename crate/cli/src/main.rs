@@ -157,7 +157,7 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let skeleton_ms = ms(t);
 
     let t = Instant::now();
-    let mesh = mesh::mesh_skeleton(&skeleton, pipeline::mesh_settings_seeded(&doc.settings, doc.seed))
+    let mesh = pipeline::mesh_document(&skeleton, &doc)
         .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let mesh_ms = ms(t);
 

@@ -18,17 +18,37 @@
 //! square on every branch (the texel density follows the circumference; it is constant
 //! along a branch of constant radius, not across branches of different radii).
 //!
-//! Leaves ([`LeafSettings`]): a placeholder arrangement until the arrangement issue lands:
-//! along the outer part of every branch beyond its last child (the outer 65 % of
-//! branches of order ≥ 1, the outer half of trunks) at `density` leaves per metre,
-//! 137.5° apart around the branch (ABOP §4.1 phyllotaxis divergence), angled 50° from
-//! the branch towards its tip and rolled so the blade faces the sky (a tilt towards the
-//! light, which comes from above). Each leaf is one shared template, a blade folded along
-//! its midrib and curved down towards the tip (3 × 5 vertices, 16 triangles, UVs over the
-//! whole leaf texture whose alpha gives the silhouette and petiole), transformed into
-//! place and merged into one buffer: 50 000 leaves are 750 000 vertices. Size jitter,
-//! roll jitter and the first divergence angle come from a SplitMix64 seeded by the
-//! document seed and the branch index.
+//! Leaves ([`LeafSettings`], [`leaf_placements`]): phyllotaxis after ABOP §4.1
+//! (Prusinkiewicz & Lindenmayer 1990, "The Algorithmic Beauty of Plants"). Along each
+//! leafy branch sit *nodes*, `density` per metre of arc length (evenly spaced over the
+//! whole branch, seeded jitter of ±20 % of the spacing); each node carries the leaves of the arrangement
+//! ([`LeafArrangement`]): alternate (one leaf, successive nodes 180° apart), opposite
+//! (two leaves 180° apart, every pair in the same plane), decussate (a pair, each pair
+//! turned 90° from the last), whorled `n` (`n` leaves 360°/`n` apart, each whorl turned
+//! 180°/`n` from the last) and spiral (one leaf, each turned by the divergence angle,
+//! 137.5° by default). So a metre of branch carries `density` leaves alternate or
+//! spiral, `2 · density` opposite or decussate and `n · density` whorled. Azimuths are
+//! measured around the branch in its rotation-minimising frame (the same frame the tube
+//! uses), from a seeded start angle per branch. A leaf's axis (petiole to tip) makes the
+//! petiole angle with the branch tangent, leaning towards the branch tip; the blade is
+//! then rolled about that axis so it faces the sky as far as the axis allows (a tilt
+//! towards the light, which comes from above; ±20 % seeded roll jitter), which does not
+//! change its azimuth. Each leaf is `size · (1 + v · (2u − 1))` long, `u` uniform and
+//! seeded, at least `0.05 · size`.
+//!
+//! Which branches are leafy follows [`LeafSettings::orders`]. Without leaf-tool paint
+//! ([`LeafPaint`]) leaves sit on the outer 65 % of a leafy branch (outer half for a
+//! trunk); with paint they sit on the nodes of leafy branches whose axis point projects,
+//! under a painting stroke's own camera, within [`LEAF_BRUSH_RADIUS_PX`] of that stroke,
+//! and nowhere else.
+//!
+//! Each leaf is one shared template ([`leaf_template`]), a blade folded along its midrib
+//! and curved down towards the tip (3 × 5 vertices, 16 triangles, UVs over the whole
+//! leaf texture whose alpha gives the silhouette and petiole), transformed into place and
+//! merged into one buffer: 50 000 leaves are 750 000 vertices. The placements stay in
+//! [`Mesh::leaf_instances`], so the exporter can write them as GPU instances instead.
+//! Random values come from a SplitMix64 seeded by the document seed and the branch index,
+//! drawn for every candidate node whether painted or not, so painting only removes leaves.
 //!
 //! The hot loop writes straight into the output arrays (reserved per branch) and reuses
 //! its scratch buffers across branches: no allocation per ring or per leaf.
@@ -36,11 +56,13 @@
 use std::f32::consts::TAU;
 use std::ops::Range;
 
-use glam::Vec3;
+use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
 
+use crate::camera::Camera;
+use crate::document::{Document, LeafArrangement, Tool};
 use crate::error::MeshError;
 use crate::lsystem::rng::SplitMix64;
-use crate::skeleton::Skeleton;
+use crate::skeleton::{Branch, Skeleton};
 
 /// Material of a mesh part.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -91,6 +113,10 @@ pub struct Mesh {
     pub indices: Vec<u32>,
     /// Material ranges over `indices`.
     pub parts: Vec<MeshPart>,
+    /// Where each leaf of the `leaves` part sits, in the order of its vertices: leaf `i`
+    /// is vertices `LEAF_VERTICES · i ..` of the part, the [`leaf_template`] placed by
+    /// [`LeafPlacement::transform`]. Empty when there are no leaves.
+    pub leaf_instances: Vec<LeafPlacement>,
 }
 
 impl Mesh {
@@ -121,17 +147,184 @@ impl Mesh {
 pub struct LeafSettings {
     /// Whether to make leaves at all.
     pub enabled: bool,
-    /// Leaves per metre of leafy branch.
+    /// Nodes per metre of leafy branch; each node carries the leaves of `arrangement`.
     pub density: f32,
-    /// Leaf length (petiole to tip), metres; each leaf varies ±25 % around it.
+    /// Leaf length (petiole to tip), metres.
     pub size: f32,
-    /// Seed for size, roll and divergence jitter.
+    /// Relative size variation `v ∈ [0, 1]`: each leaf is `size · (1 + v · (2u − 1))`.
+    pub size_variation: f32,
+    /// How leaves sit around the branch.
+    pub arrangement: LeafArrangement,
+    /// Angle between a leaf's axis and the branch tangent, degrees.
+    pub petiole_angle: f32,
+    /// Which branches carry leaves: `0` those without children; `k ≥ 1` also every
+    /// branch whose order is among the `k` highest orders of its tree.
+    pub orders: u32,
+    /// Seed for node jitter, size, roll and the start angle of each branch.
     pub seed: u64,
 }
 
 impl Default for LeafSettings {
     fn default() -> Self {
-        Self { enabled: true, density: 30.0, size: 0.12, seed: 0 }
+        Self {
+            enabled: true,
+            density: 30.0,
+            size: 0.12,
+            size_variation: 0.25,
+            arrangement: LeafArrangement::default(),
+            petiole_angle: 50.0,
+            orders: 0,
+            seed: 0,
+        }
+    }
+}
+
+impl LeafSettings {
+    /// Whether these settings place any leaf at all.
+    fn active(&self) -> bool {
+        self.enabled
+            && self.density.is_finite()
+            && self.density > 0.0
+            && self.size.is_finite()
+            && self.size > 0.0
+    }
+}
+
+/// Leaves per node of an arrangement.
+pub fn leaves_per_node(arrangement: LeafArrangement) -> u32 {
+    match arrangement {
+        LeafArrangement::Alternate | LeafArrangement::Spiral { .. } => 1,
+        LeafArrangement::Opposite | LeafArrangement::Decussate => 2,
+        LeafArrangement::Whorled { n } => n.max(1),
+    }
+}
+
+/// Azimuth (radians, before the branch's start angle) of leaf `leaf` at node `node`.
+fn arrangement_angle(arrangement: LeafArrangement, node: u32, leaf: u32) -> f64 {
+    use std::f64::consts::PI;
+    let (k, j) = (node as f64, leaf as f64);
+    match arrangement {
+        LeafArrangement::Alternate => k * PI,
+        LeafArrangement::Opposite => j * PI,
+        LeafArrangement::Decussate => k * PI * 0.5 + j * PI,
+        LeafArrangement::Whorled { n } => {
+            let n = n.max(1) as f64;
+            k * PI / n + j * 2.0 * PI / n
+        }
+        LeafArrangement::Spiral { angle } => k * (angle as f64).to_radians(),
+    }
+}
+
+/// One placed leaf.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeafPlacement {
+    /// Index of the branch in [`Skeleton::branches`].
+    pub branch: usize,
+    /// Index of the node along the branch, counted from its base over all candidate
+    /// nodes (those left bare keep their numbers).
+    pub node: u32,
+    /// Angle around the branch, radians in `[0, 2π)`, in the branch's rotation-minimising
+    /// frame (from its normal towards `tangent × normal`).
+    pub azimuth: f32,
+    /// Where the petiole meets the bark, world space.
+    pub base: Vec3,
+    /// Unit leaf axis from petiole to tip.
+    pub direction: Vec3,
+    /// Unit normal of the blade (perpendicular to `direction`).
+    pub normal: Vec3,
+    /// Leaf length, metres.
+    pub size: f32,
+}
+
+impl LeafPlacement {
+    /// Unit vector across the blade: `direction × normal`, the template's `x`.
+    pub fn width(&self) -> Vec3 {
+        self.direction.cross(self.normal)
+    }
+
+    /// Maps a template point (x across, y along, z normal) to world space:
+    /// `base + (width · x + direction · y + normal · z) · size`.
+    pub fn transform(&self, p: [f32; 3]) -> Vec3 {
+        let [x, y, z] = p;
+        self.base + (self.width() * x + self.direction * y + self.normal * z) * self.size
+    }
+}
+
+/// Radius of the leaf tool's brush, canvas pixels: a branch point is painted when its
+/// projection lies this close to a leaf stroke's polyline.
+pub const LEAF_BRUSH_RADIUS_PX: f32 = 24.0;
+
+/// Where the leaf tool painted: the document's [`Tool::Leaf`] strokes with their cameras.
+/// Empty paint means "no leaf strokes": leaves go where [`LeafSettings`] alone puts them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LeafPaint {
+    strokes: Vec<PaintStroke>,
+}
+
+/// One leaf stroke, with its camera's matrix computed once.
+#[derive(Clone, Debug, PartialEq)]
+struct PaintStroke {
+    camera: Camera,
+    view_proj: Mat4,
+    points: Vec<Vec2>,
+    lo: Vec2,
+    hi: Vec2,
+}
+
+impl LeafPaint {
+    /// The leaf strokes of a document (those with at least one point), each under
+    /// [`Document::camera_for`].
+    pub fn from_document(doc: &Document) -> Self {
+        let mut paint = Self::default();
+        for s in doc.strokes.iter().filter(|s| s.tool == Tool::Leaf) {
+            paint.push(doc.camera_for(s), &s.points);
+        }
+        paint
+    }
+
+    /// Adds a stroke painted under `camera` (canvas pixels in its viewport); strokes
+    /// without points or with non-finite points are ignored.
+    pub fn push(&mut self, camera: Camera, points: &[[f32; 2]]) {
+        if points.is_empty() || points.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return;
+        }
+        let points: Vec<Vec2> = points.iter().map(|&p| Vec2::from(p)).collect();
+        let (lo, hi) = points.iter().fold((points[0], points[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        self.strokes.push(PaintStroke { camera, view_proj: camera.view_proj(), points, lo, hi });
+    }
+
+    /// Whether no leaf stroke was painted.
+    pub fn is_empty(&self) -> bool {
+        self.strokes.is_empty()
+    }
+
+    /// Whether `p` projects within [`LEAF_BRUSH_RADIUS_PX`] of any stroke, under that
+    /// stroke's camera (points behind a camera are not covered by its strokes).
+    pub fn covers(&self, p: Vec3) -> bool {
+        let r = LEAF_BRUSH_RADIUS_PX;
+        self.strokes.iter().any(|s| {
+            // The same arithmetic as `Camera::project`, with the matrix kept.
+            let clip = s.view_proj * p.extend(1.0);
+            if clip.w <= 1e-6 {
+                return false;
+            }
+            let q = s.camera.ndc_to_px(clip.xy() / clip.w);
+            if q.x < s.lo.x - r || q.y < s.lo.y - r || q.x > s.hi.x + r || q.y > s.hi.y + r {
+                return false;
+            }
+            if s.points.len() == 1 {
+                return q.distance_squared(s.points[0]) <= r * r;
+            }
+            s.points.windows(2).any(|w| {
+                let d = w[1] - w[0];
+                let f = if d.length_squared() > 0.0 {
+                    ((q - w[0]).dot(d) / d.length_squared()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                q.distance_squared(w[0] + d * f) <= r * r
+            })
+        })
     }
 }
 
@@ -164,8 +357,12 @@ const RING_SPACING: f32 = 0.12;
 /// Turn (radians) below which a segment is left straight.
 const STRAIGHT: f32 = 0.035;
 
-/// Phyllotactic divergence angle, 137.5° in radians.
-const DIVERGENCE: f32 = 137.5 * std::f32::consts::PI / 180.0;
+/// Seeded jitter of node positions, as a fraction of the node spacing (±).
+const NODE_JITTER: f32 = 0.2;
+/// Fraction of a leafy branch (order ≥ 1) below its leafy zone when nothing is painted.
+const BARE_FRACTION: f32 = 0.35;
+/// The same for trunks.
+const BARE_FRACTION_TRUNK: f32 = 0.5;
 
 /// Scratch buffers reused from branch to branch.
 #[derive(Default)]
@@ -180,75 +377,134 @@ struct Scratch {
     ring: Vec<[f32; 2]>,
 }
 
-/// Where one leaf goes: its base and orthonormal frame (width, length, face normal).
-#[derive(Clone, Copy, Debug)]
-struct LeafAnchor {
-    base: Vec3,
-    width: Vec3,
-    length: Vec3,
-    normal: Vec3,
-    size: f32,
+/// Fills the scratch curve of one branch: its axis (with the attachment point
+/// prepended when the branch starts away from it), resampled, with tangents,
+/// rotation-minimising normals and arc length. `false` when the axis has fewer than
+/// two distinct points (nothing to mesh).
+fn branch_curve(b: &Branch, detail: f32, s: &mut Scratch) -> bool {
+    s.axis.clear();
+    s.radii.clear();
+    let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
+    if b.parent.is_some() && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25) {
+        s.axis.push(b.attach.point);
+        s.radii.push(r0);
+    }
+    for (k, p) in b.points.iter().enumerate() {
+        let r = b.radii.get(k).copied().unwrap_or(r0);
+        if s.axis.last().is_none_or(|l| l.distance(*p) > 1e-5) {
+            s.axis.push(*p);
+            s.radii.push(r.max(1e-5));
+        }
+    }
+    if s.axis.len() < 2 {
+        return false;
+    }
+    resample(&s.axis, &s.radii, detail, &mut s.curve, &mut s.curve_r);
+    tangents(&s.curve, &mut s.tangents);
+    rmf_normals(&s.curve, &s.tangents, &mut s.normals);
+    s.arc.clear();
+    let mut acc = 0.0f32;
+    for (i, p) in s.curve.iter().enumerate() {
+        if i > 0 {
+            acc += p.distance(s.curve[i - 1]);
+        }
+        s.arc.push(acc);
+    }
+    true
 }
 
-/// Meshes every branch of a skeleton as a closed tube and adds the leaves.
+/// The mesher's detail factor, clamped.
+fn clamp_detail(detail: f32) -> f32 {
+    if detail.is_finite() { detail.clamp(0.05, 8.0) } else { 1.0 }
+}
+
+/// Which branches carry leaves under `orders` (see [`LeafSettings::orders`]): those
+/// without children, and for `orders = k ≥ 1` also those whose order is at least
+/// `max_order − k + 1`, `max_order` being the highest order in the branch's tree.
+pub fn leafy_branches(skeleton: &Skeleton, orders: u32) -> Vec<bool> {
+    let n = skeleton.branches.len();
+    let mut has_children = vec![false; n];
+    let mut root: Vec<usize> = (0..n).collect();
+    for (i, b) in skeleton.branches.iter().enumerate() {
+        if let Some(p) = b.parent.filter(|&p| p < i) {
+            has_children[p] = true;
+            root[i] = root[p];
+        }
+    }
+    let mut max_order = vec![0u32; n];
+    for (i, b) in skeleton.branches.iter().enumerate() {
+        max_order[root[i]] = max_order[root[i]].max(b.order);
+    }
+    skeleton
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(i, b)| !has_children[i] || (orders >= 1 && b.order + orders > max_order[root[i]]))
+        .collect()
+}
+
+/// Where every leaf of a skeleton goes, in branch order: the placement the mesher
+/// uses (see the module docs). `settings.detail` matters because leaves sit on the
+/// resampled axis the tubes are built around.
+pub fn leaf_placements(
+    skeleton: &Skeleton,
+    settings: &MeshSettings,
+    paint: &LeafPaint,
+) -> Vec<LeafPlacement> {
+    let mut out = Vec::new();
+    let leaves = settings.leaves;
+    if !leaves.active() {
+        return out;
+    }
+    let detail = clamp_detail(settings.detail);
+    let leafy = leafy_branches(skeleton, leaves.orders);
+    let mut s = Scratch::default();
+    for (bi, b) in skeleton.branches.iter().enumerate() {
+        if !leafy[bi] || b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
+            continue;
+        }
+        if branch_curve(b, detail, &mut s) {
+            place_leaves(&s, b, bi, &leaves, paint, &mut out);
+        }
+    }
+    out
+}
+
+/// Meshes every branch of a skeleton as a closed tube and adds the leaves, with no
+/// leaf-tool paint (see [`mesh_skeleton_painted`]).
 ///
 /// The result has a part named `"branches"` ([`Material::Bark`]) and, when leaves are
 /// enabled and any were placed, a part `"leaves"` ([`Material::Leaf`]) after it.
 pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh, MeshError> {
-    let detail = if settings.detail.is_finite() { settings.detail.clamp(0.05, 8.0) } else { 1.0 };
+    mesh_skeleton_painted(skeleton, settings, &LeafPaint::default())
+}
+
+/// [`mesh_skeleton`] with leaves only where `paint` covers leafy branches (when it is
+/// not empty). The leaves are those of [`leaf_placements`], also kept in
+/// [`Mesh::leaf_instances`].
+pub fn mesh_skeleton_painted(
+    skeleton: &Skeleton,
+    settings: MeshSettings,
+    paint: &LeafPaint,
+) -> Result<Mesh, MeshError> {
+    let detail = clamp_detail(settings.detail);
     let max_r =
         skeleton.branches.iter().flat_map(|b| b.radii.iter().copied()).fold(0.0f32, f32::max).max(1e-6);
-    let count = skeleton.branches.len();
-    // Highest attachment parameter of any child, per branch: leaves grow beyond it.
-    let mut last_child = vec![-1.0f32; count];
-    for b in &skeleton.branches {
-        if let Some(p) = b.parent.filter(|&p| p < count) {
-            last_child[p] = last_child[p].max(b.attach.t);
-        }
-    }
     let leaves = settings.leaves;
-    let leafy = leaves.enabled
-        && leaves.density.is_finite()
-        && leaves.density > 0.0
-        && leaves.size.is_finite()
-        && leaves.size > 0.0;
+    let leafy_on = leaves.active();
+    let leafy = if leafy_on { leafy_branches(skeleton, leaves.orders) } else { Vec::new() };
 
     let mut mesh = Mesh::default();
-    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, leafy);
+    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, leafy_on);
     let mut s = Scratch::default();
-    let mut anchors: Vec<LeafAnchor> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
         if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
             return Err(MeshError::NonFinite { branch: bi });
         }
-        s.axis.clear();
-        s.radii.clear();
-        let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
-        if b.parent.is_some() && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25) {
-            s.axis.push(b.attach.point);
-            s.radii.push(r0);
-        }
-        for (k, p) in b.points.iter().enumerate() {
-            let r = b.radii.get(k).copied().unwrap_or(r0);
-            if s.axis.last().is_none_or(|l| l.distance(*p) > 1e-5) {
-                s.axis.push(*p);
-                s.radii.push(r.max(1e-5));
-            }
-        }
-        if s.axis.len() < 2 {
+        if !branch_curve(b, detail, &mut s) {
             continue;
         }
-        resample(&s.axis, &s.radii, detail, &mut s.curve, &mut s.curve_r);
-        tangents(&s.curve, &mut s.tangents);
-        rmf_normals(&s.curve, &s.tangents, &mut s.normals);
-        s.arc.clear();
-        let mut acc = 0.0f32;
-        for (i, p) in s.curve.iter().enumerate() {
-            if i > 0 {
-                acc += p.distance(s.curve[i - 1]);
-            }
-            s.arc.push(acc);
-        }
+        let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
         let needed = mesh.positions.len() + s.curve.len() * (ring + 1) + 2 * (ring + 1);
         if needed > MAX_VERTICES {
@@ -260,9 +516,8 @@ pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh
             [libm::cosf(a), libm::sinf(a)]
         }));
         tube(&mut mesh, &s, ring);
-        if leafy {
-            let frac: f32 = if b.order >= 1 { 0.35 } else { 0.5 };
-            place_leaves(&s, frac.max(last_child[bi]), &leaves, bi, &mut anchors);
+        if leafy.get(bi).copied().unwrap_or(false) {
+            place_leaves(&s, b, bi, &leaves, paint, &mut mesh.leaf_instances);
         }
     }
     let bark_end = mesh.indices.len() as u32;
@@ -275,12 +530,12 @@ pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh
             vertices: 0..bark_vertices,
         });
     }
-    if !anchors.is_empty() {
-        let needed = mesh.positions.len() + anchors.len() * LEAF_VERTICES;
+    if !mesh.leaf_instances.is_empty() {
+        let needed = mesh.positions.len() + mesh.leaf_instances.len() * LEAF_VERTICES;
         if needed > MAX_VERTICES {
             return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
         }
-        emit_leaves(&mut mesh, &anchors);
+        emit_leaves(&mut mesh);
         mesh.parts.push(MeshPart {
             name: "leaves".to_owned(),
             material: Material::Leaf,
@@ -312,9 +567,11 @@ fn reserve_estimate(
         length += crate::skeleton::polyline_length(&b.points);
     }
     if leafy {
-        let leaves = (settings.leaves.density * length) as usize + skeleton.branches.len();
+        let per_node = leaves_per_node(settings.leaves.arrangement) as usize;
+        let leaves = ((settings.leaves.density * length) as usize + skeleton.branches.len()) * per_node;
         verts += leaves * LEAF_VERTICES;
         tris += leaves * LEAF_TRIANGLES;
+        mesh.leaf_instances.reserve(leaves.min(MAX_VERTICES / LEAF_VERTICES));
     }
     let verts = verts.min(MAX_VERTICES);
     let tris = tris.min(2 * MAX_VERTICES);
@@ -493,55 +750,79 @@ fn unit(rng: &mut SplitMix64) -> f32 {
     rng.next_f64() as f32
 }
 
-/// Places this branch's leaves along the scratch curve beyond `start_fraction` of its length.
+/// Places the leaves of branch `bi` along its scratch curve (see the module docs).
 fn place_leaves(
     s: &Scratch,
-    start_fraction: f32,
-    leaves: &LeafSettings,
+    b: &Branch,
     bi: usize,
-    out: &mut Vec<LeafAnchor>,
+    leaves: &LeafSettings,
+    paint: &LeafPaint,
+    out: &mut Vec<LeafPlacement>,
 ) {
     let Some(&len) = s.arc.last() else { return };
-    let start = len * start_fraction.clamp(0.0, 1.0);
-    let zone = len - start;
-    if zone <= 0.0 {
+    let painted = !paint.is_empty();
+    // Candidate nodes run along the whole branch; without paint those below the bare
+    // fraction are skipped, with paint those the brush did not cover.
+    let bare = len * if b.order >= 1 { BARE_FRACTION } else { BARE_FRACTION_TRUNK };
+    if len <= 0.0 || s.arc.len() < 2 {
         return;
     }
     let mut rng = SplitMix64::new(leaves.seed ^ (bi as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let n = (leaves.density * zone + unit(&mut rng)).floor() as usize;
-    let phi0 = unit(&mut rng) * TAU;
-    let (cos50, sin50) = (libm::cosf(50f32.to_radians()), libm::sinf(50f32.to_radians()));
+    let nodes = (leaves.density * len + unit(&mut rng)).floor() as u32;
+    let phi0 = rng.next_f64() * std::f64::consts::TAU;
+    let per_node = leaves_per_node(leaves.arrangement);
+    let petiole = leaves.petiole_angle.clamp(0.0, 180.0).to_radians();
+    let (cos_p, sin_p) = (libm::cosf(petiole), libm::sinf(petiole));
+    let variation = leaves.size_variation.clamp(0.0, 1.0);
     let mut j = 0usize;
-    for k in 0..n {
-        let jitter = (unit(&mut rng) - 0.5) * 0.6;
-        let at = (start + zone * (k as f32 + 0.5 + jitter) / n as f32).clamp(0.0, len);
+    for k in 0..nodes {
+        let jitter = (unit(&mut rng) - 0.5) * 2.0 * NODE_JITTER;
+        let at = (len * (k as f32 + 0.5 + jitter) / nodes as f32).clamp(0.0, len);
         while j + 2 < s.arc.len() && s.arc[j + 1] < at {
             j += 1;
         }
         let seg = (s.arc[j + 1] - s.arc[j]).max(1e-9);
         let f = ((at - s.arc[j]) / seg).clamp(0.0, 1.0);
         let pos = s.curve[j].lerp(s.curve[j + 1], f);
+        let covered = if painted { paint.covers(pos) } else { at >= bare };
         let t = s.tangents[j].lerp(s.tangents[j + 1], f).normalize_or(s.tangents[j]);
         let nr = s.normals[j].lerp(s.normals[j + 1], f);
         let nr = (nr - t * nr.dot(t)).normalize_or(s.normals[j]);
         let bv = t.cross(nr);
         let r = s.curve_r[j] + (s.curve_r[j + 1] - s.curve_r[j]) * f;
-        let phi = phi0 + k as f32 * DIVERGENCE;
-        let radial = nr * libm::cosf(phi) + bv * libm::sinf(phi);
-        let length = (t * cos50 + radial * sin50 + Vec3::Y * 0.3).normalize_or(radial);
-        let across = length.cross(Vec3::Y);
-        let width = if across.length_squared() > 1e-6 { across.normalize() } else { bv };
-        let normal = width.cross(length).normalize_or(Vec3::Y);
-        let roll = (unit(&mut rng) - 0.5) * 0.7;
-        let (cr, sr) = (libm::cosf(roll), libm::sinf(roll));
-        let size = leaves.size * (0.75 + 0.5 * unit(&mut rng));
-        out.push(LeafAnchor {
-            base: pos + radial * (r * 0.9),
-            width: width * cr + normal * sr,
-            length,
-            normal: normal * cr - width * sr,
-            size,
-        });
+        for leaf in 0..per_node {
+            // Drawn for every candidate, painted or not, so paint only removes leaves.
+            let (u_size, u_roll) = (unit(&mut rng), unit(&mut rng));
+            if !covered {
+                continue;
+            }
+            let phase =
+                libm::fmod(phi0 + arrangement_angle(leaves.arrangement, k, leaf), std::f64::consts::TAU);
+            let azimuth = phase as f32;
+            let radial = nr * libm::cosf(azimuth) + bv * libm::sinf(azimuth);
+            let direction = (t * cos_p + radial * sin_p).normalize_or(radial);
+            // Roll about the leaf's own axis so the blade faces the sky: the normal is
+            // the part of +Y perpendicular to the axis (the radial part if the axis is
+            // vertical). Rolling leaves the axis, and so the azimuth, unchanged.
+            let up = Vec3::Y - direction * direction.y;
+            let normal = if up.length_squared() > 1e-6 {
+                up.normalize()
+            } else {
+                (radial - direction * radial.dot(direction)).normalize_or(direction.any_orthonormal_vector())
+            };
+            let roll = (u_roll - 0.5) * 0.7;
+            let normal = normal * libm::cosf(roll) + direction.cross(normal) * libm::sinf(roll);
+            let size = leaves.size * (1.0 + variation * (2.0 * u_size - 1.0)).max(0.05);
+            out.push(LeafPlacement {
+                branch: bi,
+                node: k,
+                azimuth,
+                base: pos + radial * (r * 0.9),
+                direction,
+                normal,
+                size,
+            });
+        }
     }
 }
 
@@ -553,15 +834,23 @@ pub const LEAF_VERTICES: usize = LEAF_COLS * LEAF_ROWS;
 /// Triangles per leaf.
 pub const LEAF_TRIANGLES: usize = (LEAF_COLS - 1) * (LEAF_ROWS - 1) * 2;
 
-/// The shared leaf template in leaf space (x across, y along from petiole to tip, z the
-/// face normal), unit length: positions, unit normals, UVs and triangle indices.
-#[allow(clippy::type_complexity)]
-fn leaf_template() -> (
-    [[f32; 3]; LEAF_VERTICES],
-    [[f32; 3]; LEAF_VERTICES],
-    [[f32; 2]; LEAF_VERTICES],
-    [u32; LEAF_TRIANGLES * 3],
-) {
+/// The shared leaf, in leaf space: `x` across the blade, `y` along it from petiole
+/// (0) to tip (1), `z` the face normal; unit length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeafTemplate {
+    /// Vertex positions.
+    pub positions: [[f32; 3]; LEAF_VERTICES],
+    /// Unit vertex normals.
+    pub normals: [[f32; 3]; LEAF_VERTICES],
+    /// Texture coordinates over the whole leaf texture.
+    pub uvs: [[f32; 2]; LEAF_VERTICES],
+    /// Triangle list, counter-clockwise seen from `+z`.
+    pub indices: [u32; LEAF_TRIANGLES * 3],
+}
+
+/// The leaf template every leaf is a placed copy of: a blade folded up along its
+/// midrib and curving down towards the tip.
+pub fn leaf_template() -> LeafTemplate {
     let mut pos = [[0.0f32; 3]; LEAF_VERTICES];
     let mut uv = [[0.0f32; 2]; LEAF_VERTICES];
     for r in 0..LEAF_ROWS {
@@ -592,33 +881,40 @@ fn leaf_template() -> (
             nrm[i as usize] += face;
         }
     }
-    (pos, nrm.map(|n| n.normalize_or(Vec3::Z).to_array()), uv, idx)
+    LeafTemplate {
+        positions: pos,
+        normals: nrm.map(|n| n.normalize_or(Vec3::Z).to_array()),
+        uvs: uv,
+        indices: idx,
+    }
 }
 
-/// Appends every leaf as a transformed copy of the template.
-fn emit_leaves(mesh: &mut Mesh, anchors: &[LeafAnchor]) {
-    let (pos, nrm, uv, idx) = leaf_template();
-    let verts = anchors.len() * LEAF_VERTICES;
+/// Appends every leaf of `mesh.leaf_instances` as a transformed copy of the template.
+fn emit_leaves(mesh: &mut Mesh) {
+    let tpl = leaf_template();
+    let count = mesh.leaf_instances.len();
+    let verts = count * LEAF_VERTICES;
     mesh.positions.reserve(verts);
     mesh.normals.reserve(verts);
     mesh.uvs.reserve(verts);
     mesh.tangents.reserve(verts);
-    mesh.indices.reserve(anchors.len() * LEAF_TRIANGLES * 3);
-    for a in anchors {
+    mesh.indices.reserve(count * LEAF_TRIANGLES * 3);
+    for a in &mesh.leaf_instances {
         let base = mesh.positions.len() as u32;
+        let width = a.width();
         for k in 0..LEAF_VERTICES {
-            let [x, y, z] = pos[k];
-            let p = a.base + (a.width * x + a.length * y + a.normal * z) * a.size;
-            let [nx, ny, nz] = nrm[k];
-            let n = (a.width * nx + a.length * ny + a.normal * nz).normalize_or(a.normal);
+            let [x, y, z] = tpl.positions[k];
+            let p = a.base + (width * x + a.direction * y + a.normal * z) * a.size;
+            let [nx, ny, nz] = tpl.normals[k];
+            let n = (width * nx + a.direction * ny + a.normal * nz).normalize_or(a.normal);
             mesh.positions.push(p.to_array());
             mesh.normals.push(n.to_array());
-            mesh.uvs.push(uv[k]);
+            mesh.uvs.push(tpl.uvs[k]);
             // u grows across the blade (width); normal × width points to the tip, up the image.
-            let t = (a.width - n * a.width.dot(n)).normalize_or(a.width);
+            let t = (width - n * width.dot(n)).normalize_or(width);
             mesh.tangents.push([t.x, t.y, t.z, 1.0]);
         }
-        mesh.indices.extend(idx.iter().map(|&i| base + i));
+        mesh.indices.extend(tpl.indices.iter().map(|&i| base + i));
     }
 }
 

@@ -1,15 +1,16 @@
 //! The whole pipeline in one call, and the stage functions it chains.
 //!
 //! [`build`] runs document validation → [`lift`](crate::lift::lift_document) →
-//! [`skeleton_from_lift`] → [`mesh_skeleton`]. Callers
+//! [`skeleton_from_lift`] → [`mesh_document`]. Callers
 //! that time stages (the CLI) call the stage functions themselves in the same order.
 //! [`build_incremental`] does the same with a kept [`Lifter`], so an interactive caller
 //! that appends strokes re-lifts only the new ones (same result as [`build`]).
 
 use crate::document::{Document, Settings};
 use crate::error::Error;
+use crate::error::MeshError;
 use crate::lift::{LiftReport, LiftedBranch, Lifter, lift_document};
-use crate::mesh::{LeafSettings, Mesh, MeshSettings, mesh_skeleton};
+use crate::mesh::{LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted};
 use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii};
 
 /// Everything one build produces.
@@ -63,9 +64,23 @@ pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
             enabled: settings.leaves,
             density: settings.leaf_density,
             size: settings.leaf_size,
+            size_variation: settings.leaf_size_variation,
+            arrangement: settings.leaf_arrangement,
+            petiole_angle: settings.leaf_petiole_angle,
+            orders: settings.leaf_orders,
             seed,
         },
     }
+}
+
+/// Meshes a document's skeleton: its settings and seed ([`mesh_settings_seeded`]) and
+/// the paint of its leaf-tool strokes ([`LeafPaint::from_document`]).
+pub fn mesh_document(skeleton: &Skeleton, doc: &Document) -> Result<Mesh, MeshError> {
+    mesh_skeleton_painted(
+        skeleton,
+        mesh_settings_seeded(&doc.settings, doc.seed),
+        &LeafPaint::from_document(doc),
+    )
 }
 
 /// Runs the whole pipeline on a document.
@@ -73,7 +88,7 @@ pub fn build(doc: &Document) -> Result<Built, Error> {
     doc.validate()?;
     let (lifted, report) = lift_document(doc)?;
     let skeleton = skeleton_from_lift(&lifted, &doc.settings);
-    let mesh = mesh_skeleton(&skeleton, mesh_settings_seeded(&doc.settings, doc.seed))?;
+    let mesh = mesh_document(&skeleton, doc)?;
     Ok(Built { lifted, report, skeleton, mesh })
 }
 
@@ -95,7 +110,7 @@ pub fn build_incremental(doc: &Document, lifter: &mut Option<Lifter>) -> Result<
     let lifted = l.branches().to_vec();
     let report = l.report();
     let skeleton = skeleton_from_lift(&lifted, &doc.settings);
-    let mesh = mesh_skeleton(&skeleton, mesh_settings_seeded(&doc.settings, doc.seed))?;
+    let mesh = mesh_document(&skeleton, doc)?;
     Ok(Built { lifted, report, skeleton, mesh })
 }
 
