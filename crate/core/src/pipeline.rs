@@ -11,7 +11,7 @@ use crate::error::Error;
 use crate::error::MeshError;
 use crate::lift::{LiftReport, LiftedBranch, Lifter, lift_document};
 use crate::mesh::{LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted};
-use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii};
+use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii_with, shape_generated};
 
 /// Everything one build produces.
 #[derive(Clone, Debug)]
@@ -26,7 +26,9 @@ pub struct Built {
     pub mesh: Mesh,
 }
 
-/// Turns lifted branches into a skeleton with radii.
+/// Turns lifted branches into a skeleton with radii by `settings.allometry`
+/// ([`assign_radii_with`]), then shapes its generated branches ([`shape_generated`]:
+/// Murray angle and gravity; drawn branches are never moved).
 pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skeleton {
     let mut order = vec![0u32; lifted.len()];
     let branches = lifted
@@ -46,7 +48,12 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
         })
         .collect();
     let mut skeleton = Skeleton { branches };
-    assign_radii(&mut skeleton, RadiusSettings { tip_radius: settings.tip_radius, taper: settings.taper });
+    assign_radii_with(
+        &mut skeleton,
+        RadiusSettings { tip_radius: settings.tip_radius, taper: settings.taper },
+        settings.allometry,
+    );
+    shape_generated(&mut skeleton, settings);
     skeleton
 }
 

@@ -5,10 +5,20 @@
 //! parent where it starts. The sketch path (`lift`) and the L-system turtle both write
 //! this type, so whatever made a tree, it meshes and exports the same way.
 //!
-//! Radii come from [`assign_radii`], a pipe-model pass (Shinozaki's pipe model, "da
-//! Vinci's rule": r_parent² = Σ r_child², see DESIGN §5) run from the tips down.
+//! Radii come from [`assign_radii_with`], run from the tips down, with the exponent of
+//! the document's allometry (DESIGN §5): the pipe model (Shinozaki et al. 1964, "da
+//! Vinci's rule") `r_p² = Σ r_c²`, or Murray's law with the exponent measured on trees,
+//! `r_p^2.49 = Σ r_c^2.49`. [`assign_radii`] is the pipe model.
+//!
+//! [`shape_generated`] then shapes the branches a generator made (never drawn ones):
+//! the Murray branching angle (thesis §4.4.1, after Murray 1926: `cos θ = (r_p⁴ + r_c⁴ −
+//! (r_p³ − r_c³)^{4/3}) / (2 r_p² r_c²)`, see [`murray_angle`]) and gravity tropism
+//! (ABOP §2.2: after each segment the heading `H` turns towards the tropism vector `T`
+//! by `α = e · |H × T|`, about `H × T`).
 
-use glam::Vec3;
+use glam::{Mat3, Vec3};
+
+use crate::document::{Allometry, Settings};
 
 /// One branch: a polyline with radii, linked to its parent.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,26 +123,49 @@ pub fn polyline_length(points: &[Vec3]) -> f32 {
     points.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
 
-/// Gives every branch per-point radii by the pipe model, from the tips down.
+/// Gives every branch per-point radii by the pipe model, from the tips down
+/// ([`assign_radii_with`] with [`Allometry::Pipe`]).
+pub fn assign_radii(skeleton: &mut Skeleton, settings: RadiusSettings) {
+    assign_radii_with(skeleton, settings, Allometry::Pipe);
+}
+
+/// Exponent of an allometry rule `r_p^e = Σ r_c^e`: 2 for the pipe model, 2.49 for
+/// Murray's law as measured on trees.
+pub fn allometry_exponent(allometry: Allometry) -> f32 {
+    match allometry {
+        Allometry::Pipe => 2.0,
+        Allometry::Murray => MURRAY_EXPONENT,
+    }
+}
+
+/// The exponent of Murray's law fitted to trees (DESIGN §5).
+pub const MURRAY_EXPONENT: f32 = 2.49;
+
+/// Gives every branch per-point radii from the tips down, by `allometry`.
 ///
 /// A branch's own taper gives `tip_radius + taper · s` at arc length `s` from its tip.
-/// Its base radius is the larger of that and `sqrt(Σ r_child²)` over the children
-/// (pipe model); radii along the branch are interpolated between base and tip by arc
-/// length, and every child above its attachment point sees its parent at least as
-/// thick as its own base (a child never starts thicker than its parent).
-pub fn assign_radii(skeleton: &mut Skeleton, settings: RadiusSettings) {
+/// Its base radius is the larger of that and `(Σ r_child^e)^{1/e}` over the children
+/// ([`allometry_exponent`]); radii along the branch are interpolated between base and
+/// tip by arc length, and every child above its attachment point sees its parent at
+/// least as thick as its own base (a child never starts thicker than its parent: one
+/// that would is scaled down to 95 % of the parent there).
+pub fn assign_radii_with(skeleton: &mut Skeleton, settings: RadiusSettings, allometry: Allometry) {
+    let e = allometry_exponent(allometry);
+    let pipe = allometry == Allometry::Pipe;
     let n = skeleton.branches.len();
     let tip = settings.tip_radius.max(1e-5);
     let taper = settings.taper.max(0.0);
     // Bottom-up: children come after parents, so walk backwards.
     let mut base = vec![0.0f32; n];
-    let mut child_sq = vec![0.0f32; n];
+    // Σ r_child^e per branch.
+    let mut child_sum = vec![0.0f32; n];
     for i in (0..n).rev() {
         let b = &skeleton.branches[i];
         let own = tip + taper * polyline_length(&b.points);
-        base[i] = own.max(child_sq[i].sqrt());
+        let children = if pipe { child_sum[i].sqrt() } else { libm::powf(child_sum[i], 1.0 / e) };
+        base[i] = own.max(children);
         if let Some(p) = b.parent.filter(|&p| p < i) {
-            child_sq[p] += base[i] * base[i];
+            child_sum[p] += if pipe { base[i] * base[i] } else { libm::powf(base[i], e) };
         }
     }
     // Profile along each branch: linear by arc length from base to tip, but never
@@ -206,6 +239,207 @@ fn locate(points: &[Vec3], t: f32) -> (usize, f32) {
         acc += d;
     }
     (points.len() - 2, 1.0)
+}
+
+/// The Murray branching angle, radians: the angle between a parent of radius
+/// `r_parent` and a child of radius `r_child` leaving it (thesis §4.4.1, after Murray
+/// 1926), `cos θ = (r_p⁴ + r_c⁴ − (r_p³ − r_c³)^{4/3}) / (2 r_p² r_c²)` with the cosine
+/// clamped to `[−1, 1]` and `r_c` to at most `r_p`. Thin children leave at nearly 90°,
+/// a child as thick as its parent continues it (0°).
+pub fn murray_angle(r_parent: f32, r_child: f32) -> f32 {
+    let p = f64::from(r_parent.max(1e-9));
+    let c = f64::from(r_child.clamp(1e-9, r_parent.max(1e-9)));
+    let (p2, c2) = (p * p, c * c);
+    let rest = (p2 * p - c2 * c).max(0.0);
+    let cos = (p2 * p2 + c2 * c2 - libm::pow(rest, 4.0 / 3.0)) / (2.0 * p2 * c2);
+    libm::acos(cos.clamp(-1.0, 1.0)) as f32
+}
+
+/// Bending rate of gravity tropism at `|gravity| = 1`: radians per metre of branch for a
+/// heading perpendicular to the tropism vector (the `e` of ABOP §2.2 per metre rather
+/// than per step, so the bend does not depend on how finely a branch is sampled).
+pub const TROPISM_PER_METRE: f32 = 1.5;
+
+/// A rigid motion `x ↦ m · x + v`.
+#[derive(Clone, Copy, Debug)]
+struct Rigid {
+    m: Mat3,
+    v: Vec3,
+}
+
+impl Rigid {
+    const IDENTITY: Rigid = Rigid { m: Mat3::IDENTITY, v: Vec3::ZERO };
+
+    fn apply(&self, x: Vec3) -> Vec3 {
+        self.m * x + self.v
+    }
+
+    /// `self` after `first`.
+    fn after(&self, first: &Rigid) -> Rigid {
+        Rigid { m: self.m * first.m, v: self.m * first.v + self.v }
+    }
+
+    /// Rotation `m` about the point `pivot`.
+    fn about(pivot: Vec3, m: Mat3) -> Rigid {
+        Rigid { m, v: pivot - m * pivot }
+    }
+}
+
+/// Rotation by `angle` about the unit `axis` (Rodrigues), trigonometry through `libm`.
+fn rotation(axis: Vec3, angle: f32) -> Mat3 {
+    let (s, c) = (libm::sinf(angle), libm::cosf(angle));
+    let k = axis;
+    let t = 1.0 - c;
+    Mat3::from_cols(
+        Vec3::new(c + t * k.x * k.x, t * k.x * k.y + s * k.z, t * k.x * k.z - s * k.y),
+        Vec3::new(t * k.x * k.y - s * k.z, c + t * k.y * k.y, t * k.y * k.z + s * k.x),
+        Vec3::new(t * k.x * k.z + s * k.y, t * k.y * k.z - s * k.x, c + t * k.z * k.z),
+    )
+}
+
+/// Angle between two unit vectors, radians, robust near 0 and π.
+fn angle_between(a: Vec3, b: Vec3) -> f32 {
+    libm::atan2f(a.cross(b).length(), a.dot(b))
+}
+
+/// Unit direction of a polyline's segment at arc-length parameter `t`.
+pub fn tangent_at(points: &[Vec3], t: f32) -> Vec3 {
+    let (i, _) = locate(points, t);
+    match (points.get(i), points.get(i + 1)) {
+        (Some(a), Some(b)) => (*b - *a).normalize_or(Vec3::Y),
+        _ => Vec3::Y,
+    }
+}
+
+/// Direction a branch leaves its base in: from its first point to the first point
+/// farther than a micrometre.
+fn initial_direction(points: &[Vec3]) -> Option<Vec3> {
+    let first = *points.first()?;
+    points.iter().find(|p| p.distance(first) > 1e-6).map(|p| (*p - first).normalize())
+}
+
+/// Shapes the branches a generator made ([`Source::is_generated`]); drawn branches are
+/// never moved. Parents are shaped before their children, and a child moves rigidly
+/// with the point of its parent it is attached to, its own descendants with it.
+///
+/// - `settings.murray_angle`: each generated child is rotated rigidly about its
+///   attachment point, in the plane of the parent's tangent there and its own initial
+///   direction, until the angle between the two is [`murray_angle`] of the parent's
+///   radius there and the child's base radius. (A child lying along its parent is
+///   turned in a plane through `tangent.any_orthonormal_vector()`.)
+/// - `settings.gravity = g ≠ 0`: ABOP §2.2 tropism with `T = −Y` for `g > 0` (down) and
+///   `+Y` for `g < 0`: after each segment of length `ℓ` the heading turns by
+///   `α = |g| · TROPISM_PER_METRE · ℓ · |H × T|` (never past `T`) about `H × T`, and the
+///   rest of the branch follows. Segment lengths, and so radii, are unchanged.
+///
+/// Call it after the radii are assigned (the Murray angle reads them).
+pub fn shape_generated(skeleton: &mut Skeleton, settings: &Settings) {
+    let gravity = if settings.gravity.is_finite() { settings.gravity.clamp(-1.0, 1.0) } else { 0.0 };
+    if !settings.murray_angle && gravity == 0.0 {
+        return;
+    }
+    let n = skeleton.branches.len();
+    if !skeleton.branches.iter().any(|b| b.source.is_generated()) {
+        return;
+    }
+    // Children of each branch, in index order (compressed rows).
+    let mut first = vec![0usize; n + 1];
+    for b in &skeleton.branches {
+        if let Some(p) = b.parent.filter(|&p| p < n) {
+            first[p + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        first[i + 1] += first[i];
+    }
+    let mut fill = first.clone();
+    let mut children = vec![0usize; first[n]];
+    for (i, b) in skeleton.branches.iter().enumerate() {
+        if let Some(p) = b.parent.filter(|&p| p < i) {
+            children[fill[p]] = i;
+            fill[p] += 1;
+        }
+    }
+    let tropism = if gravity > 0.0 { Vec3::NEG_Y } else { Vec3::Y };
+    let rate = gravity.abs() * TROPISM_PER_METRE;
+    let mut pending: Vec<Option<Rigid>> = vec![None; n];
+    let mut seg: Vec<Rigid> = Vec::new();
+    for i in 0..n {
+        if !skeleton.branches[i].source.is_generated() {
+            continue;
+        }
+        let mut total = pending[i].unwrap_or(Rigid::IDENTITY);
+        if let Some(m) = pending[i] {
+            let b = &mut skeleton.branches[i];
+            for p in &mut b.points {
+                *p = m.apply(*p);
+            }
+            b.attach.point = m.apply(b.attach.point);
+        }
+        if settings.murray_angle
+            && let Some(p) = skeleton.branches[i].parent.filter(|&p| p < i)
+        {
+            let (t, pivot) = (skeleton.branches[i].attach.t, skeleton.branches[i].attach.point);
+            let parent = &skeleton.branches[p];
+            let tangent = tangent_at(&parent.points, t);
+            let r_p = radius_at(parent, t);
+            let b = &skeleton.branches[i];
+            if let (Some(dir), Some(&r_c)) = (initial_direction(&b.points), b.radii.first())
+                && r_p > 0.0
+                && r_c > 0.0
+            {
+                let theta = murray_angle(r_p, r_c);
+                let phi = angle_between(tangent, dir);
+                let axis = tangent.cross(dir);
+                let axis = if axis.length_squared() > 1e-12 {
+                    axis.normalize()
+                } else {
+                    tangent.any_orthonormal_vector()
+                };
+                let turn = Rigid::about(pivot, rotation(axis, theta - phi));
+                let b = &mut skeleton.branches[i];
+                for q in &mut b.points {
+                    *q = turn.apply(*q);
+                }
+                total = turn.after(&total);
+            }
+        }
+        seg.clear();
+        if gravity != 0.0 {
+            let points = &mut skeleton.branches[i].points;
+            let mut r = Mat3::IDENTITY;
+            let mut prev_old = points.first().copied().unwrap_or(Vec3::ZERO);
+            for j in 1..points.len() {
+                let old = points[j];
+                let d = old - prev_old;
+                let start = points[j - 1];
+                // Segment j−1 moves by x ↦ start + r (x − prev_old).
+                seg.push(Rigid { m: r, v: start - r * prev_old });
+                points[j] = start + r * d;
+                let l = d.length();
+                if l > 1e-9 {
+                    let h = (r * d) / l;
+                    let c = h.cross(tropism);
+                    let s = c.length();
+                    if s > 1e-9 {
+                        let alpha = (rate * l * s).min(angle_between(h, tropism));
+                        r = rotation(c / s, alpha) * r;
+                    }
+                }
+                prev_old = old;
+            }
+        }
+        for &c in &children[first[i]..first[i + 1]] {
+            let bend = if seg.is_empty() {
+                Rigid::IDENTITY
+            } else {
+                // Segment of the child's attachment (bending keeps arc length).
+                let (k, _) = locate(&skeleton.branches[i].points, skeleton.branches[c].attach.t);
+                seg[k.min(seg.len() - 1)]
+            };
+            pending[c] = Some(bend.after(&total));
+        }
+    }
 }
 
 #[cfg(test)]
