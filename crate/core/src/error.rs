@@ -230,6 +230,14 @@ pub enum ExportError {
         /// The offending index.
         index: u32,
     },
+    /// Instanced export of a mesh whose leaf part does not match its leaf instances.
+    #[error("{instances} leaf instances do not describe a leaf part of {vertices} vertices")]
+    LeafInstances {
+        /// Leaf instances in the mesh.
+        instances: usize,
+        /// Vertices of its leaf part.
+        vertices: usize,
+    },
 }
 
 /// Any error of the pipeline.

@@ -12,8 +12,19 @@
 //! with zeros) is written by hand as glTF 2.0 §4.4 lays it out.
 //!
 //! Output is a pure function of the mesh (and the textures): the same mesh gives the
-//! same bytes. Not done yet: `EXT_mesh_gpu_instancing` for leaves and
-//! `KHR_mesh_quantization` (leaves are merged into one buffer instead).
+//! same bytes.
+//!
+//! With [`ExportOptions::instancing`] the leaves are written with
+//! `EXT_mesh_gpu_instancing` (Khronos vendor extension): the "leaves" node's mesh is the
+//! one shared [`leaf_template`] (15 vertices) and the node carries `TRANSLATION`,
+//! `ROTATION` (unit quaternions) and `SCALE` accessors, one element per leaf of
+//! [`Mesh::leaf_instances`], so that `T · R · S` maps the template onto exactly the
+//! merged leaf of the plain export. The extension defines no fallback (without it a
+//! viewer would draw the template once, a one-metre leaf at the origin), so, as the
+//! extension's specification recommends, it is listed in `extensionsRequired` as well
+//! as `extensionsUsed`: a viewer without it refuses the file rather than showing a
+//! wrong tree. The fallback is the plain export (the default), which every viewer
+//! reads. Not done: `KHR_mesh_quantization`.
 
 use std::collections::BTreeMap;
 
@@ -22,16 +33,31 @@ use json::validation::Checked::Valid;
 use json::validation::USize64;
 
 use crate::error::ExportError;
-use crate::mesh::{Material, Mesh, MeshPart};
+use crate::mesh::{LEAF_VERTICES, LeafPlacement, Material, Mesh, MeshPart, leaf_template};
 use crate::texture::Textures;
 
 /// The `asset.generator` string.
 pub const GENERATOR: &str = concat!("treesketch ", env!("CARGO_PKG_VERSION"));
 
+/// Name of the GPU instancing extension.
+pub const EXT_MESH_GPU_INSTANCING: &str = "EXT_mesh_gpu_instancing";
+
+/// How [`to_glb_with_options`] writes a mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ExportOptions {
+    /// Write the leaves as one template mesh drawn once per leaf through
+    /// `EXT_mesh_gpu_instancing` (then a required extension) instead of one merged
+    /// buffer. Needs [`Mesh::leaf_instances`] to describe the leaf part.
+    pub instancing: bool,
+}
+
 /// Writes a mesh as a .glb file's bytes, generating the textures.
 pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
     to_glb_with_textures(mesh, &Textures::generate()?)
 }
+
+/// A part's positions, normals, UVs, indices and the vertex its indices count from.
+type PartData<'a> = (&'a [[f32; 3]], &'a [[f32; 3]], &'a [[f32; 2]], &'a [u32], u32);
 
 /// Data for one buffer view, copied into the BIN chunk once the layout is known.
 enum Chunk<'a> {
@@ -137,6 +163,24 @@ impl<'a> Writer<'a> {
         })
     }
 
+    /// A float accessor of per-instance data (no buffer view target: not vertex data).
+    fn instance_attribute(
+        &mut self,
+        data: Chunk<'a>,
+        count: usize,
+        ty: json::accessor::Type,
+        name: &str,
+    ) -> json::Index<json::Accessor> {
+        let (min, max) = match &data {
+            Chunk::F3(v) => min_max(v),
+            Chunk::F4(v) => min_max(v),
+            Chunk::F2(v) => min_max(v),
+            Chunk::Indices(..) | Chunk::Bytes(_) => (Vec::new(), Vec::new()),
+        };
+        let view = self.view(data, None, name);
+        self.accessor(view, count, ty, json::accessor::ComponentType::F32, min, max, name)
+    }
+
     fn image(&mut self, png: &'a [u8], name: &str) -> json::Index<json::Image> {
         let view = self.view(Chunk::Bytes(png), None, name);
         self.root.push(json::Image {
@@ -224,6 +268,43 @@ impl<'a> Writer<'a> {
 /// Writes a mesh as a .glb file's bytes with textures generated beforehand (so repeated
 /// exports can share one [`Textures::generate`]).
 pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, ExportError> {
+    to_glb_with_options(mesh, textures, ExportOptions::default())
+}
+
+/// Translation, rotation (unit quaternion `xyzw`) and uniform scale that map the leaf
+/// template onto a placed leaf: the rotation's columns are `width`, `direction` and
+/// `normal` (Shepperd's method for the quaternion of a rotation matrix).
+pub fn leaf_trs(leaf: &LeafPlacement) -> ([f32; 3], [f32; 4], [f32; 3]) {
+    let (c0, c1, c2) = (leaf.width(), leaf.direction, leaf.normal);
+    let (m00, m10, m20) = (c0.x, c0.y, c0.z);
+    let (m01, m11, m21) = (c1.x, c1.y, c1.z);
+    let (m02, m12, m22) = (c2.x, c2.y, c2.z);
+    let trace = m00 + m11 + m22;
+    let q = if trace > 0.0 {
+        let s = (trace + 1.0).sqrt() * 2.0;
+        [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s]
+    } else if m00 > m11 && m00 > m22 {
+        let s = (1.0 + m00 - m11 - m22).max(1e-12).sqrt() * 2.0;
+        [0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
+    } else if m11 > m22 {
+        let s = (1.0 + m11 - m00 - m22).max(1e-12).sqrt() * 2.0;
+        [(m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s]
+    } else {
+        let s = (1.0 + m22 - m00 - m11).max(1e-12).sqrt() * 2.0;
+        [(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s]
+    };
+    let len = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt().max(1e-12);
+    let q = q.map(|c| c / len);
+    (leaf.base.to_array(), q, [leaf.size; 3])
+}
+
+/// Writes a mesh as a .glb file's bytes with the given options (see the module docs for
+/// the instanced layout).
+pub fn to_glb_with_options(
+    mesh: &Mesh,
+    textures: &Textures,
+    options: ExportOptions,
+) -> Result<Vec<u8>, ExportError> {
     if mesh.indices.is_empty() || mesh.positions.is_empty() {
         return Err(ExportError::EmptyMesh);
     }
@@ -257,6 +338,30 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
         &mesh.parts
     };
 
+    // Per-leaf transforms and the template, when leaves are instanced.
+    let instanced = options.instancing && !mesh.leaf_instances.is_empty();
+    let template = leaf_template();
+    let (mut translations, mut rotations, mut scales) = (Vec::new(), Vec::new(), Vec::new());
+    if instanced {
+        let leaf_vertices = mesh.part(Material::Leaf).map_or(0, |p| p.vertices.len());
+        if leaf_vertices != mesh.leaf_instances.len() * LEAF_VERTICES {
+            return Err(ExportError::LeafInstances {
+                instances: mesh.leaf_instances.len(),
+                vertices: leaf_vertices,
+            });
+        }
+        translations.reserve(mesh.leaf_instances.len());
+        rotations.reserve(mesh.leaf_instances.len());
+        scales.reserve(mesh.leaf_instances.len());
+        for leaf in &mesh.leaf_instances {
+            let (t, r, s) = leaf_trs(leaf);
+            translations.push(t);
+            rotations.push(r);
+            scales.push(s);
+        }
+    }
+    let mut instancing_node = None;
+
     let mut root = json::Root {
         asset: json::Asset {
             generator: Some(GENERATOR.to_owned()),
@@ -289,10 +394,19 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
             continue;
         }
         let name = &part.name;
-        let count = v1 - v0;
-        let positions = &mesh.positions[v0..v1];
-        let normals = &mesh.normals[v0..v1];
-        let uvs = &mesh.uvs[v0..v1];
+        let instance_part = instanced && part.material == Material::Leaf;
+        let (positions, normals, uvs, indices, index_base): PartData<'_> = if instance_part {
+            (&template.positions, &template.normals, &template.uvs, &template.indices, 0)
+        } else {
+            (
+                &mesh.positions[v0..v1],
+                &mesh.normals[v0..v1],
+                &mesh.uvs[v0..v1],
+                &mesh.indices[i0..i1],
+                part.vertices.start,
+            )
+        };
+        let count = positions.len();
         let (pmin, pmax) = min_max(positions);
         let (nmin, nmax) = min_max(normals);
         let (umin, umax) = min_max(uvs);
@@ -312,23 +426,20 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
             None
         };
         let (mut imin, mut imax) = (u32::MAX, 0u32);
-        for &i in &mesh.indices[i0..i1] {
-            let local = i.wrapping_sub(part.vertices.start);
+        for &i in indices {
+            let local = i.wrapping_sub(index_base);
             imin = imin.min(local);
             imax = imax.max(local);
         }
         if imax as usize >= count {
-            let index = imax.wrapping_add(part.vertices.start);
+            let index = imax.wrapping_add(index_base);
             return Err(ExportError::IndexOutsidePart { part: name.clone(), index });
         }
-        let view = w.view(
-            Chunk::Indices(&mesh.indices[i0..i1], part.vertices.start),
-            Some(ElementArrayBuffer),
-            &format!("{name}_indices"),
-        );
+        let view =
+            w.view(Chunk::Indices(indices, index_base), Some(ElementArrayBuffer), &format!("{name}_indices"));
         let a_idx = w.accessor(
             view,
-            i1 - i0,
+            indices.len(),
             T::Scalar,
             C::U32,
             vec![imin as f64],
@@ -365,11 +476,17 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
             }],
             weights: None,
         });
-        nodes.push(w.root.push(json::Node {
-            mesh: Some(gmesh),
-            name: Some(name.clone()),
-            ..Default::default()
-        }));
+        let node =
+            w.root.push(json::Node { mesh: Some(gmesh), name: Some(name.clone()), ..Default::default() });
+        if instance_part {
+            let n = translations.len();
+            let a_t =
+                w.instance_attribute(Chunk::F3(&translations), n, T::Vec3, &format!("{name}_TRANSLATION"));
+            let a_r = w.instance_attribute(Chunk::F4(&rotations), n, T::Vec4, &format!("{name}_ROTATION"));
+            let a_s = w.instance_attribute(Chunk::F3(&scales), n, T::Vec3, &format!("{name}_SCALE"));
+            instancing_node = Some((node.value(), [a_t.value(), a_r.value(), a_s.value()]));
+        }
+        nodes.push(node);
     }
     if nodes.is_empty() {
         return Err(ExportError::EmptyMesh);
@@ -389,7 +506,26 @@ pub fn to_glb_with_textures(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>,
     w.root.scene = Some(scene);
     w.root.buffers[0].byte_length = USize64::from(w.len);
 
-    let text = json::serialize::to_string(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
+    let text = match instancing_node {
+        None => json::serialize::to_string(&w.root).map_err(|e| ExportError::Json(e.to_string()))?,
+        Some((node, [t, r, s])) => {
+            w.root.extensions_used.push(EXT_MESH_GPU_INSTANCING.to_owned());
+            w.root.extensions_required.push(EXT_MESH_GPU_INSTANCING.to_owned());
+            let mut value = serde_json::to_value(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
+            let slot = value
+                .get_mut("nodes")
+                .and_then(|n| n.get_mut(node))
+                .and_then(|n| n.as_object_mut())
+                .ok_or_else(|| ExportError::Json("instanced node missing".to_owned()))?;
+            slot.insert(
+                "extensions".to_owned(),
+                serde_json::json!({ EXT_MESH_GPU_INSTANCING: {
+                    "attributes": { "TRANSLATION": t, "ROTATION": r, "SCALE": s }
+                }}),
+            );
+            serde_json::to_string(&value).map_err(|e| ExportError::Json(e.to_string()))?
+        }
+    };
     Ok(glb_container(text.into_bytes(), w.len, &w.chunks))
 }
 
