@@ -96,8 +96,9 @@ pub struct Settings {
     pub leaf_arrangement: LeafArrangement,
     /// Angle between a leaf's petiole and its branch, degrees `[0, 90]`.
     pub leaf_petiole_angle: f32,
-    /// Which branches carry leaves: `0` only branches without children; `k ≥ 1` also
-    /// every branch whose order is among the `k` highest orders of its tree.
+    /// Which branches carry leaves: `0` branches without children and every branch's
+    /// terminal shoot beyond its last child; `k ≥ 1` also the whole of every branch
+    /// whose order is among the `k` highest orders of its tree.
     pub leaf_orders: u32,
     /// How radii add up at a fork, from the tips down.
     pub allometry: Allometry,

@@ -2,19 +2,20 @@
 //!
 //! [`build`] runs document validation → [`lift`](crate::lift::Lifter) →
 //! [`grow_skeleton`] (the drawn branches, then the brush strokes' growth and the
-//! operations of [`crate::grow`], then radii) → [`mesh_skeleton`]. Callers that time
+//! operations of [`crate::grow`], then radii by the allometry and the shaping of
+//! generated branches) → [`mesh_document`]. Callers that time
 //! stages (the CLI) call the stage functions themselves in the same order.
 //! [`build_incremental`] does the same with a kept [`BuildCache`], so an interactive
 //! caller that appends strokes re-lifts only the new ones and re-grows brush strokes
 //! from cached derivations (same result as [`build`]).
 
 use crate::document::{Document, Settings};
-use crate::error::{Error, GrowError};
+use crate::error::{Error, GrowError, MeshError};
 use crate::grow::{GrowReport, Grower};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftReport, LiftedBranch, Lifter};
-use crate::mesh::{LeafSettings, Mesh, MeshSettings, mesh_skeleton};
-use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii};
+use crate::mesh::{LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted};
+use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii_with, shape_generated};
 
 /// Everything one build produces.
 #[derive(Clone, Debug)]
@@ -31,16 +32,19 @@ pub struct Built {
     pub mesh: Mesh,
 }
 
-/// Turns lifted branches into a skeleton with radii (drawn branches only: no growth, no
-/// operations; [`grow_skeleton`] adds those).
+/// Turns lifted branches into a skeleton with radii by `settings.allometry`
+/// ([`assign_radii_with`]); drawn branches only: no growth, no operations
+/// ([`grow_skeleton`] adds those).
 pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skeleton {
     let mut skeleton = drawn_skeleton(lifted);
-    assign_radii(&mut skeleton, radius_settings(settings));
+    assign_radii_with(&mut skeleton, radius_settings(settings), settings.allometry);
     skeleton
 }
 
 /// The skeleton of a document: its drawn branches, then what its brush strokes grow and
-/// its operations copy (with `grower`'s cached derivations), then radii for all of it.
+/// its operations copy (with `grower`'s cached derivations), then radii for all of it by
+/// the allometry ([`assign_radii_with`]), then the Murray angle and gravity on the
+/// generated branches ([`shape_generated`]; drawn branches are never moved).
 pub fn grow_skeleton(
     doc: &Document,
     lifted: &[LiftedBranch],
@@ -49,7 +53,8 @@ pub fn grow_skeleton(
 ) -> Result<(Skeleton, GrowReport), GrowError> {
     let mut skeleton = drawn_skeleton(lifted);
     let report = grower.grow(&mut skeleton, doc, hull)?;
-    assign_radii(&mut skeleton, radius_settings(&doc.settings));
+    assign_radii_with(&mut skeleton, radius_settings(&doc.settings), doc.settings.allometry);
+    shape_generated(&mut skeleton, &doc.settings);
     Ok((skeleton, report))
 }
 
@@ -94,9 +99,23 @@ pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
             enabled: settings.leaves,
             density: settings.leaf_density,
             size: settings.leaf_size,
+            size_variation: settings.leaf_size_variation,
+            arrangement: settings.leaf_arrangement,
+            petiole_angle: settings.leaf_petiole_angle,
+            orders: settings.leaf_orders,
             seed,
         },
     }
+}
+
+/// Meshes a document's skeleton: its settings and seed ([`mesh_settings_seeded`]) and
+/// the paint of its leaf-tool strokes ([`LeafPaint::from_document`]).
+pub fn mesh_document(skeleton: &Skeleton, doc: &Document) -> Result<Mesh, MeshError> {
+    mesh_skeleton_painted(
+        skeleton,
+        mesh_settings_seeded(&doc.settings, doc.seed),
+        &LeafPaint::from_document(doc),
+    )
 }
 
 /// Runs the whole pipeline on a document.
@@ -138,7 +157,7 @@ pub fn build_lifted(doc: &Document, lifter: &Lifter, grower: &mut Grower) -> Res
     let lifted = lifter.branches().to_vec();
     let report = lifter.report();
     let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(lifter.hull()), grower)?;
-    let mesh = mesh_skeleton(&skeleton, mesh_settings_seeded(&doc.settings, doc.seed))?;
+    let mesh = mesh_document(&skeleton, doc)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 
