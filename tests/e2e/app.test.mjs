@@ -197,6 +197,65 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.equal(report.numWarnings, 0, JSON.stringify(report.messages));
 
       log(`exported and validated (${backend})`);
+      // The L-system brush: a new trunk to the right that grows while it is drawn.
+      await click(page, "Reset view");
+      await click(page, "tool:brush");
+      const before = await stats(page);
+      const bx = cx + 260;
+      await page.mouse.move(view.x + bx, view.y + view.h * 0.9);
+      await page.mouse.down();
+      await page.mouse.move(view.x + bx + 4, view.y + view.h * 0.6, { steps: 12 });
+      const growing = await until(page, (x) => x.branches > before.branches + 5);
+      assert.equal(growing.strokes, before.strokes, "mid-stroke: nothing committed yet");
+      assert.ok(growing.branches > before.branches + 5, `the brush grows while drawing: ${JSON.stringify(growing)}`);
+      await page.mouse.move(view.x + bx - 3, view.y + view.h * 0.25, { steps: 12 });
+      const longer = await until(page, (x) => x.branches > growing.branches);
+      assert.ok(longer.branches > growing.branches, `a longer stroke grows further: ${growing.branches} → ${longer.branches}`);
+      await page.mouse.up();
+      s = await until(page, (x) => x.strokes === before.strokes + 1);
+      assert.equal(s.strokes, before.strokes + 1);
+      assert.equal(s.trunks, before.trunks + 1, "the brush stroke started on the ground: a new trunk");
+      assert.ok(s.branches >= longer.branches, `the committed tree keeps its growth: ${JSON.stringify(s)}`);
+      const grown = await measure(page, await shoot(page, view, `brush-${backend}.png`));
+      assert.ok(grown.bark > drawnStats.bark, `the grown tree is visible (${grown.bark} bark pixels)`);
+      const doc = JSON.parse(await page.evaluate(() => window.treesketch.save()));
+      assert.equal(doc.strokes.at(-1).tool, "lsystem");
+      assert.equal(doc.strokes.at(-1).lsystem, "honda");
+
+      // A fault in the rules is shown at its line and column; the tree stays.
+      const rules = await rect(page, "brush:rules");
+      await page.mouse.click(rules.x + 20, rules.y + rules.h - 8);
+      await page.keyboard.press("Control+End");
+      await page.keyboard.type("\np9 : Q → F(");
+      await page.waitForTimeout(300);
+      const fault = await page.evaluate(() => window.treesketch.widgetRect("brush:error"));
+      assert.ok(fault, "the parse error is shown");
+      assert.equal((await stats(page)).branches, s.branches, "a broken rule changes nothing");
+      await shoot(page, view, `rules-error-${backend}.png`);
+      await page.screenshot({ path: join(out, `rules-error-app-${backend}.png`) });
+      await page.keyboard.press("Escape");
+
+      log(`brush (${backend})`);
+      // Multiplication: a child on the right branch, select that branch, multiply.
+      await click(page, "tool:draw");
+      await draw(page, view, [[cx + 103, view.h * 0.43], [cx + 108, view.h * 0.36], [cx + 112, view.h * 0.3]]);
+      s = await until(page, (x) => x.strokes === before.strokes + 2);
+      await click(page, "tool:select");
+      await page.mouse.click(view.x + cx + 60, view.y + view.h * 0.475);
+      await page.waitForTimeout(200);
+      const pre = await stats(page);
+      await click(page, "Multiply");
+      s = await until(page, (x) => x.branches > pre.branches);
+      assert.ok(s.branches > pre.branches, `multiplying copies the example's child onto the bare branches: ${pre.branches} → ${s.branches}`);
+      const ops = JSON.parse(await page.evaluate(() => window.treesketch.save())).operations;
+      assert.equal(ops?.length, 1, "the operation is kept in the document");
+      assert.equal(ops[0].op, "multiply");
+      assert.equal(ops[0].example, 1, "the selected branch is the example");
+      await shoot(page, view, `multiply-${backend}.png`);
+      await page.keyboard.press("Control+z");
+      assert.equal((await until(page, (x) => x.branches === pre.branches)).branches, pre.branches, "multiplication undoes");
+
+      log(`multiply (${backend})`);
       await page.screenshot({ path: join(out, `app-${backend}.png`) });
       writeFileSync(join(out, `document-${backend}.json`), await page.evaluate(() => window.treesketch.save()));
       assert.deepEqual(errors, [], "no uncaught page errors");

@@ -6,12 +6,15 @@
 //! downloads, the file picker, autosave) come through the [`Host`] trait, which the web
 //! crate implements with the browser's APIs.
 //!
-//! Input in the view: with the draw tool, the primary button (mouse, pen or one finger)
-//! draws a stroke; the secondary button drags orbit, the middle button (or Shift +
+//! Input in the view: with the draw, brush and leaf tools, the primary button (mouse, pen
+//! or one finger) draws a stroke (a branch, an L-system brush stroke that grows as it is
+//! drawn, or leaf paint); with the select tool it picks the branch under it (the example
+//! for multiplication, or the brush stroke the rule editor edits); the secondary button drags orbit, the middle button (or Shift +
 //! secondary) pans, the wheel or a pinch zooms. With the orbit tool the primary button
 //! orbits. Ctrl+Z undoes, Ctrl+Shift+Z or Ctrl+Y redoes.
 
 pub mod examples;
+mod grow_ui;
 pub mod history;
 pub mod view;
 
@@ -93,6 +96,12 @@ impl Default for Options {
 pub enum ToolMode {
     /// Primary drag draws branches.
     Draw,
+    /// Primary drag draws an L-system brush stroke, which grows while it is drawn.
+    Brush,
+    /// Primary drag paints where leaves go.
+    Leaf,
+    /// Primary click selects the branch under the pointer.
+    Select,
     /// Primary drag orbits.
     Orbit,
 }
@@ -126,6 +135,17 @@ pub struct TreesketchApp {
     settings_before: Option<Document>,
     ctx: Option<egui::Context>,
     frames: u64,
+    /// The L-system brush.
+    brush: grow_ui::Brush,
+    /// Whether the rule editor's edits since the last other change share one undo step.
+    brush_editing: bool,
+    /// The selected stroke (example for multiplication, brush stroke to edit).
+    selected: Option<usize>,
+    /// Jitter of the next multiplication.
+    jitter: f32,
+    /// While a brush stroke is drawn: the lift before it (the preview lifts the partial
+    /// stroke on top) and the point count last previewed.
+    preview: Option<(Option<treesketch_core::lift::Lifter>, usize)>,
 }
 
 impl TreesketchApp {
@@ -173,6 +193,11 @@ impl TreesketchApp {
             settings_before: None,
             ctx: None,
             frames: 0,
+            brush: grow_ui::Brush::default(),
+            brush_editing: false,
+            selected: None,
+            jitter: 0.15,
+            preview: None,
         };
         // The starting document is not an undoable edit.
         if let Some(text) = options.document {
@@ -226,8 +251,18 @@ impl TreesketchApp {
     /// Adds a stroke drawn under the current camera (undoable).
     pub fn add_stroke(&mut self, stroke: Stroke) {
         self.history.push(self.doc.clone());
+        let brush = stroke.tool == Tool::Lsystem;
         self.doc.strokes.push(stroke);
+        if brush {
+            // The rule editor now edits the stroke just drawn.
+            self.selected = Some(self.doc.strokes.len() - 1);
+        }
         self.changed();
+    }
+
+    /// The selected stroke, if any.
+    pub fn selected(&self) -> Option<usize> {
+        self.selected
     }
 
     /// Undoes the last change.
@@ -255,6 +290,10 @@ impl TreesketchApp {
     }
 
     fn changed(&mut self) {
+        self.brush_editing = false;
+        if self.selected.is_some_and(|s| s >= self.doc.strokes.len()) {
+            self.selected = None;
+        }
         self.rebuild();
         self.autosave();
         if let Some(ctx) = &self.ctx {
@@ -388,11 +427,17 @@ impl TreesketchApp {
         ui.separator();
 
         ui.label("Tool");
-        ui.horizontal(|ui| {
-            let d = ui.selectable_value(&mut self.tool, ToolMode::Draw, "✏ Draw");
-            self.record_rect("tool:draw", d.rect);
-            let o = ui.selectable_value(&mut self.tool, ToolMode::Orbit, "⟲ Orbit");
-            self.record_rect("tool:orbit", o.rect);
+        ui.horizontal_wrapped(|ui| {
+            for (mode, label, name) in [
+                (ToolMode::Draw, "✏ Draw", "tool:draw"),
+                (ToolMode::Brush, "🌱 L-system", "tool:brush"),
+                (ToolMode::Leaf, "🍃 Leaves", "tool:leaf"),
+                (ToolMode::Select, "☝ Select", "tool:select"),
+                (ToolMode::Orbit, "⟲ Orbit", "tool:orbit"),
+            ] {
+                let r = ui.selectable_value(&mut self.tool, mode, label);
+                self.record_rect(name, r.rect);
+            }
         });
         ui.horizontal(|ui| {
             if self.button(ui, "Undo", self.history.can_undo()) {
@@ -426,6 +471,14 @@ impl TreesketchApp {
         any_drag_start |= r.drag_started();
         any_drag_stop |= r.drag_stopped();
         changed |= r.changed();
+        if let Some((a, b, c)) = egui::CollapsingHeader::new("Leaves & allometry")
+            .show(ui, |ui| Self::leaf_settings(ui, &mut settings))
+            .body_returned
+        {
+            any_drag_start |= a;
+            any_drag_stop |= b;
+            changed |= c;
+        }
         if any_drag_start && self.settings_before.is_none() {
             self.settings_before = Some(self.doc.clone());
         }
@@ -441,6 +494,15 @@ impl TreesketchApp {
             self.history.push(before);
             self.autosave();
         }
+        ui.separator();
+
+        // The panel of the tool in use is open.
+        egui::CollapsingHeader::new("L-system brush")
+            .open((self.tool == ToolMode::Brush).then_some(true))
+            .show(ui, |ui| self.brush_panel(ui));
+        egui::CollapsingHeader::new("Multiply")
+            .open((self.tool == ToolMode::Select).then_some(true))
+            .show(ui, |ui| self.multiply_panel(ui));
         ui.separator();
 
         ui.label("Document");
@@ -500,7 +562,7 @@ impl TreesketchApp {
         ui.separator();
         ui.label(
             egui::RichText::new(
-                "Draw: left button, pen or finger.\nOrbit: right drag. Pan: middle drag.\nZoom: wheel or pinch.\nUndo: Ctrl+Z · Redo: Ctrl+Shift+Z",
+                "Draw: left button, pen or finger. L-system: the stroke is the main axis, its length the growth.\nOrbit: right drag. Pan: middle drag.\nZoom: wheel or pinch.\nUndo: Ctrl+Z · Redo: Ctrl+Shift+Z",
             )
             .small()
             .weak(),
@@ -535,7 +597,8 @@ impl TreesketchApp {
         // Strokes are recorded from the raw pointer events, in order: several can arrive
         // in one frame, and waiting for egui's drag detection would drop the first few
         // pixels of every stroke (the press point is where the person started drawing).
-        let primary_draws = self.tool == ToolMode::Draw && !two_fingers;
+        let primary_draws =
+            matches!(self.tool, ToolMode::Draw | ToolMode::Brush | ToolMode::Leaf) && !two_fingers;
         let layer = ui.layer_id();
         let ctx = ui.ctx().clone();
         let events: Vec<egui::Event> = ui.input(|i| i.events.clone());
@@ -546,6 +609,13 @@ impl TreesketchApp {
                     if primary_draws && rect.contains(*pos) && ctx.layer_id_at(*pos) == Some(layer) =>
                 {
                     self.drawing = Some(vec![to_local(*pos, rect)]);
+                }
+                egui::Event::PointerButton { pos, button: PointerButton::Primary, pressed: true, .. }
+                    if self.tool == ToolMode::Select
+                        && rect.contains(*pos)
+                        && ctx.layer_id_at(*pos) == Some(layer) =>
+                {
+                    self.select_at(to_local(*pos, rect), &camera);
                 }
                 egui::Event::PointerMoved(pos) => {
                     if let Some(points) = self.drawing.as_mut() {
@@ -570,16 +640,27 @@ impl TreesketchApp {
         if self.drawing.is_some() && !ui.input(|i| i.pointer.primary_down()) {
             finished = self.drawing.take();
         }
-        if let Some(points) = finished
-            && points.len() >= 2
+        if self.tool == ToolMode::Brush
+            && finished.is_none()
+            && let Some(points) = self.drawing.clone()
         {
-            self.add_stroke(Stroke {
-                points,
-                camera: Some(camera),
-                tool: Tool::Branch,
-                pressure: None,
-                ..Stroke::default()
-            });
+            self.preview_brush(points, camera);
+        }
+        if let Some(points) = finished {
+            self.preview = None;
+            if points.len() >= 2 {
+                let stroke = match self.tool {
+                    ToolMode::Brush => self.brush.stroke(points, camera),
+                    ToolMode::Leaf => {
+                        Stroke { points, camera: Some(camera), tool: Tool::Leaf, ..Stroke::default() }
+                    }
+                    _ => Stroke { points, camera: Some(camera), tool: Tool::Branch, ..Stroke::default() },
+                };
+                self.add_stroke(stroke);
+            } else {
+                // A click with the brush: show the tree as it was.
+                self.rebuild();
+            }
         }
         if !two_fingers {
             let d = response.drag_delta();
@@ -611,7 +692,24 @@ impl TreesketchApp {
 
         if let Some(points) = &self.drawing {
             let line: Vec<Pos2> = points.iter().map(|p| rect.min + egui::vec2(p[0], p[1])).collect();
-            ui.painter().add(egui::Shape::line(line, UiStroke::new(3.0, Color32::from_rgb(250, 240, 200))));
+            let (width, colour) = match self.tool {
+                ToolMode::Leaf => (14.0, Color32::from_rgba_unmultiplied(90, 170, 70, 110)),
+                _ => (3.0, Color32::from_rgb(250, 240, 200)),
+            };
+            ui.painter().add(egui::Shape::line(line, UiStroke::new(width, colour)));
+        }
+        // The selected stroke's branches, outlined.
+        if let (Some(sel), Some(built)) = (self.selected, &self.built) {
+            for b in built.skeleton.branches.iter().filter(|b| b.stroke == Some(sel)) {
+                let line: Vec<Pos2> = b
+                    .points
+                    .iter()
+                    .filter_map(|p| camera.project(*p))
+                    .map(|q| rect.min + egui::vec2(q.x, q.y))
+                    .collect();
+                ui.painter()
+                    .add(egui::Shape::line(line, UiStroke::new(2.0, Color32::from_rgb(255, 150, 40))));
+            }
         }
         if self.doc.strokes.is_empty() && self.drawing.is_none() {
             ui.painter().text(
@@ -634,6 +732,69 @@ impl TreesketchApp {
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
         self.upload_mesh();
         self.frames += 1;
+    }
+}
+
+impl TreesketchApp {
+    /// Grows the brush stroke being drawn: the lift before it plus the partial stroke,
+    /// then growth (cached derivations), radii and mesh, shown at once.
+    fn preview_brush(&mut self, points: Vec<[f32; 2]>, camera: treesketch_core::Camera) {
+        if points.len() < 2 {
+            return;
+        }
+        let (base, last_len) = self.preview.get_or_insert_with(|| (self.cache.lifter.clone(), 0));
+        if *last_len == points.len() {
+            return;
+        }
+        *last_len = points.len();
+        let stroke = self.brush.stroke(points, camera);
+        let lifter = match base {
+            Some(l) => {
+                let mut l = l.clone();
+                l.push_stroke(&stroke, camera).map(|_| l)
+            }
+            None => {
+                let mut doc = self.doc.clone();
+                doc.strokes.push(stroke.clone());
+                treesketch_core::lift::Lifter::from_document(&doc)
+            }
+        };
+        let mut doc = self.doc.clone();
+        doc.strokes.push(stroke);
+        if let Ok(l) = lifter
+            && let Ok(b) = treesketch_core::pipeline::build_lifted(&doc, &l, &mut self.cache.grower)
+        {
+            self.built = Some(b);
+            self.mesh_dirty = true;
+        }
+    }
+
+    /// Selects the stroke whose branch passes nearest `px` (within 16 px) under `camera`.
+    fn select_at(&mut self, px: [f32; 2], camera: &treesketch_core::Camera) {
+        let p = glam::Vec2::new(px[0], px[1]);
+        let mut best: Option<(f32, usize)> = None;
+        if let Some(built) = &self.built {
+            for b in &built.skeleton.branches {
+                let Some(s) = b.stroke else { continue };
+                let q: Vec<glam::Vec2> = b.points.iter().filter_map(|x| camera.project(*x)).collect();
+                for w in q.windows(2) {
+                    let d = treesketch_core::lift::field::point_segment_distance(p, w[0], w[1]);
+                    // A drawn branch wins over grown ones at the same distance.
+                    let d = if b.source.is_generated() { d + 2.0 } else { d };
+                    if d <= 16.0 && best.is_none_or(|(bd, _)| d < bd) {
+                        best = Some((d, s));
+                    }
+                }
+            }
+        }
+        self.selected = best.map(|(_, s)| s);
+        if let Some(s) = self.selected
+            && let Some(stroke) = self.doc.strokes.get(s).filter(|st| st.tool == Tool::Lsystem)
+        {
+            let stroke = stroke.clone();
+            self.brush.load(&stroke);
+        }
+        self.brush_editing = false;
     }
 }
 

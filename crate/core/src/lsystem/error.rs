@@ -80,6 +80,21 @@ pub enum ParseError {
     MissingAxiom,
 }
 
+impl ParseError {
+    /// Line and column (1-based, columns in characters) of the fault, if it has one.
+    pub fn position(&self) -> Option<(usize, usize)> {
+        match self {
+            ParseError::Expected { line, column, .. }
+            | ParseError::UnknownName { line, column, .. }
+            | ParseError::Arity { line, column, .. }
+            | ParseError::Invalid { line, column, .. }
+            | ParseError::UnterminatedComment { line, column }
+            | ParseError::TooDeep { line, column, .. } => Some((*line, *column)),
+            ParseError::MissingAxiom => None,
+        }
+    }
+}
+
 /// An error while rewriting.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum DeriveError {
