@@ -223,12 +223,16 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.equal(doc.strokes.at(-1).lsystem, "honda");
 
       // A fault in the rules is shown at its line and column; the tree stays.
+      await page.screenshot({ path: join(out, `brush-app-${backend}.png`) });
       const rules = await rect(page, "brush:rules");
-      await page.mouse.click(rules.x + 20, rules.y + rules.h - 8);
+      await page.mouse.click(rules.x + 30, rules.y + 8);
       await page.keyboard.press("Control+End");
       await page.keyboard.type("\np9 : Q → F(");
-      await page.waitForTimeout(300);
-      const fault = await page.evaluate(() => window.treesketch.widgetRect("brush:error"));
+      let fault = null;
+      for (let i = 0; i < 50 && !fault; i++) {
+        await page.waitForTimeout(100);
+        fault = await page.evaluate(() => window.treesketch.widgetRect("brush:error"));
+      }
       assert.ok(fault, "the parse error is shown");
       assert.equal((await stats(page)).branches, s.branches, "a broken rule changes nothing");
       await shoot(page, view, `rules-error-${backend}.png`);
@@ -242,7 +246,8 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       s = await until(page, (x) => x.strokes === before.strokes + 2);
       await click(page, "tool:select");
       await page.mouse.click(view.x + cx + 60, view.y + view.h * 0.475);
-      await page.waitForTimeout(200);
+      await page.waitForTimeout(300);
+      await page.screenshot({ path: join(out, `select-app-${backend}.png`) });
       const pre = await stats(page);
       await click(page, "Multiply");
       s = await until(page, (x) => x.branches > pre.branches);

@@ -196,13 +196,19 @@ impl TreesketchApp {
             }
             ui.fonts_mut(|f| f.layout_job(job))
         };
-        let r = ui.add(
-            egui::TextEdit::multiline(&mut self.brush.text)
-                .code_editor()
-                .desired_rows(6)
-                .desired_width(f32::INFINITY)
-                .layouter(&mut layouter),
-        );
+        let r = egui::ScrollArea::vertical()
+            .id_salt("brush-rules")
+            .max_height(200.0)
+            .show(ui, |ui| {
+                ui.add(
+                    egui::TextEdit::multiline(&mut self.brush.text)
+                        .code_editor()
+                        .desired_rows(6)
+                        .desired_width(f32::INFINITY)
+                        .layouter(&mut layouter),
+                )
+            })
+            .inner;
         self.record_rect("brush:rules", r.rect);
         if self.brush.text != text_before {
             self.brush.preset = match PRESETS.iter().position(|(_, t)| *t == self.brush.text) {

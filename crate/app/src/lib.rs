@@ -496,12 +496,12 @@ impl TreesketchApp {
         }
         ui.separator();
 
-        // The panel of the tool in use is open.
+        // The panel of the tool in use is open, the others closed.
         egui::CollapsingHeader::new("L-system brush")
-            .open((self.tool == ToolMode::Brush).then_some(true))
+            .open(Some(self.tool == ToolMode::Brush))
             .show(ui, |ui| self.brush_panel(ui));
         egui::CollapsingHeader::new("Multiply")
-            .open((self.tool == ToolMode::Select).then_some(true))
+            .open(Some(self.tool == ToolMode::Select))
             .show(ui, |ui| self.multiply_panel(ui));
         ui.separator();
 
@@ -700,7 +700,9 @@ impl TreesketchApp {
         }
         // The selected stroke's branches, outlined.
         if let (Some(sel), Some(built)) = (self.selected, &self.built) {
-            for b in built.skeleton.branches.iter().filter(|b| b.stroke == Some(sel)) {
+            for b in
+                built.skeleton.branches.iter().filter(|b| b.stroke == Some(sel) && !b.source.is_generated())
+            {
                 let line: Vec<Pos2> = b
                     .points
                     .iter()
