@@ -5,7 +5,8 @@
 //! ```text
 //! {"branches":[{"id":n,"parent":id|null,"stroke":index|null,"points":[[x,y,z],...],
 //!               "view_proj":[16 numbers, column-major, world→clip],"viewport":[w,h]
-//!               (,"order":n,"source":"drawn|brush|multiplied","generated":bool,
+//!               (,"order":n,"attach_t":t on the parent,"source":"drawn|brush|multiplied",
+//!                "generated":bool,
 //!                "radii":[...] for skeleton)}],
 //!  "metrics":{...} (,"grow":{"brushes":[{"stroke","steps","branches"}],
 //!                            "operations":[{...}]} for skeleton)}
@@ -113,6 +114,7 @@ pub fn skeleton_main(args: &[String]) -> Result<String, CmdError> {
                 "parent": b.parent,
                 "stroke": b.stroke,
                 "order": b.order,
+                "attach_t": b.attach.t,
                 "source": b.source.name(),
                 "generated": b.source.is_generated(),
                 "points": b.points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),

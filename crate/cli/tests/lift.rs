@@ -153,6 +153,63 @@ fn skeleton_has_radii_and_the_same_points() {
     }
 }
 
+/// Radius of a printed branch at arc-length parameter `t`.
+fn radius_at(b: &Value, t: f64) -> f64 {
+    let p: Vec<[f64; 3]> = b["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|q| [q[0].as_f64().unwrap(), q[1].as_f64().unwrap(), q[2].as_f64().unwrap()])
+        .collect();
+    let r: Vec<f64> = b["radii"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let d = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    let total: f64 = p.windows(2).map(|w| d(w[0], w[1])).sum();
+    let target = t * total;
+    let mut acc = 0.0;
+    for i in 0..p.len() - 1 {
+        let s = d(p[i], p[i + 1]);
+        if acc + s >= target {
+            let f = if s > 0.0 { (target - acc) / s } else { 0.0 };
+            return r[i] + (r[i + 1] - r[i]) * f;
+        }
+        acc += s;
+    }
+    *r.last().unwrap()
+}
+
+#[test]
+fn skeleton_lists_grown_branches_with_radii() {
+    let doc = r#"{"strokes":[
+        {"points":[[400,560],[401,420],[399,250],[400,140]]},
+        {"points":[[400,450],[470,400],[570,330]]},
+        {"points":[[400,330],[470,280],[550,230]]},
+        {"points":[[451,414],[446,380],[440,350]]},
+        {"tool":"lsystem","lsystem":"ternary","points":[[640,560],[642,450],[638,330]]}],
+      "operations":[{"op":"multiply","example":1}]}"#;
+    let path = scratch("grown.json", doc);
+    let skel = run_ok("skeleton", &path);
+    let b = skel["branches"].as_array().unwrap();
+    let grown: Vec<&Value> = b.iter().filter(|x| x["generated"] == true).collect();
+    assert!(grown.iter().any(|x| x["source"] == "brush"), "the brush stroke grew");
+    assert!(grown.iter().any(|x| x["source"] == "multiplied"), "the operation copied");
+    assert_eq!(skel["grow"]["brushes"][0]["stroke"], 4);
+    assert!(skel["grow"]["operations"][0]["branches"].as_u64().unwrap() >= 1);
+    for (i, x) in b.iter().enumerate() {
+        let r = x["radii"].as_array().unwrap();
+        assert_eq!(r.len(), x["points"].as_array().unwrap().len(), "branch {i}");
+        assert!(r.iter().all(|v| v.as_f64().unwrap() > 0.0));
+        if let Some(p) = x["parent"].as_u64() {
+            let parent = &b[p as usize];
+            let at = radius_at(parent, x["attach_t"].as_f64().unwrap());
+            let r0 = r[0].as_f64().unwrap();
+            assert!(r0 <= at * 1.0001, "branch {i} starts at {r0} on a parent of {at}");
+            assert_eq!(x["order"].as_u64().unwrap(), parent["order"].as_u64().unwrap() + 1);
+        }
+    }
+}
+
 #[test]
 fn the_side_view_example_uses_each_strokes_camera() {
     let printed = run_ok("lift", &repo().join("static/examples/side-view.json"));

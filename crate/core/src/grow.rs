@@ -132,6 +132,7 @@ struct PreparedBranch {
     parent: Option<u32>,
     /// Arc-length parameter on the parent (on the path: `anchor / path_len`).
     t: f32,
+    /// Order above the stroke's branch (1 for a branch off the guide path).
     order: u32,
     /// Points and attachment point in the path frame at the anchor: (along the tangent,
     /// along L, along U), turtle units.
@@ -317,6 +318,7 @@ fn prepare(key: &Key, si: usize) -> Result<Prepared, GrowError> {
     // Every other branch, in the path frame of its anchor.
     let mut new_index = vec![u32::MAX; b.len()];
     let mut anchor = vec![0.0f32; b.len()];
+    let mut order = vec![0u32; b.len()];
     let mut out = Vec::with_capacity(b.len());
     for (i, x) in b.iter().enumerate() {
         if on_path[i] || lengths[i] <= 0.0 {
@@ -332,6 +334,12 @@ fn prepare(key: &Key, si: usize) -> Result<Prepared, GrowError> {
             // hangs off the base of the axis.
             _ => (None, 0.0, 0.0),
         };
+        // Orders count from the stroke: a branch off the guide path is one above it
+        // (the path may run through several turtle orders).
+        order[i] = match parent {
+            Some(_) => x.parent.map_or(1, |p| order[p] + 1),
+            None => 1,
+        };
         anchor[i] = a;
         new_index[i] = out.len() as u32;
         let (seg, origin) = frames.at(a);
@@ -344,7 +352,7 @@ fn prepare(key: &Key, si: usize) -> Result<Prepared, GrowError> {
             anchor: a,
             parent,
             t,
-            order: x.order,
+            order: order[i],
             local: x.points.iter().map(|&p| to_local(p)).collect(),
             attach_local: to_local(x.attach.point),
         });
@@ -386,7 +394,7 @@ fn place(
             parent: Some(parent),
             attach: Attachment { t: pb.t.clamp(0.0, 1.0), point },
             stroke: Some(si),
-            order: base_order + pb.order.max(1),
+            order: base_order + pb.order,
             source: Source::Brush,
         });
     }
