@@ -75,6 +75,9 @@ pub struct Settings {
     pub tip_radius: f32,
     /// Radius added per metre of branch length from tip to base.
     pub taper: f32,
+    /// Radius at the tips of generated branches (brush growth, multiplied copies),
+    /// metres; they get no taper of their own, only what the allometry adds.
+    pub twig_radius: f32,
     /// A stroke whose first point lies within this many pixels of a drawn branch
     /// attaches to it; farther away it starts a new trunk.
     pub snap_radius_px: f32,
@@ -183,6 +186,7 @@ impl Default for Settings {
         Self {
             tip_radius: 0.012,
             taper: 0.03,
+            twig_radius: 0.003,
             snap_radius_px: 40.0,
             radial_segments: 16,
             detail: 1.0,
@@ -346,9 +350,10 @@ impl Document {
 impl Settings {
     /// Checks that every setting is finite and in range.
     pub fn validate(&self) -> Result<(), DocumentError> {
-        let checks: [(&'static str, f32, f32, f32); 9] = [
+        let checks: [(&'static str, f32, f32, f32); 10] = [
             ("tip_radius", self.tip_radius, 1e-4, 1.0),
             ("taper", self.taper, 0.0, 1.0),
+            ("twig_radius", self.twig_radius, 1e-4, 0.05),
             ("snap_radius_px", self.snap_radius_px, 0.0, 10_000.0),
             ("detail", self.detail, 0.1, 4.0),
             ("leaf_density", self.leaf_density, 0.0, 500.0),

@@ -15,7 +15,9 @@ use crate::grow::{GrowReport, Grower};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted};
-use crate::skeleton::{Branch, RadiusSettings, Skeleton, Source, assign_radii_with, shape_generated};
+use crate::skeleton::{
+    Branch, RadiusSettings, Skeleton, Source, assign_radii_grown, assign_radii_with, shape_generated,
+};
 
 /// Everything one build produces.
 #[derive(Clone, Debug)]
@@ -43,7 +45,7 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
 
 /// The skeleton of a document: its drawn branches, then what its brush strokes grow and
 /// its operations copy (with `grower`'s cached derivations), then radii for all of it by
-/// the allometry ([`assign_radii_with`]), then the Murray angle and gravity on the
+/// the allometry ([`assign_radii_grown`]: generated tips get `twig_radius`), then the Murray angle and gravity on the
 /// generated branches ([`shape_generated`]; drawn branches are never moved).
 pub fn grow_skeleton(
     doc: &Document,
@@ -53,7 +55,8 @@ pub fn grow_skeleton(
 ) -> Result<(Skeleton, GrowReport), GrowError> {
     let mut skeleton = drawn_skeleton(lifted);
     let report = grower.grow(&mut skeleton, doc, hull)?;
-    assign_radii_with(&mut skeleton, radius_settings(&doc.settings), doc.settings.allometry);
+    let s = &doc.settings;
+    assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     shape_generated(&mut skeleton, &doc.settings);
     Ok((skeleton, report))
 }

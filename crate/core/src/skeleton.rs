@@ -144,42 +144,93 @@ pub const MURRAY_EXPONENT: f32 = 2.49;
 /// Gives every branch per-point radii from the tips down, by `allometry`.
 ///
 /// A branch's own taper gives `tip_radius + taper · s` at arc length `s` from its tip.
-/// Its base radius is the larger of that and `(Σ r_child^e)^{1/e}` over the children
-/// ([`allometry_exponent`]); radii along the branch are interpolated between base and
-/// tip by arc length, and every child above its attachment point sees its parent at
-/// least as thick as its own base (a child never starts thicker than its parent: one
-/// that would is scaled down to 95 % of the parent there).
+/// At every point the radius is the larger of that and `(Σ r_child^e)^{1/e}`
+/// over the children attached beyond the point ([`allometry_exponent`]): the rule holds
+/// at each fork along the branch, so a limb thickens where it carries branches and thins
+/// beyond them. A child never starts thicker than its parent: one that would is scaled
+/// down to 95 % of the parent there.
 pub fn assign_radii_with(skeleton: &mut Skeleton, settings: RadiusSettings, allometry: Allometry) {
+    assign_radii_grown(skeleton, settings, allometry, None);
+}
+
+/// [`assign_radii_with`], with generated branches ([`Source::is_generated`]) given their
+/// own tip radius `twig` and no taper of their own: a generator's twigs are far thinner
+/// than the limbs a person draws, and their thickness below the tips comes from the
+/// allometry alone (with `None`, generated branches are treated like drawn ones).
+pub fn assign_radii_grown(
+    skeleton: &mut Skeleton,
+    settings: RadiusSettings,
+    allometry: Allometry,
+    twig: Option<f32>,
+) {
     let e = allometry_exponent(allometry);
     let pipe = allometry == Allometry::Pipe;
     let n = skeleton.branches.len();
-    let tip = settings.tip_radius.max(1e-5);
-    let taper = settings.taper.max(0.0);
-    // Bottom-up: children come after parents, so walk backwards.
+    let drawn_tip = settings.tip_radius.max(1e-5);
+    let drawn_taper = settings.taper.max(0.0);
+    let own_tip = |b: &Branch| match twig {
+        Some(t) if b.source.is_generated() => (t.max(1e-5), 0.0),
+        _ => (drawn_tip, drawn_taper),
+    };
+    let power = |r: f32| if pipe { r * r } else { libm::powf(r, e) };
+    let root = |v: f32| if pipe { v.sqrt() } else { libm::powf(v, 1.0 / e) };
+    // Bottom-up: children come after parents, so walk backwards. A branch's base is the
+    // larger of its own taper and the rule over all its children.
     let mut base = vec![0.0f32; n];
     // Σ r_child^e per branch.
     let mut child_sum = vec![0.0f32; n];
     for i in (0..n).rev() {
         let b = &skeleton.branches[i];
+        let (tip, taper) = own_tip(b);
         let own = tip + taper * polyline_length(&b.points);
-        let children = if pipe { child_sum[i].sqrt() } else { libm::powf(child_sum[i], 1.0 / e) };
-        base[i] = own.max(children);
+        base[i] = own.max(root(child_sum[i]));
         if let Some(p) = b.parent.filter(|&p| p < i) {
-            child_sum[p] += if pipe { base[i] * base[i] } else { libm::powf(base[i], e) };
+            child_sum[p] += power(base[i]);
         }
     }
-    // Profile along each branch: linear by arc length from base to tip, but never
-    // below the radius that the pipe model needs above each child's attachment.
-    for (b, &base_r) in skeleton.branches.iter_mut().zip(&base) {
+    // Profile along each branch, from the tip down: at every point the larger of the
+    // branch's own taper and the rule over the children attached above that
+    // point, so the branch thickens at each fork it carries (the pipe model along the
+    // branch, not only at its base). Children are visited in one list sorted by
+    // (parent, t).
+    let mut kids: Vec<(u32, f32, f32)> = skeleton
+        .branches
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| b.parent.filter(|&p| p < i).map(|p| (p as u32, b.attach.t, power(base[i]))))
+        .collect();
+    kids.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut cursor = 0usize;
+    for (bi, b) in skeleton.branches.iter_mut().enumerate() {
+        let start = cursor;
+        while cursor < kids.len() && kids[cursor].0 as usize == bi {
+            cursor += 1;
+        }
+        let mine = &kids[start..cursor];
+        let (tip, taper) = own_tip(b);
         let len = polyline_length(&b.points).max(1e-9);
-        let mut s = 0.0;
+        // Arc length of each point, kept in `radii` until the radius replaces it.
         b.radii.clear();
+        let mut s = 0.0;
         for (k, p) in b.points.iter().enumerate() {
             if k > 0 {
                 s += p.distance(b.points[k - 1]);
             }
-            let f = (s / len).clamp(0.0, 1.0);
-            b.radii.push(base_r + (tip - base_r) * f);
+            b.radii.push(s);
+        }
+        // Point k carries the children attached beyond the point before it, so both ends
+        // of the segment holding a fork are at least as thick as the rule there (radii
+        // are interpolated linearly between points).
+        let mut sum = 0.0f32;
+        let mut next = mine.len();
+        for k in (0..b.radii.len()).rev() {
+            let s = b.radii[k];
+            let before = if k > 0 { b.radii[k - 1] / len } else { f32::NEG_INFINITY };
+            while next > 0 && mine[next - 1].1 > before {
+                next -= 1;
+                sum += mine[next].2;
+            }
+            b.radii[k] = (tip + taper * (len - s).max(0.0)).max(root(sum));
         }
     }
     // A child never starts thicker than its parent at the attachment point.
@@ -187,6 +238,7 @@ pub fn assign_radii_with(skeleton: &mut Skeleton, settings: RadiusSettings, allo
         let Some(p) = skeleton.branches[i].parent.filter(|&p| p < i) else { continue };
         let t = skeleton.branches[i].attach.t;
         let parent_r = radius_at(&skeleton.branches[p], t);
+        let (tip, _) = own_tip(&skeleton.branches[i]);
         let child = &mut skeleton.branches[i];
         let r0 = child.radii.first().copied().unwrap_or(tip);
         let limit = parent_r * 0.95;
