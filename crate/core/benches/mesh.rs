@@ -5,7 +5,13 @@
 //! the pipe model (`assign_radii`); `n` is searched so the mesh (tubes and leaves at
 //! the default settings) has about 10 k, 100 k and 1 M triangles.
 //!
-//! - `mesh/…`: skeleton → [`Mesh`] (`mesh_skeleton`), throughput in triangles.
+//! - `mesh_new/…`: skeleton → a new [`Mesh`] (`mesh_skeleton`) every iteration, allocated
+//!   and dropped inside the timing; throughput in triangles. Not a cold process: the
+//!   allocator may hand back memory the previous iteration freed, or map fresh pages
+//!   (glibc returns large blocks to the kernel), whichever it does on this machine.
+//! - `mesh_into/…`: skeleton → a kept [`Mesh`] (`mesh_skeleton_into`), its buffers
+//!   reused from iteration to iteration: the steady state of an app that rebuilds the
+//!   mesh every frame.
 //! - `glb/…`: skeleton → mesh → .glb bytes, textures generated once outside the timing
 //!   (`to_glb_with_textures`), as an app that caches them would.
 //!
@@ -19,7 +25,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use treesketch_core::export::to_glb_with_textures;
 use treesketch_core::lsystem::rng::SplitMix64;
-use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
+use treesketch_core::mesh::{Mesh, MeshSettings, mesh_skeleton, mesh_skeleton_into};
 use treesketch_core::skeleton::{
     Attachment, Branch, RadiusSettings, Skeleton, Source, assign_radii, point_at,
 };
@@ -104,9 +110,19 @@ fn bench(c: &mut Criterion) {
     for (label, target) in [("10k", 10_000), ("100k", 100_000), ("1M", 1_000_000)] {
         let (skeleton, tris) = tree_with_about(target);
         eprintln!("{label}: {} branches, {tris} triangles", skeleton.branches.len());
-        let mut g = c.benchmark_group("mesh");
+        let mut g = c.benchmark_group("mesh_new");
         g.throughput(Throughput::Elements(tris as u64));
         g.bench_function(label, |b| b.iter(|| mesh_skeleton(black_box(&skeleton), MeshSettings::default())));
+        g.finish();
+        let mut g = c.benchmark_group("mesh_into");
+        g.throughput(Throughput::Elements(tris as u64));
+        let mut kept = Mesh::default();
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                mesh_skeleton_into(black_box(&skeleton), MeshSettings::default(), &mut kept).unwrap();
+                kept.indices.len()
+            })
+        });
         g.finish();
         let mut g = c.benchmark_group("glb");
         g.throughput(Throughput::Elements(tris as u64));

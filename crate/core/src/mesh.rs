@@ -99,6 +99,16 @@ impl Mesh {
         self.indices.len() / 3
     }
 
+    /// Empties every array and the parts, keeping the arrays' capacity.
+    pub fn clear(&mut self) {
+        self.positions.clear();
+        self.normals.clear();
+        self.uvs.clear();
+        self.tangents.clear();
+        self.indices.clear();
+        self.parts.clear();
+    }
+
     /// The part drawn with `material`, if any.
     pub fn part(&self, material: Material) -> Option<&MeshPart> {
         self.parts.iter().find(|p| p.material == material)
@@ -194,7 +204,25 @@ struct LeafAnchor {
 ///
 /// The result has a part named `"branches"` ([`Material::Bark`]) and, when leaves are
 /// enabled and any were placed, a part `"leaves"` ([`Material::Leaf`]) after it.
+/// Allocates a new [`Mesh`]; a caller that rebuilds often can keep one and use
+/// [`mesh_skeleton_into`] instead (same result).
 pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh, MeshError> {
+    let mut mesh = Mesh::default();
+    mesh_skeleton_into(skeleton, settings, &mut mesh)?;
+    Ok(mesh)
+}
+
+/// [`mesh_skeleton`] into a kept mesh: `out` is cleared and refilled, its arrays keep
+/// their capacity, so a caller that rebuilds the mesh every frame writes into memory it
+/// already has instead of faulting in fresh pages. The result equals what
+/// [`mesh_skeleton`] returns. On error `out` is left empty (its buffers are released).
+pub fn mesh_skeleton_into(
+    skeleton: &Skeleton,
+    settings: MeshSettings,
+    out: &mut Mesh,
+) -> Result<(), MeshError> {
+    let mut mesh = std::mem::take(out);
+    mesh.clear();
     let detail = if settings.detail.is_finite() { settings.detail.clamp(0.05, 8.0) } else { 1.0 };
     let max_r =
         skeleton.branches.iter().flat_map(|b| b.radii.iter().copied()).fold(0.0f32, f32::max).max(1e-6);
@@ -213,8 +241,7 @@ pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh
         && leaves.size.is_finite()
         && leaves.size > 0.0;
 
-    let mut mesh = Mesh::default();
-    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, leafy);
+    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, leafy, &last_child);
     let mut s = Scratch::default();
     let mut anchors: Vec<LeafAnchor> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
@@ -288,12 +315,20 @@ pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh
             vertices: bark_vertices..mesh.positions.len() as u32,
         });
     }
-    Ok(mesh)
+    *out = mesh;
+    Ok(())
 }
 
-/// Reserves the output arrays once from a generous estimate (twice the skeleton's
-/// points as rings, leaves at full density over every branch); a mesh that outgrows it
-/// grows as usual. Capacity that is never written costs address space, not memory.
+/// Reserves the output arrays once, before meshing, from a bound on what meshing writes:
+/// per branch, the rings `resample` can make at most (every segment split every
+/// `RING_SPACING / detail` metres, at most `MAX_SUBDIVISIONS` pieces, the attachment
+/// segment included) and, with leaves on, the leaves of its leafy zone (beyond the
+/// larger of the zone start and its last child) at the set density plus a tenth for the
+/// spline being longer than the polyline. Reserving touches no memory, but a tight
+/// reservation lets the allocator keep the freed arrays for the next rebuild (glibc
+/// returns a free block at the top of its heap to the kernel once it is more than twice
+/// the largest recent block, and a fresh block costs a page fault per 4 KiB written).
+/// A mesh that outgrows it grows as usual.
 fn reserve_estimate(
     mesh: &mut Mesh,
     skeleton: &Skeleton,
@@ -301,21 +336,31 @@ fn reserve_estimate(
     detail: f32,
     max_r: f32,
     leafy: bool,
+    last_child: &[f32],
 ) {
-    let (mut verts, mut tris, mut length) = (0usize, 0usize, 0.0f32);
-    for b in &skeleton.branches {
+    let spacing = RING_SPACING / detail;
+    let pieces = |a: Vec3, b: Vec3| ((a.distance(b) / spacing).ceil() as usize).clamp(1, MAX_SUBDIVISIONS);
+    let (mut verts, mut tris, mut leaves) = (0usize, 0usize, 0.0f32);
+    for (bi, b) in skeleton.branches.iter().enumerate() {
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
-        let rings = (b.points.len() + 1) * 2;
+        let attach = match (b.parent, b.points.first()) {
+            (Some(_), Some(&first)) => pieces(b.attach.point, first),
+            _ => 0,
+        };
+        let rings = 1 + attach + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
         verts += rings * (ring + 1) + 2 * (ring + 1);
-        tris += rings * ring * 2 + 2 * ring;
-        length += crate::skeleton::polyline_length(&b.points);
+        tris += rings.saturating_sub(1) * ring * 2 + 2 * ring;
+        if leafy {
+            let frac: f32 = if b.order >= 1 { 0.35 } else { 0.5 };
+            let start = frac.max(last_child.get(bi).copied().unwrap_or(-1.0)).clamp(0.0, 1.0);
+            let zone = crate::skeleton::polyline_length(&b.points) * (1.0 - start);
+            leaves += settings.leaves.density * zone * 1.1 + 1.0;
+        }
     }
-    if leafy {
-        let leaves = (settings.leaves.density * length) as usize + skeleton.branches.len();
-        verts += leaves * LEAF_VERTICES;
-        tris += leaves * LEAF_TRIANGLES;
-    }
+    let leaves = if leaves.is_finite() { leaves as usize } else { 0 };
+    verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
+    tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
     let verts = verts.min(MAX_VERTICES);
     let tris = tris.min(2 * MAX_VERTICES);
     mesh.positions.reserve(verts);
@@ -804,6 +849,51 @@ mod tests {
         let bark = a.part(Material::Bark).unwrap().vertices.end as usize;
         assert_eq!(a.positions[..bark], b.positions[..bark]);
         assert_ne!(a.positions[bark..], b.positions[bark.min(b.positions.len())..]);
+    }
+
+    #[test]
+    fn into_a_kept_mesh_equals_a_new_mesh_and_reuses_its_buffers() {
+        let fresh = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        // A kept mesh that held a larger, different mesh before.
+        let mut kept =
+            mesh_skeleton(&sample(), MeshSettings { detail: 2.5, ..MeshSettings::default() }).unwrap();
+        assert!(kept.positions.len() > fresh.positions.len());
+        mesh_skeleton_into(&sample(), MeshSettings::default(), &mut kept).unwrap();
+        assert_eq!(kept, fresh);
+        let ptrs = |m: &Mesh| {
+            (
+                m.positions.as_ptr(),
+                m.normals.as_ptr(),
+                m.uvs.as_ptr(),
+                m.tangents.as_ptr(),
+                m.indices.as_ptr(),
+            )
+        };
+        let before = ptrs(&kept);
+        mesh_skeleton_into(&sample(), MeshSettings::default(), &mut kept).unwrap();
+        assert_eq!(kept, fresh);
+        assert_eq!(ptrs(&kept), before, "a rebuild of the same size reallocates nothing");
+    }
+
+    #[test]
+    fn into_leaves_the_mesh_empty_on_error() {
+        let mut kept = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        let mut bad = sample();
+        bad.branches[1].points[2].x = f32::NAN;
+        let err = mesh_skeleton_into(&bad, MeshSettings::default(), &mut kept).unwrap_err();
+        assert_eq!(err, MeshError::NonFinite { branch: 1 });
+        assert_eq!(kept, Mesh::default());
+    }
+
+    #[test]
+    fn reservation_covers_the_mesh() {
+        // The estimate is a bound for bark and close for leaves: no growth while meshing,
+        // and less than half of the capacity unused.
+        for detail in [0.5, 1.0, 2.0] {
+            let m = mesh_skeleton(&sample(), MeshSettings { detail, ..MeshSettings::default() }).unwrap();
+            let (len, cap) = (m.positions.len(), m.positions.capacity());
+            assert!(cap >= len && cap < len * 2, "detail {detail}: {len} vertices, capacity {cap}");
+        }
     }
 
     #[test]

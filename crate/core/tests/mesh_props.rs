@@ -1,8 +1,8 @@
 //! Property tests of the mesher and exporter on random skeletons (DESIGN §6–7):
 //! indices in range, unit normals and tangents, no degenerate triangles, every tube
 //! closed after welding coincident vertices, bark UVs without seam jumps inside a
-//! triangle, parts that index only their own vertices, and byte-identical .glb output
-//! that the `gltf` crate reads back.
+//! triangle, parts that index only their own vertices, the same mesh whether built new
+//! or into a kept mesh, and byte-identical .glb output that the `gltf` crate reads back.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
 
@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use glam::Vec3;
 use proptest::prelude::*;
 use treesketch_core::export::to_glb_with_textures;
-use treesketch_core::mesh::{LeafSettings, Material, Mesh, MeshSettings, mesh_skeleton};
+use treesketch_core::mesh::{LeafSettings, Material, Mesh, MeshSettings, mesh_skeleton, mesh_skeleton_into};
 use treesketch_core::skeleton::{
     Attachment, Branch, RadiusSettings, Skeleton, Source, assign_radii, point_at,
 };
@@ -129,6 +129,18 @@ proptest! {
             let du = u.iter().fold(f32::MIN, |a, &b| a.max(b)) - u.iter().fold(f32::MAX, |a, &b| a.min(b));
             prop_assert!(du <= 0.2 + 1e-6, "u jumps by {du}");
         }
+    }
+
+    #[test]
+    fn meshing_into_a_kept_mesh_equals_a_new_mesh(
+        (skeleton, seed) in skeleton_strategy(),
+        (before, before_seed) in skeleton_strategy(),
+        detail in 0.3f32..2.5,
+    ) {
+        // The kept mesh held another tree first (larger or smaller, other settings).
+        let mut kept = mesh_skeleton(&before, settings(before_seed, 2.5 - detail + 0.3)).unwrap();
+        mesh_skeleton_into(&skeleton, settings(seed, detail), &mut kept).unwrap();
+        prop_assert_eq!(&kept, &mesh_skeleton(&skeleton, settings(seed, detail)).unwrap());
     }
 
     #[test]
