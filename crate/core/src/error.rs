@@ -222,6 +222,12 @@ pub enum ExportError {
         /// UVs.
         uvs: usize,
     },
+    /// A mesh part's vertex data holds a NaN or an infinity (quantized export).
+    #[error("mesh part {part}: a position, normal or texture coordinate is not finite")]
+    NonFinite {
+        /// The part's name.
+        part: String,
+    },
     /// A mesh part's index lies outside the part's vertex range.
     #[error("mesh part {part}: index {index} lies outside its vertex range")]
     IndexOutsidePart {

@@ -12,8 +12,14 @@
 //! with zeros) is written by hand as glTF 2.0 §4.4 lays it out.
 //!
 //! Output is a pure function of the mesh (and the textures): the same mesh gives the
-//! same bytes. Not done yet: `EXT_mesh_gpu_instancing` for leaves and
-//! `KHR_mesh_quantization` (leaves are merged into one buffer instead).
+//! same bytes. Not done yet: `EXT_mesh_gpu_instancing` for leaves (they are merged into
+//! one buffer instead).
+//!
+//! [`to_glb_quantized`] writes the same scene with 16- and 8-bit vertex data as the
+//! `KHR_mesh_quantization` extension allows (Khronos glTF repository,
+//! `extensions/2.0/Khronos/KHR_mesh_quantization`; texture coordinates mapped back with
+//! `KHR_texture_transform` where they leave `[0, 1]`): 24 bytes per bark vertex instead
+//! of 48, 16 per leaf vertex instead of 32.
 
 use std::collections::BTreeMap;
 
@@ -430,6 +436,503 @@ fn min_max<const N: usize>(v: &[[f32; N]]) -> (Vec<f64>, Vec<f64>) {
     (lo.iter().map(|&x| x as f64).collect(), hi.iter().map(|&x| x as f64).collect())
 }
 
+// ---------------------------------------------------------------------------------------
+// KHR_mesh_quantization (KhronosGroup/glTF, extensions/2.0/Khronos/KHR_mesh_quantization)
+
+/// Extension names the quantized export declares.
+const KHR_MESH_QUANTIZATION: &str = "KHR_mesh_quantization";
+const KHR_TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+
+/// Largest UV extent (texture repeats) stored as 16-bit with a texture transform; beyond
+/// it one step would exceed 1/1024 of a repeat (1/4 texel of the 256² bark texture) and
+/// the UVs stay `FLOAT`.
+pub const MAX_QUANTIZED_UV_EXTENT: f32 = 64.0;
+
+/// The grid quantized positions are stored on: position = `offset + step · c` with
+/// `c` in `0..=65535` per axis, `offset` and a uniform `step` written as the translation
+/// and scale of every mesh node (one grid for the whole mesh, so parts stay aligned).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionGrid {
+    /// Grid origin (the smallest coordinate on each axis), metres.
+    pub offset: [f32; 3],
+    /// Grid step, metres, the same on every axis; a coordinate is off by at most half of it.
+    pub step: f32,
+}
+
+impl PositionGrid {
+    /// The grid covering `positions`, `None` when empty or not all finite.
+    pub fn covering(positions: &[[f32; 3]]) -> Option<Self> {
+        let first = positions.first()?;
+        let (mut lo, mut hi) = (*first, *first);
+        for p in positions {
+            if !p.iter().all(|c| c.is_finite()) {
+                return None;
+            }
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max);
+        let mut step = if extent > 0.0 { extent / 65535.0 } else { 1.0 };
+        // The f32 step may round down: make the largest coordinate land inside the grid.
+        while (0..3).any(|k| (hi[k] - lo[k]) / step > 65535.0) {
+            step = step.next_up();
+        }
+        Some(Self { offset: lo, step })
+    }
+
+    /// The grid coordinates of `p`.
+    pub fn quantize(&self, p: [f32; 3]) -> [u16; 3] {
+        std::array::from_fn(|k| ((p[k] - self.offset[k]) / self.step).round().clamp(0.0, 65535.0) as u16)
+    }
+
+    /// The position grid coordinates `c` stand for.
+    pub fn dequantize(&self, c: [u16; 3]) -> [f32; 3] {
+        std::array::from_fn(|k| self.offset[k] + self.step * c[k] as f32)
+    }
+}
+
+/// A unit vector as normalized `BYTE`s (`f = c / 127`): of the eight roundings up or down
+/// per component, the one closest in direction whose length stays within 0.005 of 1
+/// (so it passes the validator's unit-length check of 0.00674), else the one closest
+/// to unit length.
+fn unit_to_i8(v: [f32; 3]) -> [i8; 3] {
+    let scaled = v.map(|c| (c * 127.0).clamp(-127.0, 127.0));
+    let len = v.iter().map(|c| c * c).sum::<f32>().sqrt();
+    let mut best: Option<([i8; 3], bool, f32)> = None;
+    for mask in 0..8u32 {
+        let q: [f32; 3] = std::array::from_fn(|k| {
+            let c = scaled[k];
+            if mask >> k & 1 == 0 { c.floor() } else { c.ceil() }
+        });
+        let qlen = q.iter().map(|c| c * c).sum::<f32>().sqrt();
+        if qlen == 0.0 {
+            continue;
+        }
+        let unit_ok = (qlen / 127.0 - 1.0).abs() <= 0.005;
+        let score = if unit_ok {
+            let dot: f32 = (0..3).map(|k| q[k] * v[k]).sum();
+            1.0 - dot / (qlen * len.max(1e-12))
+        } else {
+            (qlen / 127.0 - 1.0).abs()
+        };
+        let better = match best {
+            None => true,
+            Some((_, ok, s)) => (unit_ok && !ok) || (unit_ok == ok && score < s),
+        };
+        if better {
+            best = Some((q.map(|c| c as i8), unit_ok, score));
+        }
+    }
+    best.map_or([0, 0, 127], |b| b.0)
+}
+
+/// How one material's texture coordinates are stored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum UvStorage {
+    /// All in `[0, 1]`: normalized `UNSIGNED_SHORT`, no transform.
+    Unit,
+    /// Normalized `UNSIGNED_SHORT` of `(uv − offset) / scale`, undone by a
+    /// `KHR_texture_transform` with this offset and scale on every texture of the material.
+    Transformed { offset: [f32; 2], scale: [f32; 2] },
+    /// `FLOAT`, as in the plain export.
+    Float,
+}
+
+impl UvStorage {
+    fn for_uvs<'u>(uvs: impl Iterator<Item = &'u [f32; 2]>) -> Self {
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for uv in uvs {
+            for k in 0..2 {
+                lo[k] = lo[k].min(uv[k]);
+                hi[k] = hi[k].max(uv[k]);
+            }
+        }
+        if !(lo.iter().chain(&hi).all(|c| c.is_finite())) {
+            return UvStorage::Float;
+        }
+        if lo.iter().all(|&c| c >= 0.0) && hi.iter().all(|&c| c <= 1.0) {
+            return UvStorage::Unit;
+        }
+        let scale: [f32; 2] = std::array::from_fn(|k| if hi[k] > lo[k] { hi[k] - lo[k] } else { 1.0 });
+        if scale.iter().any(|&e| e > MAX_QUANTIZED_UV_EXTENT) {
+            return UvStorage::Float;
+        }
+        UvStorage::Transformed { offset: lo, scale }
+    }
+
+    /// The stored value of `uv` (not for [`UvStorage::Float`]).
+    fn quantize(&self, uv: [f32; 2]) -> [u16; 2] {
+        let (offset, scale) = match *self {
+            UvStorage::Transformed { offset, scale } => (offset, scale),
+            _ => ([0.0; 2], [1.0; 2]),
+        };
+        std::array::from_fn(|k| ((uv[k] - offset[k]) / scale[k] * 65535.0).round().clamp(0.0, 65535.0) as u16)
+    }
+}
+
+/// One view's bytes with the raw per-component bounds of its accessor.
+struct Encoded {
+    bytes: Vec<u8>,
+    min: Vec<f64>,
+    max: Vec<f64>,
+}
+
+impl Encoded {
+    fn new<const N: usize, T: Copy + Into<f64>>(bytes: Vec<u8>, values: &[[T; N]]) -> Self {
+        let (min, max) = int_bounds(values.iter().copied());
+        Self { bytes, min, max }
+    }
+}
+
+/// One part's vertex data encoded for the quantized export.
+struct QuantizedPart {
+    positions: Encoded,
+    normals: Encoded,
+    tangents: Option<Encoded>,
+    /// `None` when the UVs stay `FLOAT`.
+    uvs: Option<Encoded>,
+    /// 16-bit indices when the part has at most 65 535 vertices, `None` for 32-bit.
+    indices16: Option<Vec<u8>>,
+}
+
+/// Raw per-component min/max of integer vectors, for accessor bounds.
+fn int_bounds<const N: usize, T: Copy + Into<f64>>(v: impl Iterator<Item = [T; N]>) -> (Vec<f64>, Vec<f64>) {
+    let (mut lo, mut hi) = ([f64::INFINITY; N], [f64::NEG_INFINITY; N]);
+    for e in v {
+        for k in 0..N {
+            let c: f64 = e[k].into();
+            lo[k] = lo[k].min(c);
+            hi[k] = hi[k].max(c);
+        }
+    }
+    (lo.to_vec(), hi.to_vec())
+}
+
+fn encode_part(mesh: &Mesh, part: &MeshPart, grid: &PositionGrid, uv: UvStorage) -> QuantizedPart {
+    let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+    let count = v1 - v0;
+    let q_pos: Vec<[u16; 3]> = mesh.positions[v0..v1].iter().map(|&p| grid.quantize(p)).collect();
+    let mut positions = Vec::with_capacity(count * 8);
+    for c in &q_pos {
+        for x in c {
+            positions.extend_from_slice(&x.to_le_bytes());
+        }
+        positions.extend_from_slice(&[0, 0]);
+    }
+    let q_nrm: Vec<[i8; 3]> = mesh.normals[v0..v1].iter().map(|&n| unit_to_i8(n)).collect();
+    let mut normals = Vec::with_capacity(count * 4);
+    for c in &q_nrm {
+        normals.extend(c.iter().map(|&x| x as u8));
+        normals.push(0);
+    }
+    let tangents =
+        (part.material == Material::Bark && mesh.tangents.len() == mesh.positions.len()).then(|| {
+            let q: Vec<[i8; 4]> = mesh.tangents[v0..v1]
+                .iter()
+                .map(|t| {
+                    let [x, y, z] = unit_to_i8([t[0], t[1], t[2]]);
+                    [x, y, z, if t[3] < 0.0 { -127 } else { 127 }]
+                })
+                .collect();
+            Encoded::new(q.iter().flat_map(|c| c.map(|x| x as u8)).collect(), &q)
+        });
+    let uvs = (uv != UvStorage::Float).then(|| {
+        let q: Vec<[u16; 2]> = mesh.uvs[v0..v1].iter().map(|&t| uv.quantize(t)).collect();
+        Encoded::new(q.iter().flat_map(|c| c.iter().flat_map(|x| x.to_le_bytes())).collect(), &q)
+    });
+    let indices16 = (count <= 65535).then(|| {
+        let idx = &mesh.indices[part.indices.start as usize..part.indices.end as usize];
+        idx.iter().flat_map(|&i| (i.wrapping_sub(part.vertices.start) as u16).to_le_bytes()).collect()
+    });
+    QuantizedPart {
+        positions: Encoded::new(positions, &q_pos),
+        normals: Encoded::new(normals, &q_nrm),
+        tangents,
+        uvs,
+        indices16,
+    }
+}
+
+/// Writes a mesh as a .glb file's bytes with quantized vertex data (`KHR_mesh_quantization`,
+/// listed in `extensionsUsed` and `extensionsRequired`), textures generated beforehand.
+///
+/// Same scene, parts, materials and textures as [`to_glb_with_textures`]; per vertex:
+/// - positions as unnormalized `UNSIGNED_SHORT` on one [`PositionGrid`] for the whole
+///   mesh, dequantized by each mesh node's translation and uniform scale (the
+///   extension's non-skinned transform; a uniform scale keeps normals' directions);
+///   unsigned unnormalized storage avoids the signed-normalized decoding difference
+///   the specification warns of;
+/// - normals as normalized `BYTE` (4-byte stride) and tangents (bark) as normalized
+///   `BYTE` `VEC4`, `w` = ±127;
+/// - texture coordinates as normalized `UNSIGNED_SHORT`: directly where all of a
+///   material's UVs lie in `[0, 1]` (leaves), else rescaled into it and mapped back
+///   with a `KHR_texture_transform` offset and scale on each of the material's textures
+///   (bark, whose `v` runs along the branch; the extension is then listed too), or
+///   left `FLOAT` where they span more than [`MAX_QUANTIZED_UV_EXTENT`] repeats;
+/// - indices as `UNSIGNED_SHORT` for parts of at most 65 535 vertices.
+///
+/// Encoding follows the specification's float-to-int equations (`round(f · 127)`,
+/// `round(f · 65535)`); accessor `min`/`max` hold the stored integers. Same mesh ⇒ same
+/// bytes.
+pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, ExportError> {
+    if mesh.indices.is_empty() || mesh.positions.is_empty() {
+        return Err(ExportError::EmptyMesh);
+    }
+    let vertex_count = mesh.positions.len();
+    if mesh.normals.len() != vertex_count || mesh.uvs.len() != vertex_count {
+        return Err(ExportError::AttributeLengths {
+            positions: vertex_count,
+            normals: mesh.normals.len(),
+            uvs: mesh.uvs.len(),
+        });
+    }
+    let bytes_needed = vertex_count * (8 + 4 + 8 + 4)
+        + mesh.indices.len() * 4
+        + textures.bark_color.len()
+        + textures.bark_normal.len()
+        + textures.leaf_color.len()
+        + 64 * (mesh.parts.len() + 4);
+    if bytes_needed > (u32::MAX as usize) / 2 {
+        return Err(ExportError::TooLarge { bytes: bytes_needed });
+    }
+    let whole;
+    let all_parts: &[MeshPart] = if mesh.parts.is_empty() {
+        whole = [MeshPart {
+            name: "branches".to_owned(),
+            material: Material::Bark,
+            indices: 0..mesh.indices.len() as u32,
+            vertices: 0..vertex_count as u32,
+        }];
+        &whole
+    } else {
+        &mesh.parts
+    };
+    let parts: Vec<&MeshPart> = all_parts
+        .iter()
+        .filter(|p| {
+            let (v0, v1) = (p.vertices.start as usize, p.vertices.end as usize);
+            let (i0, i1) = (p.indices.start as usize, p.indices.end as usize);
+            v1 <= vertex_count && v0 < v1 && i1 <= mesh.indices.len() && i0 < i1
+        })
+        .collect();
+    if parts.is_empty() {
+        return Err(ExportError::EmptyMesh);
+    }
+    for part in &parts {
+        let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+        let finite = |v: &[f32]| v.iter().all(|c| c.is_finite());
+        if !(mesh.positions[v0..v1].iter().all(|p| finite(p))
+            && mesh.normals[v0..v1].iter().all(|n| finite(n))
+            && mesh.uvs[v0..v1].iter().all(|t| finite(t)))
+        {
+            return Err(ExportError::NonFinite { part: part.name.clone() });
+        }
+        let idx = &mesh.indices[part.indices.start as usize..part.indices.end as usize];
+        if let Some(&bad) = idx.iter().find(|i| !part.vertices.contains(i)) {
+            return Err(ExportError::IndexOutsidePart { part: part.name.clone(), index: bad });
+        }
+    }
+    let used: Vec<[f32; 3]> = parts
+        .iter()
+        .flat_map(|p| mesh.positions[p.vertices.start as usize..p.vertices.end as usize].iter().copied())
+        .collect();
+    // Finite and non-empty, checked above.
+    let grid = PositionGrid::covering(&used).ok_or(ExportError::EmptyMesh)?;
+    drop(used);
+    let mut uv_storage: BTreeMap<Material, UvStorage> = BTreeMap::new();
+    for m in parts.iter().map(|p| p.material) {
+        uv_storage.entry(m).or_insert_with(|| {
+            UvStorage::for_uvs(
+                parts
+                    .iter()
+                    .filter(|p| p.material == m)
+                    .flat_map(|p| &mesh.uvs[p.vertices.start as usize..p.vertices.end as usize]),
+            )
+        });
+    }
+    let encoded: Vec<QuantizedPart> =
+        parts.iter().map(|p| encode_part(mesh, p, &grid, uv_storage[&p.material])).collect();
+
+    let mut root = json::Root {
+        asset: json::Asset {
+            generator: Some(GENERATOR.to_owned()),
+            version: "2.0".to_owned(),
+            copyright: None,
+            extensions: None,
+            extras: Default::default(),
+            min_version: None,
+        },
+        ..Default::default()
+    };
+    let transformed = uv_storage.values().any(|u| matches!(u, UvStorage::Transformed { .. }));
+    let mut extensions = vec![KHR_MESH_QUANTIZATION.to_owned()];
+    if transformed {
+        extensions.push(KHR_TEXTURE_TRANSFORM.to_owned());
+    }
+    root.extensions_used = extensions.clone();
+    root.extensions_required = extensions;
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64(0),
+        name: None,
+        uri: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let mut w = Writer { root, len: 0, chunks: Vec::with_capacity(parts.len() * 5 + 3), buffer };
+    let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
+    let mut nodes = Vec::with_capacity(parts.len());
+
+    use json::accessor::{ComponentType as C, Type as T};
+    use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
+    for (part, q) in parts.iter().zip(&encoded) {
+        let name = &part.name;
+        let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+        let (i0, i1) = (part.indices.start as usize, part.indices.end as usize);
+        let count = v1 - v0;
+        let mut attributes = BTreeMap::new();
+
+        let e = &q.positions;
+        let view = w.view(Chunk::Bytes(&e.bytes), Some(ArrayBuffer), &format!("{name}_positions"));
+        w.root.buffer_views[view.value()].byte_stride = Some(json::buffer::Stride(8));
+        let (lo, hi) = (e.min.clone(), e.max.clone());
+        let a = w.accessor(view, count, T::Vec3, C::U16, lo, hi, &format!("{name}_POSITION"));
+        attributes.insert(Valid(json::mesh::Semantic::Positions), a);
+
+        let e = &q.normals;
+        let view = w.view(Chunk::Bytes(&e.bytes), Some(ArrayBuffer), &format!("{name}_normals"));
+        w.root.buffer_views[view.value()].byte_stride = Some(json::buffer::Stride(4));
+        let (lo, hi) = (e.min.clone(), e.max.clone());
+        let a = w.accessor(view, count, T::Vec3, C::I8, lo, hi, &format!("{name}_NORMAL"));
+        w.root.accessors[a.value()].normalized = true;
+        attributes.insert(Valid(json::mesh::Semantic::Normals), a);
+
+        let a = match &q.uvs {
+            Some(e) => {
+                let view = w.view(Chunk::Bytes(&e.bytes), Some(ArrayBuffer), &format!("{name}_uvs"));
+                let (lo, hi) = (e.min.clone(), e.max.clone());
+                let a = w.accessor(view, count, T::Vec2, C::U16, lo, hi, &format!("{name}_TEXCOORD_0"));
+                w.root.accessors[a.value()].normalized = true;
+                a
+            }
+            None => {
+                let uvs = &mesh.uvs[v0..v1];
+                let (lo, hi) = min_max(uvs);
+                let view = w.view(Chunk::F2(uvs), Some(ArrayBuffer), &format!("{name}_uvs"));
+                w.accessor(view, count, T::Vec2, C::F32, lo, hi, &format!("{name}_TEXCOORD_0"))
+            }
+        };
+        attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), a);
+
+        if let Some(e) = &q.tangents {
+            let view = w.view(Chunk::Bytes(&e.bytes), Some(ArrayBuffer), &format!("{name}_tangents"));
+            let (lo, hi) = (e.min.clone(), e.max.clone());
+            let a = w.accessor(view, count, T::Vec4, C::I8, lo, hi, &format!("{name}_TANGENT"));
+            w.root.accessors[a.value()].normalized = true;
+            attributes.insert(Valid(json::mesh::Semantic::Tangents), a);
+        }
+
+        let (mut imin, mut imax) = (u32::MAX, 0u32);
+        for &i in &mesh.indices[i0..i1] {
+            let local = i - part.vertices.start;
+            imin = imin.min(local);
+            imax = imax.max(local);
+        }
+        let (chunk, ct) = match &q.indices16 {
+            Some(bytes) => (Chunk::Bytes(bytes), C::U16),
+            None => (Chunk::Indices(&mesh.indices[i0..i1], part.vertices.start), C::U32),
+        };
+        let view = w.view(chunk, Some(ElementArrayBuffer), &format!("{name}_indices"));
+        let a_idx = w.accessor(
+            view,
+            i1 - i0,
+            T::Scalar,
+            ct,
+            vec![imin as f64],
+            vec![imax as f64],
+            &format!("{name}_indices"),
+        );
+
+        let material = match materials.get(&part.material) {
+            Some(m) => *m,
+            None => {
+                let m = w.material(part.material, textures);
+                materials.insert(part.material, m);
+                m
+            }
+        };
+        let gmesh = w.root.push(json::Mesh {
+            extensions: None,
+            extras: Default::default(),
+            name: Some(name.clone()),
+            primitives: vec![json::mesh::Primitive {
+                attributes,
+                extensions: None,
+                extras: Default::default(),
+                indices: Some(a_idx),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            }],
+            weights: None,
+        });
+        nodes.push(w.root.push(json::Node {
+            mesh: Some(gmesh),
+            name: Some(name.clone()),
+            translation: Some(grid.offset),
+            scale: Some([grid.step; 3]),
+            ..Default::default()
+        }));
+    }
+    w.len = w.len.next_multiple_of(4);
+    let tree = w.root.push(json::Node {
+        children: Some(nodes),
+        name: Some("tree".to_owned()),
+        ..Default::default()
+    });
+    let scene = w.root.push(json::Scene {
+        extensions: None,
+        extras: Default::default(),
+        name: Some("treesketch".to_owned()),
+        nodes: vec![tree],
+    });
+    w.root.scene = Some(scene);
+    w.root.buffers[0].byte_length = USize64::from(w.len);
+
+    let mut value = json::serialize::to_value(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
+    for (m, index) in &materials {
+        if let Some(UvStorage::Transformed { offset, scale }) = uv_storage.get(m) {
+            let material = value.get_mut("materials").and_then(|m| m.get_mut(index.value()));
+            add_texture_transform(material, *offset, *scale);
+        }
+    }
+    let text = json::serialize::to_string(&value).map_err(|e| ExportError::Json(e.to_string()))?;
+    Ok(glb_container(text.into_bytes(), w.len, &w.chunks))
+}
+
+/// Adds a `KHR_texture_transform` (offset, scale, texCoord 0) to every texture reference
+/// of a material's JSON.
+fn add_texture_transform(material: Option<&mut json::Value>, offset: [f32; 2], scale: [f32; 2]) {
+    let Some(material) = material else { return };
+    let transform = serde_json::json!({
+        KHR_TEXTURE_TRANSFORM: { "offset": offset, "scale": scale, "texCoord": 0 }
+    });
+    let add = |info: Option<&mut json::Value>| {
+        if let Some(info) = info.and_then(json::Value::as_object_mut) {
+            info.insert("extensions".to_owned(), transform.clone());
+        }
+    };
+    for key in ["normalTexture", "occlusionTexture", "emissiveTexture"] {
+        add(material.get_mut(key));
+    }
+    if let Some(pbr) = material.get_mut("pbrMetallicRoughness") {
+        for key in ["baseColorTexture", "metallicRoughnessTexture"] {
+            add(pbr.get_mut(key));
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -540,6 +1043,197 @@ mod tests {
     #[test]
     fn byte_identical_for_same_input() {
         assert_eq!(sample_glb().1, sample_glb().1);
+    }
+
+    /// The JSON chunk of a .glb.
+    fn json_chunk(glb: &[u8]) -> serde_json::Value {
+        let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        serde_json::from_slice(&glb[20..20 + len]).unwrap()
+    }
+
+    /// Writes `glb` where the test script validates every export, when it asks for it.
+    fn keep_for_validator(name: &str, glb: &[u8]) {
+        if let Some(dir) = std::env::var_os("TREESKETCH_GLB_OUT") {
+            let dir = std::path::PathBuf::from(dir);
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join(name), glb).unwrap();
+        }
+    }
+
+    /// Reads a quantized .glb back: checks the required extensions, validates the rest
+    /// with the `gltf` crate (which does not know `KHR_mesh_quantization`) and returns
+    /// the document and its buffers.
+    fn read_quantized(glb: &[u8], extensions: &[&str]) -> (gltf::Document, Vec<gltf::buffer::Data>) {
+        let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(glb).unwrap();
+        let mut root = document.into_json();
+        assert_eq!(root.extensions_required, extensions);
+        assert_eq!(root.extensions_used, extensions);
+        root.extensions_required.clear();
+        let doc = gltf::Document::from_json(root).expect("valid apart from the extension");
+        let buffers = gltf::import_buffers(&doc, None, blob).unwrap();
+        (doc, buffers)
+    }
+
+    #[test]
+    fn quantized_reads_back_within_the_grid_step() {
+        let (mesh, float_glb) = sample_glb();
+        let textures = Textures::generate().unwrap();
+        let glb = to_glb_quantized(&mesh, &textures).unwrap();
+        keep_for_validator("core-quantized-sample.glb", &glb);
+        assert!(glb.len() < float_glb.len(), "{} vs {} bytes", glb.len(), float_glb.len());
+        assert_eq!(glb, to_glb_quantized(&mesh, &textures).unwrap(), "same mesh, same bytes");
+        let (doc, buffers) = read_quantized(&glb, &[KHR_MESH_QUANTIZATION, KHR_TEXTURE_TRANSFORM]);
+        let raw = json_chunk(&glb);
+        let grid = PositionGrid::covering(&mesh.positions).unwrap();
+        let root = doc.default_scene().unwrap().nodes().next().unwrap();
+        let children: Vec<_> = root.children().map(|n| n.name().unwrap().to_owned()).collect();
+        assert_eq!(children, ["branches", "leaves"]);
+        let get = |b: gltf::Buffer| Some(&buffers[b.index()][..]);
+        let mut max_error = 0.0f64;
+        for (node, part) in root.children().zip(&mesh.parts) {
+            let (t, r, sc) = node.transform().decomposed();
+            assert_eq!((t, r, sc), (grid.offset, [0.0, 0.0, 0.0, 1.0], [grid.step; 3]));
+            let prim = node.mesh().unwrap().primitives().next().unwrap();
+            let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+            let attr = |s: gltf::Semantic| prim.get(&s).unwrap();
+
+            let a = attr(gltf::Semantic::Positions);
+            assert_eq!((a.data_type(), a.normalized()), (gltf::accessor::DataType::U16, false));
+            let pos: Vec<[u16; 3]> = gltf::accessor::Iter::new(a, get).unwrap().collect();
+            assert_eq!(pos.len(), v1 - v0);
+            for (c, p) in pos.iter().zip(&mesh.positions[v0..v1]) {
+                for k in 0..3 {
+                    let decoded = t[k] as f64 + sc[k] as f64 * c[k] as f64;
+                    let err = (decoded - p[k] as f64).abs();
+                    assert!(err <= grid.step as f64 * 0.5 + 1e-6, "error {err} m, step {}", grid.step);
+                    max_error = max_error.max(err);
+                }
+            }
+
+            let a = attr(gltf::Semantic::Normals);
+            assert_eq!((a.data_type(), a.normalized()), (gltf::accessor::DataType::I8, true));
+            let nrm: Vec<[i8; 3]> = gltf::accessor::Iter::new(a, get).unwrap().collect();
+            for (c, n) in nrm.iter().zip(&mesh.normals[v0..v1]) {
+                let q = glam::Vec3::from(c.map(|x| (x as f32 / 127.0).max(-1.0)));
+                assert!((q.length() - 1.0).abs() <= 0.005, "length {}", q.length());
+                let cos = q.normalize().dot(glam::Vec3::from(*n));
+                assert!(cos >= 1f32.to_radians().cos(), "{:.3}° off", cos.min(1.0).acos().to_degrees());
+            }
+
+            let tangents = prim.get(&gltf::Semantic::Tangents);
+            assert_eq!(tangents.is_some(), part.material == Material::Bark);
+            if let Some(a) = tangents {
+                assert_eq!((a.data_type(), a.normalized()), (gltf::accessor::DataType::I8, true));
+                let tan: Vec<[i8; 4]> = gltf::accessor::Iter::new(a, get).unwrap().collect();
+                for (c, t) in tan.iter().zip(&mesh.tangents[v0..v1]) {
+                    let q = glam::Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 127.0;
+                    assert!(q.normalize().dot(glam::Vec3::new(t[0], t[1], t[2])) >= 1f32.to_radians().cos());
+                    assert_eq!(c[3] as f32 / 127.0, t[3]);
+                }
+            }
+
+            // UVs: normalized 16-bit, mapped back with the material's texture transform.
+            let m = prim.material();
+            assert_eq!(m.name(), Some(part.material.name()));
+            let jm = &raw["materials"][m.index().unwrap()];
+            let transform =
+                &jm["pbrMetallicRoughness"]["baseColorTexture"]["extensions"][KHR_TEXTURE_TRANSFORM];
+            let (offset, scale) = match part.material {
+                Material::Bark => {
+                    assert_eq!(&jm["normalTexture"]["extensions"][KHR_TEXTURE_TRANSFORM], transform);
+                    let f = |v: &serde_json::Value, k: usize| v[k].as_f64().unwrap();
+                    let (o, s) = (&transform["offset"], &transform["scale"]);
+                    ([f(o, 0), f(o, 1)], [f(s, 0), f(s, 1)])
+                }
+                Material::Leaf => {
+                    assert!(transform.is_null(), "leaf UVs lie in [0, 1]: no transform");
+                    ([0.0; 2], [1.0; 2])
+                }
+            };
+            let reader = prim.reader(get);
+            let uv = match reader.read_tex_coords(0).unwrap() {
+                gltf::mesh::util::ReadTexCoords::U16(it) => it.collect::<Vec<_>>(),
+                _ => panic!("UVs are not normalized 16-bit"),
+            };
+            for (c, want) in uv.iter().zip(&mesh.uvs[v0..v1]) {
+                for k in 0..2 {
+                    let got = offset[k] + scale[k] * (c[k] as f64 / 65535.0);
+                    let err = (got - want[k] as f64).abs();
+                    assert!(err <= scale[k] * 0.5 / 65535.0 + 1e-6, "uv error {err}");
+                }
+            }
+
+            let idx: Vec<u32> =
+                reader.read_indices().unwrap().into_u32().map(|i| i + part.vertices.start).collect();
+            assert_eq!(idx, mesh.indices[part.indices.start as usize..part.indices.end as usize]);
+            assert!(matches!(reader.read_indices().unwrap(), gltf::mesh::util::ReadIndices::U16(_)));
+        }
+        assert!(max_error > 0.0 && max_error <= grid.step as f64 * 0.5 + 1e-6);
+        assert_eq!(doc.materials().count(), 2);
+        assert_eq!(doc.images().count(), 3);
+    }
+
+    #[test]
+    fn quantized_uvs_stay_float_beyond_the_extent_limit() {
+        let (mut mesh, _) = sample_glb();
+        let bark = mesh.parts[0].vertices.clone();
+        mesh.uvs[bark.start as usize][1] = MAX_QUANTIZED_UV_EXTENT + 1.0;
+        let glb = to_glb_quantized(&mesh, &Textures::generate().unwrap()).unwrap();
+        keep_for_validator("core-quantized-float-uvs.glb", &glb);
+        let (doc, buffers) = read_quantized(&glb, &[KHR_MESH_QUANTIZATION]);
+        let branches = doc.meshes().find(|m| m.name() == Some("branches")).unwrap();
+        let prim = branches.primitives().next().unwrap();
+        let reader = prim.reader(|b| Some(&buffers[b.index()]));
+        let uv: Vec<[f32; 2]> = match reader.read_tex_coords(0).unwrap() {
+            gltf::mesh::util::ReadTexCoords::F32(it) => it.collect(),
+            _ => panic!("bark UVs should stay float"),
+        };
+        assert_eq!(uv, mesh.uvs[bark.start as usize..bark.end as usize]);
+    }
+
+    #[test]
+    fn quantized_rejects_non_finite_and_empty() {
+        let textures = Textures::generate().unwrap();
+        assert_eq!(to_glb_quantized(&Mesh::default(), &textures).unwrap_err(), ExportError::EmptyMesh);
+        let (mut mesh, _) = sample_glb();
+        let leaf = mesh.parts[1].vertices.start as usize;
+        mesh.normals[leaf + 3][0] = f32::NAN;
+        assert_eq!(
+            to_glb_quantized(&mesh, &textures).unwrap_err(),
+            ExportError::NonFinite { part: "leaves".to_owned() }
+        );
+    }
+
+    #[test]
+    fn byte_normals_are_unit_within_the_validator_tolerance() {
+        let mut rng = crate::lsystem::rng::SplitMix64::new(3);
+        let mut worst = 0.0f32;
+        for _ in 0..20_000 {
+            let v = glam::Vec3::new(
+                rng.next_f64() as f32 * 2.0 - 1.0,
+                rng.next_f64() as f32 * 2.0 - 1.0,
+                rng.next_f64() as f32 * 2.0 - 1.0,
+            )
+            .normalize_or(glam::Vec3::Z);
+            let q = glam::Vec3::from(unit_to_i8(v.to_array()).map(|c| c as f32 / 127.0));
+            assert!((q.length() - 1.0).abs() <= 0.005, "{v} → {q}: length {}", q.length());
+            worst = worst.max(q.normalize().dot(v).min(1.0).acos());
+        }
+        assert!(worst.to_degrees() < 0.8, "worst {}°", worst.to_degrees());
+    }
+
+    #[test]
+    fn position_grid_covers_its_points() {
+        let pts = [[-3.0, 0.0, 1.0], [7.25, 12.5, -2.0], [0.1, 0.2, 0.3]];
+        let g = PositionGrid::covering(&pts).unwrap();
+        assert_eq!(g.offset, [-3.0, 0.0, -2.0]);
+        assert_eq!(g.quantize([7.25, 12.5, 1.0])[1], 65535);
+        for p in pts {
+            let d = g.dequantize(g.quantize(p));
+            assert!((0..3).all(|k| (d[k] - p[k]).abs() <= g.step * 0.5 + 1e-6), "{p:?} → {d:?}");
+        }
+        assert_eq!(PositionGrid::covering(&[]), None);
+        assert_eq!(PositionGrid::covering(&[[f32::NAN, 0.0, 0.0]]), None);
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //! indices in range, unit normals and tangents, no degenerate triangles, every tube
 //! closed after welding coincident vertices, bark UVs without seam jumps inside a
 //! triangle, parts that index only their own vertices, the same mesh whether built new
-//! or into a kept mesh, and byte-identical .glb output that the `gltf` crate reads back.
+//! or into a kept mesh, and byte-identical .glb output that the `gltf` crate reads back, quantized
+//! positions within half a grid step.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
 
@@ -10,7 +11,7 @@ use std::collections::HashMap;
 
 use glam::Vec3;
 use proptest::prelude::*;
-use treesketch_core::export::to_glb_with_textures;
+use treesketch_core::export::{to_glb_quantized, to_glb_with_textures};
 use treesketch_core::mesh::{LeafSettings, Material, Mesh, MeshSettings, mesh_skeleton, mesh_skeleton_into};
 use treesketch_core::skeleton::{
     Attachment, Branch, RadiusSettings, Skeleton, Source, assign_radii, point_at,
@@ -157,6 +158,35 @@ proptest! {
                 let reader = prim.reader(|b| Some(&buffers[b.index()]));
                 triangles += reader.read_indices().unwrap().into_u32().count() / 3;
             }
+        }
+        prop_assert_eq!(triangles, m.triangle_count());
+    }
+
+    #[test]
+    fn quantized_glb_positions_lie_within_half_a_step((skeleton, seed) in skeleton_strategy()) {
+        let textures = Textures::generate().unwrap();
+        let m = mesh_skeleton(&skeleton, settings(seed, 1.0)).unwrap();
+        let glb = to_glb_quantized(&m, &textures).unwrap();
+        prop_assert_eq!(&glb, &to_glb_quantized(&m, &textures).unwrap());
+        let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(&glb).unwrap();
+        let buffers = gltf::import_buffers(&document, None, blob).unwrap();
+        let get = |b: gltf::Buffer| Some(&buffers[b.index()][..]);
+        let mut triangles = 0;
+        for (node, part) in document.nodes().filter(|n| n.mesh().is_some()).zip(&m.parts) {
+            let (t, _, s) = node.transform().decomposed();
+            prop_assert!(s[0] == s[1] && s[1] == s[2] && s[0] > 0.0);
+            let prim = node.mesh().unwrap().primitives().next().unwrap();
+            let a = prim.get(&gltf::Semantic::Positions).unwrap();
+            let pos: Vec<[u16; 3]> = gltf::accessor::Iter::new(a, get).unwrap().collect();
+            let want = &m.positions[part.vertices.start as usize..part.vertices.end as usize];
+            prop_assert_eq!(pos.len(), want.len());
+            for (c, p) in pos.iter().zip(want) {
+                for k in 0..3 {
+                    let err = (t[k] as f64 + s[k] as f64 * c[k] as f64 - p[k] as f64).abs();
+                    prop_assert!(err <= s[k] as f64 * 0.5 + 1e-6, "error {} m, step {}", err, s[k]);
+                }
+            }
+            triangles += prim.reader(get).read_indices().unwrap().into_u32().count() / 3;
         }
         prop_assert_eq!(triangles, m.triangle_count());
     }
