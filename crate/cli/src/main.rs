@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! treesketch build DOC.json -o OUT.glb          build a document into a .glb, print stats
+//!                  [--quantize]                 16/8-bit vertex data (KHR_mesh_quantization)
 //! treesketch derive FILE [-n N] [--seed S]      print an L-system's derived string
 //! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
 //! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
@@ -15,12 +16,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use treesketch_core::{Document, export, lift, mesh, pipeline};
+use treesketch_core::{Document, export, lift, mesh, pipeline, texture};
 
 mod lift_cmd;
 mod lsystem_cmd;
 
-const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb
+const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize]
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
        treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]
        treesketch lift DOC.json
@@ -141,7 +142,9 @@ fn lsystem(args: &[String]) -> Result<String, Failure> {
 }
 
 fn build(args: &[String]) -> Result<String, Failure> {
-    let (input, output) = input_and_output(args)?;
+    let quantize = args.iter().any(|a| a == "--quantize");
+    let args: Vec<String> = args.iter().filter(|a| *a != "--quantize").cloned().collect();
+    let (input, output) = input_and_output(&args)?;
     let start = Instant::now();
     let t = Instant::now();
     let doc = read_document(&input)?;
@@ -162,12 +165,17 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let mesh_ms = ms(t);
 
     let t = Instant::now();
-    let glb = export::to_glb(&mesh).map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let glb = if quantize {
+        texture::Textures::generate().and_then(|textures| export::to_glb_quantized(&mesh, &textures))
+    } else {
+        export::to_glb(&mesh)
+    }
+    .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let export_ms = ms(t);
 
     std::fs::write(&output, &glb)
         .map_err(|e| Failure::input(format!("cannot write {}: {e}", output.display())))?;
-    let stats = serde_json::json!({
+    let mut stats = serde_json::json!({
         "strokes": doc.strokes.len(),
         "branches": skeleton.branches.len(),
         "skipped_strokes": report.skipped.len(),
@@ -184,5 +192,10 @@ fn build(args: &[String]) -> Result<String, Failure> {
             "total": ms(start),
         },
     });
+    if quantize {
+        // One grid for the whole mesh; a coordinate is off by at most half a step.
+        let step = export::PositionGrid::covering(&mesh.positions).map(|g| g.step as f64 * 1e3);
+        stats["position_step_mm"] = serde_json::json!(step);
+    }
     Ok(stats.to_string())
 }

@@ -71,6 +71,39 @@ fn builds_every_example_and_prints_stats() {
 }
 
 #[test]
+fn builds_every_example_quantized_and_smaller() {
+    let examples = repo().join("static/examples");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&examples).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+            let float = out_dir().join(format!("cli-{stem}.glb"));
+            let out = bin().arg("build").arg(&path).arg("-o").arg(&float).output().unwrap();
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            let glb = out_dir().join(format!("cli-{stem}-quantized.glb"));
+            let out = bin().arg("build").arg(&path).arg("--quantize").arg("-o").arg(&glb).output().unwrap();
+            assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+            let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let step = stats["position_step_mm"].as_f64().unwrap();
+            assert!(step > 0.0 && step < 1.0, "{stats}");
+            let bytes = std::fs::read(&glb).unwrap();
+            assert_eq!(stats["bytes"].as_u64().unwrap() as usize, bytes.len());
+            let float_len = std::fs::read(&float).unwrap().len();
+            assert!(bytes.len() < float_len, "{stem}: {} vs {float_len} bytes", bytes.len());
+            let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+            let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+            assert!(
+                json["extensionsRequired"].as_array().unwrap().iter().any(|e| e == "KHR_mesh_quantization"),
+                "{stem}"
+            );
+            count += 1;
+        }
+    }
+    assert!(count >= 3, "expected at least three examples, found {count}");
+}
+
+#[test]
 fn missing_file() {
     let out = bin().args(["build", "/nonexistent/doc.json", "-o", "/tmp/x.glb"]).output().unwrap();
     assert_clean_failure(&out, "cannot read /nonexistent/doc.json");

@@ -1192,6 +1192,32 @@ mod tests {
     }
 
     #[test]
+    fn quantized_parts_over_65535_vertices_keep_32_bit_indices() {
+        let doc = Document::from_json(
+            r#"{"strokes":[{"points":[[400,540],[405,400],[398,200]]},{"points":[[401,380],[520,270],[580,240]]}]}"#,
+        )
+        .unwrap();
+        let built = build(&doc).unwrap();
+        let leaves = crate::mesh::LeafSettings { density: 3000.0, ..Default::default() };
+        let settings = crate::mesh::MeshSettings { leaves, ..Default::default() };
+        let mesh = crate::mesh::mesh_skeleton(&built.skeleton, settings).unwrap();
+        let leaf = mesh.part(Material::Leaf).unwrap();
+        assert!(leaf.vertices.end - leaf.vertices.start > 65535);
+        let glb = to_glb_quantized(&mesh, &Textures::generate().unwrap()).unwrap();
+        keep_for_validator("core-quantized-large-leaves.glb", &glb);
+        let (doc, buffers) = read_quantized(&glb, &[KHR_MESH_QUANTIZATION, KHR_TEXTURE_TRANSFORM]);
+        for (gmesh, part) in doc.meshes().zip(&mesh.parts) {
+            let prim = gmesh.primitives().next().unwrap();
+            let reader = prim.reader(|b| Some(&buffers[b.index()]));
+            let indices = reader.read_indices().unwrap();
+            let big = part.vertices.end - part.vertices.start > 65535;
+            assert_eq!(matches!(indices, gltf::mesh::util::ReadIndices::U32(_)), big, "{}", part.name);
+            let idx: Vec<u32> = indices.into_u32().map(|i| i + part.vertices.start).collect();
+            assert_eq!(idx, mesh.indices[part.indices.start as usize..part.indices.end as usize]);
+        }
+    }
+
+    #[test]
     fn quantized_rejects_non_finite_and_empty() {
         let textures = Textures::generate().unwrap();
         assert_eq!(to_glb_quantized(&Mesh::default(), &textures).unwrap_err(), ExportError::EmptyMesh);
