@@ -2,7 +2,7 @@
 # Runs every test treesketch has, as CI does. Installs what is missing first.
 #   fmt, clippy (native and wasm32, -D warnings), rustdoc (-D warnings)
 #   cargo tests: core units and properties, CLI bad-input cases, golden render (lavapipe)
-#   Khronos glTF validator over every .glb the tests exported
+#   Khronos glTF validator over every .glb the tests exported, then three.js's GLTFLoader
 #   wasm-bindgen tests in headless Chromium, on WebGPU and on WebGL2
 #   end-to-end: the built app served, driven with real pointer events (playwright-core)
 set -euo pipefail
@@ -38,6 +38,9 @@ TREESKETCH_GLB_OUT="$GLB_OUT" cargo test --locked --workspace
 
 step "glTF validator on every exported .glb"
 node tests/validate-gltf.mjs "$GLB_OUT"
+
+step "three.js GLTFLoader imports every exported .glb"
+node tests/import-three.mjs "$GLB_OUT"
 
 step "build the web app"
 ./scripts/build-web.sh
