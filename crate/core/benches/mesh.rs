@@ -14,6 +14,8 @@
 //!   mesh every frame.
 //! - `glb/…`: skeleton → mesh → .glb bytes, textures generated once outside the timing
 //!   (`to_glb_with_textures`), as an app that caches them would.
+//! - `glb_quantized/…`: the same with `to_glb_quantized` (`KHR_mesh_quantization`). The
+//!   setup prints both files' sizes and the largest position error of the quantized one.
 //!
 //! Run: `cargo bench -p treesketch-core --bench mesh -- --warm-up-time 1 --measurement-time 3`
 
@@ -23,7 +25,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
-use treesketch_core::export::to_glb_with_textures;
+use treesketch_core::export::{PositionGrid, to_glb_quantized, to_glb_with_textures};
 use treesketch_core::lsystem::rng::SplitMix64;
 use treesketch_core::mesh::{Mesh, MeshSettings, mesh_skeleton, mesh_skeleton_into};
 use treesketch_core::skeleton::{
@@ -110,6 +112,26 @@ fn bench(c: &mut Criterion) {
     for (label, target) in [("10k", 10_000), ("100k", 100_000), ("1M", 1_000_000)] {
         let (skeleton, tris) = tree_with_about(target);
         eprintln!("{label}: {} branches, {tris} triangles", skeleton.branches.len());
+        let mesh = mesh_skeleton(&skeleton, MeshSettings::default()).unwrap();
+        let (plain, quantized) =
+            (to_glb_with_textures(&mesh, &textures).unwrap(), to_glb_quantized(&mesh, &textures).unwrap());
+        let grid = PositionGrid::covering(&mesh.positions).unwrap();
+        let error = mesh
+            .positions
+            .iter()
+            .flat_map(|&p| {
+                let d = grid.dequantize(grid.quantize(p));
+                (0..3).map(move |k| (d[k] - p[k]).abs())
+            })
+            .fold(0.0f32, f32::max);
+        eprintln!(
+            "{label}: .glb {} bytes, quantized {} bytes ({:.1} %), largest position error {:.4} mm (step {:.4} mm)",
+            plain.len(),
+            quantized.len(),
+            100.0 * quantized.len() as f64 / plain.len() as f64,
+            error * 1e3,
+            grid.step * 1e3
+        );
         let mut g = c.benchmark_group("mesh_new");
         g.throughput(Throughput::Elements(tris as u64));
         g.bench_function(label, |b| b.iter(|| mesh_skeleton(black_box(&skeleton), MeshSettings::default())));
@@ -130,6 +152,15 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let mesh = mesh_skeleton(black_box(&skeleton), MeshSettings::default()).unwrap();
                 to_glb_with_textures(&mesh, &textures).unwrap()
+            })
+        });
+        g.finish();
+        let mut g = c.benchmark_group("glb_quantized");
+        g.throughput(Throughput::Elements(tris as u64));
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                let mesh = mesh_skeleton(black_box(&skeleton), MeshSettings::default()).unwrap();
+                to_glb_quantized(&mesh, &textures).unwrap()
             })
         });
         g.finish();

@@ -484,7 +484,8 @@ impl PositionGrid {
 
     /// The grid coordinates of `p`.
     pub fn quantize(&self, p: [f32; 3]) -> [u16; 3] {
-        std::array::from_fn(|k| ((p[k] - self.offset[k]) / self.step).round().clamp(0.0, 65535.0) as u16)
+        // Round half up; the saturating cast clamps to 0..=65535.
+        std::array::from_fn(|k| ((p[k] - self.offset[k]) / self.step + 0.5) as u16)
     }
 
     /// The position grid coordinates `c` stand for.
@@ -493,12 +494,19 @@ impl PositionGrid {
     }
 }
 
-/// A unit vector as normalized `BYTE`s (`f = c / 127`): of the eight roundings up or down
-/// per component, the one closest in direction whose length stays within 0.005 of 1
-/// (so it passes the validator's unit-length check of 0.00674), else the one closest
-/// to unit length.
+/// A unit vector as normalized `BYTE`s (`f = c / 127`, `c = round(f · 127)`). Where the
+/// rounded vector's length strays more than 0.005 from 1 (the validator's unit-length
+/// check allows 0.00674), of the eight roundings up or down per component the one
+/// closest in direction within that length, else the one closest to unit length.
 fn unit_to_i8(v: [f32; 3]) -> [i8; 3] {
     let scaled = v.map(|c| (c * 127.0).clamp(-127.0, 127.0));
+    // Round half away from zero (the cast truncates).
+    let rounded = scaled.map(|c| (c + 0.5f32.copysign(c)) as i32 as f32);
+    let rlen2: f32 = rounded.iter().map(|c| c * c).sum();
+    // |len/127 − 1| ≤ 0.005 ⇔ len² within [(127·0.995)², (127·1.005)²].
+    if ((127.0 * 0.995) * (127.0 * 0.995)..=(127.0 * 1.005) * (127.0 * 1.005)).contains(&rlen2) {
+        return rounded.map(|c| c as i8);
+    }
     let len = v.iter().map(|c| c * c).sum::<f32>().sqrt();
     let mut best: Option<([i8; 3], bool, f32)> = None;
     for mask in 0..8u32 {
@@ -568,7 +576,7 @@ impl UvStorage {
             UvStorage::Transformed { offset, scale } => (offset, scale),
             _ => ([0.0; 2], [1.0; 2]),
         };
-        std::array::from_fn(|k| ((uv[k] - offset[k]) / scale[k] * 65535.0).round().clamp(0.0, 65535.0) as u16)
+        std::array::from_fn(|k| ((uv[k] - offset[k]) / scale[k] * 65535.0 + 0.5) as u16)
     }
 }
 
@@ -579,11 +587,50 @@ struct Encoded {
     max: Vec<f64>,
 }
 
-impl Encoded {
-    fn new<const N: usize, T: Copy + Into<f64>>(bytes: Vec<u8>, values: &[[T; N]]) -> Self {
-        let (min, max) = int_bounds(values.iter().copied());
-        Self { bytes, min, max }
+/// An integer component type of the quantized export.
+trait Component: Copy {
+    const SIZE: usize;
+    fn put(self, out: &mut Vec<u8>);
+    fn value(self) -> i32;
+}
+
+impl Component for u16 {
+    const SIZE: usize = 2;
+    fn put(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
     }
+    fn value(self) -> i32 {
+        self.into()
+    }
+}
+
+impl Component for i8 {
+    const SIZE: usize = 1;
+    fn put(self, out: &mut Vec<u8>) {
+        out.push(self as u8);
+    }
+    fn value(self) -> i32 {
+        self.into()
+    }
+}
+
+/// Writes `N`-component elements little-endian, each followed by `pad` zero bytes (to
+/// the 4-byte element alignment vertex attributes need), and tracks the raw bounds.
+fn encode<const N: usize, T: Component>(
+    values: impl ExactSizeIterator<Item = [T; N]>,
+    pad: usize,
+) -> Encoded {
+    let mut bytes = Vec::with_capacity(values.len() * (N * T::SIZE + pad));
+    let (mut lo, mut hi) = ([i32::MAX; N], [i32::MIN; N]);
+    for e in values {
+        for k in 0..N {
+            e[k].put(&mut bytes);
+            lo[k] = lo[k].min(e[k].value());
+            hi[k] = hi[k].max(e[k].value());
+        }
+        bytes.extend(std::iter::repeat_n(0u8, pad));
+    }
+    Encoded { bytes, min: lo.map(f64::from).to_vec(), max: hi.map(f64::from).to_vec() }
 }
 
 /// One part's vertex data encoded for the quantized export.
@@ -597,62 +644,29 @@ struct QuantizedPart {
     indices16: Option<Vec<u8>>,
 }
 
-/// Raw per-component min/max of integer vectors, for accessor bounds.
-fn int_bounds<const N: usize, T: Copy + Into<f64>>(v: impl Iterator<Item = [T; N]>) -> (Vec<f64>, Vec<f64>) {
-    let (mut lo, mut hi) = ([f64::INFINITY; N], [f64::NEG_INFINITY; N]);
-    for e in v {
-        for k in 0..N {
-            let c: f64 = e[k].into();
-            lo[k] = lo[k].min(c);
-            hi[k] = hi[k].max(c);
-        }
-    }
-    (lo.to_vec(), hi.to_vec())
-}
-
 fn encode_part(mesh: &Mesh, part: &MeshPart, grid: &PositionGrid, uv: UvStorage) -> QuantizedPart {
     let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
     let count = v1 - v0;
-    let q_pos: Vec<[u16; 3]> = mesh.positions[v0..v1].iter().map(|&p| grid.quantize(p)).collect();
-    let mut positions = Vec::with_capacity(count * 8);
-    for c in &q_pos {
-        for x in c {
-            positions.extend_from_slice(&x.to_le_bytes());
-        }
-        positions.extend_from_slice(&[0, 0]);
-    }
-    let q_nrm: Vec<[i8; 3]> = mesh.normals[v0..v1].iter().map(|&n| unit_to_i8(n)).collect();
-    let mut normals = Vec::with_capacity(count * 4);
-    for c in &q_nrm {
-        normals.extend(c.iter().map(|&x| x as u8));
-        normals.push(0);
-    }
+    let positions = encode(mesh.positions[v0..v1].iter().map(|&p| grid.quantize(p)), 2);
+    let normals = encode(mesh.normals[v0..v1].iter().map(|&n| unit_to_i8(n)), 1);
     let tangents =
         (part.material == Material::Bark && mesh.tangents.len() == mesh.positions.len()).then(|| {
-            let q: Vec<[i8; 4]> = mesh.tangents[v0..v1]
-                .iter()
-                .map(|t| {
-                    let [x, y, z] = unit_to_i8([t[0], t[1], t[2]]);
-                    [x, y, z, if t[3] < 0.0 { -127 } else { 127 }]
-                })
-                .collect();
-            Encoded::new(q.iter().flat_map(|c| c.map(|x| x as u8)).collect(), &q)
+            let q = mesh.tangents[v0..v1].iter().map(|t| {
+                let [x, y, z] = unit_to_i8([t[0], t[1], t[2]]);
+                [x, y, z, if t[3] < 0.0 { -127 } else { 127 }]
+            });
+            encode(q, 0)
         });
-    let uvs = (uv != UvStorage::Float).then(|| {
-        let q: Vec<[u16; 2]> = mesh.uvs[v0..v1].iter().map(|&t| uv.quantize(t)).collect();
-        Encoded::new(q.iter().flat_map(|c| c.iter().flat_map(|x| x.to_le_bytes())).collect(), &q)
-    });
+    let uvs = (uv != UvStorage::Float).then(|| encode(mesh.uvs[v0..v1].iter().map(|&t| uv.quantize(t)), 0));
     let indices16 = (count <= 65535).then(|| {
         let idx = &mesh.indices[part.indices.start as usize..part.indices.end as usize];
-        idx.iter().flat_map(|&i| (i.wrapping_sub(part.vertices.start) as u16).to_le_bytes()).collect()
+        let mut bytes = Vec::with_capacity(idx.len() * 2);
+        for &i in idx {
+            bytes.extend_from_slice(&(i.wrapping_sub(part.vertices.start) as u16).to_le_bytes());
+        }
+        bytes
     });
-    QuantizedPart {
-        positions: Encoded::new(positions, &q_pos),
-        normals: Encoded::new(normals, &q_nrm),
-        tangents,
-        uvs,
-        indices16,
-    }
+    QuantizedPart { positions, normals, tangents, uvs, indices16 }
 }
 
 /// Writes a mesh as a .glb file's bytes with quantized vertex data (`KHR_mesh_quantization`,
@@ -734,13 +748,13 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
             return Err(ExportError::IndexOutsidePart { part: part.name.clone(), index: bad });
         }
     }
-    let used: Vec<[f32; 3]> = parts
-        .iter()
-        .flat_map(|p| mesh.positions[p.vertices.start as usize..p.vertices.end as usize].iter().copied())
-        .collect();
+    let (lo, hi) = parts.iter().fold(([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]), |(lo, hi), p| {
+        let pos = &mesh.positions[p.vertices.start as usize..p.vertices.end as usize];
+        let (plo, phi) = min_max(pos);
+        (std::array::from_fn(|k| lo[k].min(plo[k] as f32)), std::array::from_fn(|k| hi[k].max(phi[k] as f32)))
+    });
     // Finite and non-empty, checked above.
-    let grid = PositionGrid::covering(&used).ok_or(ExportError::EmptyMesh)?;
-    drop(used);
+    let grid = PositionGrid::covering(&[lo, hi]).ok_or(ExportError::EmptyMesh)?;
     let mut uv_storage: BTreeMap<Material, UvStorage> = BTreeMap::new();
     for m in parts.iter().map(|p| p.material) {
         uv_storage.entry(m).or_insert_with(|| {
