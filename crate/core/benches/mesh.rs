@@ -8,14 +8,17 @@
 //! - `mesh_new/…`: skeleton → a new [`Mesh`] (`mesh_skeleton`) every iteration, allocated
 //!   and dropped inside the timing; throughput in triangles. Not a cold process: the
 //!   allocator may hand back memory the previous iteration freed, or map fresh pages
-//!   (glibc returns large blocks to the kernel), whichever it does on this machine.
+//!   (glibc returns large blocks to the kernel), depending on its thresholds, which move
+//!   with what the process freed before (two .glb exports before the 100k timing made
+//!   every iteration fault: 2.1 → 4.2 ms).
 //! - `mesh_into/…`: skeleton → a kept [`Mesh`] (`mesh_skeleton_into`), its buffers
 //!   reused from iteration to iteration: the steady state of an app that rebuilds the
 //!   mesh every frame.
 //! - `glb/…`: skeleton → mesh → .glb bytes, textures generated once outside the timing
 //!   (`to_glb_with_textures`), as an app that caches them would.
 //! - `glb_quantized/…`: the same with `to_glb_quantized` (`KHR_mesh_quantization`). The
-//!   setup prints both files' sizes and the largest position error of the quantized one.
+//!   bench prints both files' sizes and the largest position error of the quantized one
+//!   after all timings (so those allocations do not precede one).
 //!
 //! Run: `cargo bench -p treesketch-core --bench mesh -- --warm-up-time 1 --measurement-time 3`
 
@@ -107,31 +110,13 @@ fn tree_with_about(target: usize) -> (Skeleton, usize) {
     (tree(hi), tris(hi))
 }
 
+const SIZES: [(&str, usize); 3] = [("10k", 10_000), ("100k", 100_000), ("1M", 1_000_000)];
+
 fn bench(c: &mut Criterion) {
     let textures = Textures::generate().unwrap();
-    for (label, target) in [("10k", 10_000), ("100k", 100_000), ("1M", 1_000_000)] {
+    for (label, target) in SIZES {
         let (skeleton, tris) = tree_with_about(target);
         eprintln!("{label}: {} branches, {tris} triangles", skeleton.branches.len());
-        let mesh = mesh_skeleton(&skeleton, MeshSettings::default()).unwrap();
-        let (plain, quantized) =
-            (to_glb_with_textures(&mesh, &textures).unwrap(), to_glb_quantized(&mesh, &textures).unwrap());
-        let grid = PositionGrid::covering(&mesh.positions).unwrap();
-        let error = mesh
-            .positions
-            .iter()
-            .flat_map(|&p| {
-                let d = grid.dequantize(grid.quantize(p));
-                (0..3).map(move |k| (d[k] - p[k]).abs())
-            })
-            .fold(0.0f32, f32::max);
-        eprintln!(
-            "{label}: .glb {} bytes, quantized {} bytes ({:.1} %), largest position error {:.4} mm (step {:.4} mm)",
-            plain.len(),
-            quantized.len(),
-            100.0 * quantized.len() as f64 / plain.len() as f64,
-            error * 1e3,
-            grid.step * 1e3
-        );
         let mut g = c.benchmark_group("mesh_new");
         g.throughput(Throughput::Elements(tris as u64));
         g.bench_function(label, |b| b.iter(|| mesh_skeleton(black_box(&skeleton), MeshSettings::default())));
@@ -164,6 +149,32 @@ fn bench(c: &mut Criterion) {
             })
         });
         g.finish();
+    }
+    // Sizes and errors after all timings: their allocations would otherwise precede a
+    // timing and shift the allocator's thresholds (whether freed blocks go back to the
+    // kernel), which `mesh_new` is sensitive to.
+    for (label, target) in SIZES {
+        let (skeleton, _) = tree_with_about(target);
+        let mesh = mesh_skeleton(&skeleton, MeshSettings::default()).unwrap();
+        let (plain, quantized) =
+            (to_glb_with_textures(&mesh, &textures).unwrap(), to_glb_quantized(&mesh, &textures).unwrap());
+        let grid = PositionGrid::covering(&mesh.positions).unwrap();
+        let error = mesh
+            .positions
+            .iter()
+            .flat_map(|&p| {
+                let d = grid.dequantize(grid.quantize(p));
+                (0..3).map(move |k| (d[k] - p[k]).abs())
+            })
+            .fold(0.0f32, f32::max);
+        eprintln!(
+            "{label}: .glb {} bytes, quantized {} bytes ({:.1} %), largest position error {:.4} mm (step {:.4} mm)",
+            plain.len(),
+            quantized.len(),
+            100.0 * quantized.len() as f64 / plain.len() as f64,
+            error * 1e3,
+            grid.step * 1e3
+        );
     }
 }
 
