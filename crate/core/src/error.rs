@@ -222,8 +222,9 @@ pub enum ExportError {
         /// UVs.
         uvs: usize,
     },
-    /// A mesh part's vertex data holds a NaN or an infinity (quantized export).
-    #[error("mesh part {part}: a position, normal or texture coordinate is not finite")]
+    /// A mesh part's vertex data holds a NaN or an infinity, or its positions span more
+    /// than `f32` can hold (quantized export).
+    #[error("mesh part {part}: a position, normal, tangent or texture coordinate is not finite")]
     NonFinite {
         /// The part's name.
         part: String,

@@ -460,7 +460,8 @@ pub struct PositionGrid {
 }
 
 impl PositionGrid {
-    /// The grid covering `positions`, `None` when empty or not all finite.
+    /// The grid covering `positions`, `None` when empty, not all finite, or so far apart
+    /// that their extent overflows `f32`.
     pub fn covering(positions: &[[f32; 3]]) -> Option<Self> {
         let first = positions.first()?;
         let (mut lo, mut hi) = (*first, *first);
@@ -474,6 +475,9 @@ impl PositionGrid {
             }
         }
         let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max);
+        if !extent.is_finite() {
+            return None;
+        }
         let mut step = if extent > 0.0 { extent / 65535.0 } else { 1.0 };
         // The f32 step may round down: make the largest coordinate land inside the grid.
         while (0..3).any(|k| (hi[k] - lo[k]) / step > 65535.0) {
@@ -739,7 +743,8 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
         let finite = |v: &[f32]| v.iter().all(|c| c.is_finite());
         if !(mesh.positions[v0..v1].iter().all(|p| finite(p))
             && mesh.normals[v0..v1].iter().all(|n| finite(n))
-            && mesh.uvs[v0..v1].iter().all(|t| finite(t)))
+            && mesh.uvs[v0..v1].iter().all(|t| finite(t))
+            && mesh.tangents.get(v0..v1).is_none_or(|ts| ts.iter().all(|t| finite(t))))
         {
             return Err(ExportError::NonFinite { part: part.name.clone() });
         }
@@ -753,8 +758,9 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
         let (plo, phi) = min_max(pos);
         (std::array::from_fn(|k| lo[k].min(plo[k] as f32)), std::array::from_fn(|k| hi[k].max(phi[k] as f32)))
     });
-    // Finite and non-empty, checked above.
-    let grid = PositionGrid::covering(&[lo, hi]).ok_or(ExportError::EmptyMesh)?;
+    // Finite and non-empty, checked above; only an extent beyond f32 is left to fail.
+    let grid = PositionGrid::covering(&[lo, hi])
+        .ok_or_else(|| ExportError::NonFinite { part: parts[0].name.clone() })?;
     let mut uv_storage: BTreeMap<Material, UvStorage> = BTreeMap::new();
     for m in parts.iter().map(|p| p.material) {
         uv_storage.entry(m).or_insert_with(|| {
@@ -1242,6 +1248,12 @@ mod tests {
             to_glb_quantized(&mesh, &textures).unwrap_err(),
             ExportError::NonFinite { part: "leaves".to_owned() }
         );
+        mesh.normals[leaf + 3][0] = 0.0;
+        mesh.tangents[2][1] = f32::INFINITY;
+        assert_eq!(
+            to_glb_quantized(&mesh, &textures).unwrap_err(),
+            ExportError::NonFinite { part: "branches".to_owned() }
+        );
     }
 
     #[test]
@@ -1274,6 +1286,7 @@ mod tests {
         }
         assert_eq!(PositionGrid::covering(&[]), None);
         assert_eq!(PositionGrid::covering(&[[f32::NAN, 0.0, 0.0]]), None);
+        assert_eq!(PositionGrid::covering(&[[-3e38, 0.0, 0.0], [3e38, 0.0, 0.0]]), None);
     }
 
     #[test]
