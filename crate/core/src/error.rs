@@ -282,6 +282,13 @@ pub enum ExportError {
         /// UVs.
         uvs: usize,
     },
+    /// A mesh part's vertex data holds a NaN or an infinity, or its positions span more
+    /// than `f32` can hold (quantized export).
+    #[error("mesh part {part}: a position, normal, tangent or texture coordinate is not finite")]
+    NonFinite {
+        /// The part's name.
+        part: String,
+    },
     /// A mesh part's index lies outside the part's vertex range.
     #[error("mesh part {part}: index {index} lies outside its vertex range")]
     IndexOutsidePart {
