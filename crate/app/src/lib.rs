@@ -313,6 +313,9 @@ impl TreesketchApp {
     }
 
     fn rebuild(&mut self) {
+        if let Some(old) = self.built.take() {
+            self.cache.recycle(old);
+        }
         match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.cache) {
             Ok(b) => {
                 self.built = Some(b);
@@ -763,10 +766,14 @@ impl TreesketchApp {
         };
         let mut doc = self.doc.clone();
         doc.strokes.push(stroke);
-        if let Ok(l) = lifter
-            && let Ok(b) = treesketch_core::pipeline::build_lifted(&doc, &l, &mut self.cache.grower)
-        {
-            self.built = Some(b);
+        let Ok(l) = lifter else { return };
+        // The tree shown is replaced only by a successful build; its mesh buffers are
+        // refilled by the one after.
+        let spare = std::mem::take(&mut self.cache.spare);
+        if let Ok(b) = treesketch_core::pipeline::build_lifted_into(&doc, &l, &mut self.cache.grower, spare) {
+            if let Some(old) = self.built.replace(b) {
+                self.cache.recycle(old);
+            }
             self.mesh_dirty = true;
         }
     }

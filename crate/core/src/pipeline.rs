@@ -14,7 +14,9 @@ use crate::error::{Error, GrowError, MeshError};
 use crate::grow::{GrowReport, Grower};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftReport, LiftedBranch, Lifter};
-use crate::mesh::{LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted};
+use crate::mesh::{
+    LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted, mesh_skeleton_painted_into,
+};
 use crate::skeleton::{
     Branch, RadiusSettings, Skeleton, Source, assign_radii_grown, assign_radii_with, shape_generated,
 };
@@ -121,6 +123,13 @@ pub fn mesh_document(skeleton: &Skeleton, doc: &Document) -> Result<Mesh, MeshEr
     )
 }
 
+/// [`mesh_document`] into a kept mesh ([`mesh_skeleton_painted_into`]: its buffers are
+/// reused; the result is the same).
+pub fn mesh_document_into(skeleton: &Skeleton, doc: &Document, out: &mut Mesh) -> Result<(), MeshError> {
+    let settings = mesh_settings_seeded(&doc.settings, doc.seed);
+    mesh_skeleton_painted_into(skeleton, settings, &LeafPaint::from_document(doc), out)
+}
+
 /// Runs the whole pipeline on a document.
 pub fn build(doc: &Document) -> Result<Built, Error> {
     build_incremental(doc, &mut BuildCache::default())
@@ -133,6 +142,17 @@ pub struct BuildCache {
     pub lifter: Option<Lifter>,
     /// Cached derivations of brush strokes.
     pub grower: Grower,
+    /// A mesh whose buffers the next build refills (see [`BuildCache::recycle`]).
+    pub spare: Mesh,
+}
+
+impl BuildCache {
+    /// Keeps the mesh of a build that is no longer shown, so that the next build writes
+    /// into its buffers instead of faulting in fresh memory (a large tree rebuilt on
+    /// every pointer move).
+    pub fn recycle(&mut self, built: Built) {
+        self.spare = built.mesh;
+    }
 }
 
 /// [`build`] with a kept [`BuildCache`]: validates, brings the lifter up to date with
@@ -152,15 +172,26 @@ pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built
         return Err(e.into());
     }
     let l = lifter.as_ref().ok_or(crate::error::LiftError::NoStrokes)?;
-    build_lifted(doc, l, &mut cache.grower)
+    let spare = std::mem::take(&mut cache.spare);
+    build_lifted_into(doc, l, &mut cache.grower, spare)
 }
 
 /// The stages after lifting: grow, radii, mesh, from a lifter that is up to date with `doc`.
 pub fn build_lifted(doc: &Document, lifter: &Lifter, grower: &mut Grower) -> Result<Built, Error> {
+    build_lifted_into(doc, lifter, grower, Mesh::default())
+}
+
+/// [`build_lifted`], meshing into the buffers of `mesh` (same result).
+pub fn build_lifted_into(
+    doc: &Document,
+    lifter: &Lifter,
+    grower: &mut Grower,
+    mut mesh: Mesh,
+) -> Result<Built, Error> {
     let lifted = lifter.branches().to_vec();
     let report = lifter.report();
     let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(lifter.hull()), grower)?;
-    let mesh = mesh_document(&skeleton, doc)?;
+    mesh_document_into(&skeleton, doc, &mut mesh)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 
@@ -191,6 +222,8 @@ mod tests {
             assert_eq!(a.report, b.report);
             assert_eq!(a.skeleton, b.skeleton);
             assert_eq!(a.mesh, b.mesh);
+            // the next build refills this one's mesh buffers: same result
+            cache.recycle(a);
         }
         // an edit (undo) goes back to a full lift with the same result
         doc.strokes.truncate(2);
