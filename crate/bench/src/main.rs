@@ -8,6 +8,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark binary: fail loudly
 
+#[path = "../../core/benches/support/grow_cases.rs"]
+mod grow_cases;
 #[path = "../../core/tests/support/synth.rs"]
 mod synth;
 #[path = "../../core/benches/support/systems.rs"]
@@ -95,6 +97,46 @@ fn main() {
     });
     let glb = treesketch_core::export::to_glb(&treesketch_core::build(&oak).unwrap().mesh).unwrap();
     out.push(format!("\"oak_to_glb_with_textures\":{{\"ms\":{ms:.3},\"hash\":\"{:016x}\"}}", fnv(glb)));
+
+    // The same cases as the criterion bench `crate/core/benches/grow.rs`.
+    let (doc, lifter) = grow_cases::brush_case();
+    let mut grower = treesketch_core::grow::Grower::default();
+    let grow = |g: &mut treesketch_core::grow::Grower| {
+        treesketch_core::pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), g).unwrap().0
+    };
+    let grown = grow(&mut grower);
+    let hash = fnv(grown
+        .branches
+        .iter()
+        .flat_map(|b| b.points.iter().map(|p| p.to_array()).chain(b.radii.iter().map(|&r| [r, 0.0, 0.0])))
+        .flatten()
+        .flat_map(f32::to_le_bytes));
+    let ms = median_ms(21, || {
+        black_box(grow(&mut grower));
+    });
+    out.push(format!(
+        "\"brush_regrow_cached_{}\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}",
+        grown.branches.len()
+    ));
+    let ms = median_ms(9, || {
+        black_box(grow(&mut treesketch_core::grow::Grower::default()));
+    });
+    out.push(format!("\"brush_grow_uncached\":{{\"ms\":{ms:.3}}}"));
+    let (skeleton, mdoc, hull) = grow_cases::multiply_case();
+    let ms = median_ms(5, || {
+        let mut s = skeleton.clone();
+        treesketch_core::grow::apply_operations(&mut s, &mdoc, Some(&hull)).unwrap();
+        black_box(s);
+    });
+    let mut s = skeleton.clone();
+    treesketch_core::grow::apply_operations(&mut s, &mdoc, Some(&hull)).unwrap();
+    let hash = fnv(s
+        .branches
+        .iter()
+        .flat_map(|b| b.points.iter())
+        .flat_map(|p| p.to_array())
+        .flat_map(f32::to_le_bytes));
+    out.push(format!("\"multiply_onto_500\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
 
     println!("{{\"target\":\"{}\",{}}}", std::env::consts::ARCH, out.join(","));
 }

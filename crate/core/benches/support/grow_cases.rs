@@ -1,5 +1,6 @@
 //! Growing workloads shared by the criterion bench `benches/grow.rs` and the
-//! native-versus-wasm harness (`crate/bench`).
+//! native-versus-wasm harness (`crate/bench`). Trigonometry goes through `libm` so that
+//! both builds start from the same bytes.
 
 #![allow(dead_code)]
 
@@ -16,7 +17,7 @@ use treesketch_core::{Document, Stroke, Tool};
 /// branches), and its lift.
 pub fn brush_case() -> (Document, Lifter) {
     let points: Vec<[f32; 2]> =
-        (0..60).map(|i| [400.0 + 8.0 * (i as f32 * 0.1).sin(), 560.0 - 7.0 * i as f32]).collect();
+        (0..60).map(|i| [400.0 + 8.0 * libm::sinf(i as f32 * 0.1), 560.0 - 7.0 * i as f32]).collect();
     let doc = Document {
         strokes: vec![Stroke {
             tool: Tool::Lsystem,
@@ -51,7 +52,7 @@ pub fn multiply_case() -> (Skeleton, Document, Hull) {
         let t = 0.1 + 0.85 * i as f32 / 501.0;
         let a = i as f32 * 2.399_963;
         let from = Vec3::new(0.0, t * 10.0, 0.0);
-        let dir = Vec3::new(a.cos(), 0.6, a.sin()).normalize();
+        let dir = Vec3::new(libm::cosf(a), 0.6, libm::sinf(a)).normalize();
         branches.push(Branch {
             points: line(from, dir, 2.5 - 1.5 * t),
             radii: Vec::new(),
