@@ -1,6 +1,6 @@
 //! Growing throughput (criterion).
 //!
-//! - `brush/regrow_cached`: re-growing a 9,841-branch ternary brush result from its
+//! - `brush/regrow_cached`: re-growing a 9,833-branch ternary brush result from its
 //!   lifted stroke with the derivation cached — what runs on every pointer move while
 //!   the stroke draws (laying the cached turtle tree onto the stroke, then pipe-model
 //!   radii for every branch). Target: ≤ 8 ms native.

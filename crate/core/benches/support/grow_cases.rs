@@ -13,7 +13,7 @@ use treesketch_core::lift::hull::Hull;
 use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
 use treesketch_core::{Document, Stroke, Tool};
 
-/// A document whose only stroke is a ternary-tree brush stroke grown 8 steps (9,841
+/// A document whose only stroke is a ternary-tree brush stroke grown 8 steps (9,833
 /// branches), and its lift.
 pub fn brush_case() -> (Document, Lifter) {
     let points: Vec<[f32; 2]> =
