@@ -106,6 +106,18 @@ pub enum ToolMode {
     Orbit,
 }
 
+/// How the .glb is written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ExportKind {
+    /// Float vertex data, leaves merged: every viewer reads it.
+    #[default]
+    Plain,
+    /// Leaves as one mesh drawn per leaf (`EXT_mesh_gpu_instancing`, required).
+    Instanced,
+    /// 16- and 8-bit vertex data (`KHR_mesh_quantization`, required).
+    Quantized,
+}
+
 /// A message for the status line.
 #[derive(Clone, Debug, PartialEq)]
 struct Status {
@@ -143,6 +155,8 @@ pub struct TreesketchApp {
     selected: Option<usize>,
     /// Jitter of the next multiplication.
     jitter: f32,
+    /// How Export .glb writes the file.
+    export_kind: ExportKind,
     /// While a brush stroke is drawn: the lift before it (the preview lifts the partial
     /// stroke on top) and the point count last previewed.
     preview: Option<(Option<treesketch_core::lift::Lifter>, usize)>,
@@ -197,6 +211,7 @@ impl TreesketchApp {
             brush_editing: false,
             selected: None,
             jitter: 0.15,
+            export_kind: ExportKind::Plain,
             preview: None,
         };
         // The starting document is not an undoable edit.
@@ -281,12 +296,26 @@ impl TreesketchApp {
         }
     }
 
-    /// The .glb of the current tree.
+    /// The .glb of the current tree, in the chosen [`ExportKind`].
     pub fn export_glb(&self) -> Result<Vec<u8>, String> {
         let built = self.built.as_ref().ok_or_else(|| {
             self.build_error.clone().unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned())
         })?;
-        export::to_glb(&built.mesh).map_err(|e| e.to_string())
+        let mesh = &built.mesh;
+        match self.export_kind {
+            ExportKind::Plain => export::to_glb(mesh),
+            ExportKind::Instanced => treesketch_core::texture::Textures::generate().and_then(|t| {
+                export::to_glb_with_options(mesh, &t, export::ExportOptions { instancing: true })
+            }),
+            ExportKind::Quantized => treesketch_core::texture::Textures::generate()
+                .and_then(|t| export::to_glb_quantized(mesh, &t)),
+        }
+        .map_err(|e| e.to_string())
+    }
+
+    /// Chooses how [`TreesketchApp::export_glb`] writes the file.
+    pub fn set_export_kind(&mut self, kind: ExportKind) {
+        self.export_kind = kind;
     }
 
     fn changed(&mut self) {
@@ -509,6 +538,20 @@ impl TreesketchApp {
         ui.separator();
 
         ui.label("Document");
+        egui::ComboBox::from_label("glb")
+            .selected_text(match self.export_kind {
+                ExportKind::Plain => "plain",
+                ExportKind::Instanced => "instanced leaves",
+                ExportKind::Quantized => "quantized",
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut self.export_kind, ExportKind::Plain, "plain")
+                    .on_hover_text("float data, leaves merged: opens everywhere");
+                ui.selectable_value(&mut self.export_kind, ExportKind::Instanced, "instanced leaves")
+                    .on_hover_text("EXT_mesh_gpu_instancing: one leaf mesh drawn per leaf, smaller");
+                ui.selectable_value(&mut self.export_kind, ExportKind::Quantized, "quantized")
+                    .on_hover_text("KHR_mesh_quantization: 16/8-bit vertex data, about half the size");
+            });
         if self.button(ui, "Export .glb", self.built.is_some()) {
             match self.export_glb() {
                 Ok(bytes) => {
@@ -865,6 +908,23 @@ mod tests {
         assert_eq!(a.document().strokes.len(), 3);
         assert!(a.built().is_some());
         assert!(a.export_glb().unwrap().starts_with(b"glTF"));
+    }
+
+    #[test]
+    fn export_kinds_name_their_extensions() {
+        let mut a = app();
+        let json_of = |glb: &[u8]| {
+            let n = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+            String::from_utf8(glb[20..20 + n].to_vec()).unwrap()
+        };
+        let plain = a.export_glb().unwrap();
+        assert!(!json_of(&plain).contains("extensionsRequired"));
+        a.set_export_kind(ExportKind::Instanced);
+        assert!(json_of(&a.export_glb().unwrap()).contains("EXT_mesh_gpu_instancing"));
+        a.set_export_kind(ExportKind::Quantized);
+        let q = a.export_glb().unwrap();
+        assert!(json_of(&q).contains("KHR_mesh_quantization"));
+        assert!(q.len() < plain.len());
     }
 
     #[test]

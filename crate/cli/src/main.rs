@@ -3,6 +3,7 @@
 //! ```text
 //! treesketch build DOC.json -o OUT.glb          build a document into a .glb, print stats
 //!                  [--quantize]                 16/8-bit vertex data (KHR_mesh_quantization)
+//!                  [--instanced]                one leaf mesh drawn per leaf (EXT_mesh_gpu_instancing)
 //! treesketch derive FILE [-n N] [--seed S]      print an L-system's derived string
 //! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
 //! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
@@ -21,7 +22,7 @@ use treesketch_core::{Document, export, lift, mesh, pipeline, texture};
 mod lift_cmd;
 mod lsystem_cmd;
 
-const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize]
+const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize | --instanced]
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
        treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]
        treesketch lift DOC.json
@@ -135,6 +136,7 @@ fn lsystem(args: &[String]) -> Result<String, Failure> {
         "branches": skeleton.branches.len(),
         "vertices": mesh.positions.len(),
         "triangles": mesh.triangle_count(),
+        "leaves": mesh.leaf_instances.len(),
         "bytes": glb.len(),
         "ms": { "derive_interpret": interpret_ms, "mesh": mesh_ms, "export": export_ms, "total": ms(start) },
     })
@@ -143,7 +145,12 @@ fn lsystem(args: &[String]) -> Result<String, Failure> {
 
 fn build(args: &[String]) -> Result<String, Failure> {
     let quantize = args.iter().any(|a| a == "--quantize");
-    let args: Vec<String> = args.iter().filter(|a| *a != "--quantize").cloned().collect();
+    let instanced = args.iter().any(|a| a == "--instanced");
+    if quantize && instanced {
+        return Err(Failure::usage("--quantize and --instanced cannot be combined yet"));
+    }
+    let args: Vec<String> =
+        args.iter().filter(|a| *a != "--quantize" && *a != "--instanced").cloned().collect();
     let (input, output) = input_and_output(&args)?;
     let start = Instant::now();
     let t = Instant::now();
@@ -174,6 +181,10 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let t = Instant::now();
     let glb = if quantize {
         texture::Textures::generate().and_then(|textures| export::to_glb_quantized(&mesh, &textures))
+    } else if instanced {
+        texture::Textures::generate().and_then(|textures| {
+            export::to_glb_with_options(&mesh, &textures, export::ExportOptions { instancing: true })
+        })
     } else {
         export::to_glb(&mesh)
     }
@@ -192,6 +203,7 @@ fn build(args: &[String]) -> Result<String, Failure> {
         "skipped_strokes": report.skipped.len(),
         "vertices": mesh.positions.len(),
         "triangles": mesh.triangle_count(),
+        "leaves": mesh.leaf_instances.len(),
         "bytes": glb.len(),
         "max_reprojection_px": report.max_reprojection_px,
         "ms": {

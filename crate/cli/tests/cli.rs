@@ -104,6 +104,28 @@ fn builds_every_example_quantized_and_smaller() {
 }
 
 #[test]
+fn builds_the_oak_with_instanced_leaves_and_smaller() {
+    let oak = repo().join("static/examples/oak.json");
+    let float = out_dir().join("cli-oak-plain-for-instancing.glb");
+    let out = bin().arg("build").arg(&oak).arg("-o").arg(&float).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let glb = out_dir().join("cli-oak-instanced.glb");
+    let out = bin().arg("build").arg(&oak).arg("--instanced").arg("-o").arg(&glb).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(stats["leaves"].as_u64().unwrap() > 50, "{stats}");
+    let bytes = std::fs::read(&glb).unwrap();
+    assert!(bytes.len() < std::fs::read(&float).unwrap().len());
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|e| e == "EXT_mesh_gpu_instancing"));
+    let both =
+        bin().arg("build").arg(&oak).args(["--instanced", "--quantize", "-o"]).arg(&glb).output().unwrap();
+    assert_eq!(both.status.code(), Some(2), "a bad command line");
+    assert!(String::from_utf8_lossy(&both.stderr).contains("cannot be combined"));
+}
+
+#[test]
 fn missing_file() {
     let out = bin().args(["build", "/nonexistent/doc.json", "-o", "/tmp/x.glb"]).output().unwrap();
     assert_clean_failure(&out, "cannot read /nonexistent/doc.json");
