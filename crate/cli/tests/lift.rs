@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use serde_json::Value;
+use serde_json::{Value, json};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_treesketch"))
@@ -140,11 +140,15 @@ fn skeleton_has_radii_and_the_same_points() {
         let doc: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
         let lifted = run_ok("lift", &path);
         let skel = run_ok("skeleton", &path);
-        let worst = check_projects_onto_strokes(&doc, &skel, true);
-        assert!(worst < 2.0, "{}: {worst} px", path.display());
         let a = lifted["branches"].as_array().unwrap();
-        let b = skel["branches"].as_array().unwrap();
+        // The skeleton lists the drawn branches first, as lifted, then what grew on them.
+        let drawn: Vec<Value> =
+            skel["branches"].as_array().unwrap().iter().filter(|b| b["source"] == "drawn").cloned().collect();
+        let b = &drawn;
+        let worst = check_projects_onto_strokes(&doc, &json!({ "branches": drawn }), true);
+        assert!(worst < 2.0, "{}: {worst} px", path.display());
         assert_eq!(a.len(), b.len());
+        assert_eq!(skel["branches"].as_array().unwrap()[..b.len()], b[..], "drawn branches come first");
         for (x, y) in a.iter().zip(b) {
             assert_eq!(x["points"], y["points"]);
             assert_eq!(x["parent"], y["parent"]);
