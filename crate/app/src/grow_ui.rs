@@ -218,8 +218,9 @@ impl TreesketchApp {
             self.brush.reparse();
             edited = true;
         }
-        if let Some((line, column, message)) = &self.brush.error {
-            let r = ui.colored_label(Color32::from_rgb(220, 80, 60), format!("{line}:{column}: {message}"));
+        // The message starts with the line and column of the fault.
+        if let Some((_, _, message)) = &self.brush.error {
+            let r = ui.colored_label(Color32::from_rgb(220, 80, 60), message);
             self.record_rect("brush:error", r.rect);
         }
         if edited && self.brush.error.is_none() {

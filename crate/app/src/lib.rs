@@ -462,9 +462,9 @@ impl TreesketchApp {
         ui.horizontal_wrapped(|ui| {
             for (mode, label, name) in [
                 (ToolMode::Draw, "✏ Draw", "tool:draw"),
-                (ToolMode::Brush, "🌱 L-system", "tool:brush"),
-                (ToolMode::Leaf, "🍃 Leaves", "tool:leaf"),
-                (ToolMode::Select, "☝ Select", "tool:select"),
+                (ToolMode::Brush, "L-system", "tool:brush"),
+                (ToolMode::Leaf, "Leaves", "tool:leaf"),
+                (ToolMode::Select, "Select", "tool:select"),
                 (ToolMode::Orbit, "⟲ Orbit", "tool:orbit"),
             ] {
                 let r = ui.selectable_value(&mut self.tool, mode, label);
