@@ -17,8 +17,8 @@
 //
 // usage: node tests/import-three.mjs FILE_OR_DIR...
 // Exits non-zero if any file fails, if a broken copy passes, or if no file was given.
-import { readFileSync, readdirSync, statSync } from "node:fs";
-import { join } from "node:path";
+import { readFileSync } from "node:fs";
+import { collect } from "./validate-gltf.mjs";
 import { crc32, inflateSync } from "node:zlib";
 import { Box3, DoubleSide } from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
@@ -237,16 +237,6 @@ async function fails(bytes) {
   } catch {
     return true;
   }
-}
-
-function collect(paths) {
-  const files = [];
-  for (const p of paths) {
-    if (statSync(p).isDirectory()) {
-      for (const f of readdirSync(p).sort()) if (f.endsWith(".glb")) files.push(join(p, f));
-    } else files.push(p);
-  }
-  return files;
 }
 
 if (import.meta.url === `file://${process.argv[1]}`) {

@@ -14,7 +14,8 @@ export async function validateBytes(bytes, name) {
   return { name, numErrors, numWarnings, messages, info: report.info };
 }
 
-function collect(paths) {
+/** The .glb files of `paths`: files as given, directories' .glb files sorted by name. */
+export function collect(paths) {
   const files = [];
   for (const p of paths) {
     if (statSync(p).isDirectory()) {

@@ -32,6 +32,7 @@
 //! `KHR_texture_transform` where they leave `[0, 1]`): 24 bytes per bark vertex instead
 //! of 48, 16 per leaf vertex instead of 32.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use gltf_json as json;
@@ -64,6 +65,46 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
 
 /// A part's positions, normals, UVs, indices and the vertex its indices count from.
 type PartData<'a> = (&'a [[f32; 3]], &'a [[f32; 3]], &'a [[f32; 2]], &'a [u32], u32);
+
+/// The checks every export makes before writing — a non-empty mesh, attribute arrays of
+/// one length, a size a .glb can hold at `bytes_per_vertex` — and the parts to write
+/// (the whole mesh as "branches" when it names none).
+fn checked_parts<'m>(
+    mesh: &'m Mesh,
+    textures: &Textures,
+    bytes_per_vertex: usize,
+) -> Result<Cow<'m, [MeshPart]>, ExportError> {
+    if mesh.indices.is_empty() || mesh.positions.is_empty() {
+        return Err(ExportError::EmptyMesh);
+    }
+    let vertex_count = mesh.positions.len();
+    if mesh.normals.len() != vertex_count || mesh.uvs.len() != vertex_count {
+        return Err(ExportError::AttributeLengths {
+            positions: vertex_count,
+            normals: mesh.normals.len(),
+            uvs: mesh.uvs.len(),
+        });
+    }
+    let bytes_needed = vertex_count * bytes_per_vertex
+        + mesh.indices.len() * 4
+        + textures.bark_color.len()
+        + textures.bark_normal.len()
+        + textures.leaf_color.len()
+        + 64 * (mesh.parts.len() + 4);
+    if bytes_needed > (u32::MAX as usize) / 2 {
+        return Err(ExportError::TooLarge { bytes: bytes_needed });
+    }
+    Ok(if mesh.parts.is_empty() {
+        Cow::Owned(vec![MeshPart {
+            name: "branches".to_owned(),
+            material: Material::Bark,
+            indices: 0..mesh.indices.len() as u32,
+            vertices: 0..vertex_count as u32,
+        }])
+    } else {
+        Cow::Borrowed(&mesh.parts)
+    })
+}
 
 /// Data for one buffer view, copied into the BIN chunk once the layout is known.
 enum Chunk<'a> {
@@ -119,6 +160,48 @@ struct Writer<'a> {
 }
 
 impl<'a> Writer<'a> {
+    /// An empty document with its asset header and the one buffer, for `parts` parts.
+    fn new(parts: usize) -> Self {
+        let mut root = json::Root {
+            asset: json::Asset {
+                generator: Some(GENERATOR.to_owned()),
+                version: "2.0".to_owned(),
+                copyright: None,
+                extensions: None,
+                extras: Default::default(),
+                min_version: None,
+            },
+            ..Default::default()
+        };
+        let buffer = root.push(json::Buffer {
+            byte_length: USize64(0),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        Writer { root, len: 0, chunks: Vec::with_capacity(parts * 5 + 3), buffer }
+    }
+
+    /// Puts `nodes` under one "tree" node in the scene and sets the buffer's length
+    /// (padded to 4 bytes).
+    fn finish_scene(&mut self, nodes: Vec<json::Index<json::Node>>) {
+        self.len = self.len.next_multiple_of(4);
+        let tree = self.root.push(json::Node {
+            children: Some(nodes),
+            name: Some("tree".to_owned()),
+            ..Default::default()
+        });
+        let scene = self.root.push(json::Scene {
+            extensions: None,
+            extras: Default::default(),
+            name: Some("treesketch".to_owned()),
+            nodes: vec![tree],
+        });
+        self.root.scene = Some(scene);
+        self.root.buffers[0].byte_length = USize64::from(self.len);
+    }
+
     fn view(
         &mut self,
         data: Chunk<'a>,
@@ -311,38 +394,9 @@ pub fn to_glb_with_options(
     textures: &Textures,
     options: ExportOptions,
 ) -> Result<Vec<u8>, ExportError> {
-    if mesh.indices.is_empty() || mesh.positions.is_empty() {
-        return Err(ExportError::EmptyMesh);
-    }
+    let parts = checked_parts(mesh, textures, 12 + 12 + 8 + 16)?;
+    let parts: &[MeshPart] = &parts;
     let vertex_count = mesh.positions.len();
-    if mesh.normals.len() != vertex_count || mesh.uvs.len() != vertex_count {
-        return Err(ExportError::AttributeLengths {
-            positions: vertex_count,
-            normals: mesh.normals.len(),
-            uvs: mesh.uvs.len(),
-        });
-    }
-    let bytes_needed = vertex_count * (12 + 12 + 8 + 16)
-        + mesh.indices.len() * 4
-        + textures.bark_color.len()
-        + textures.bark_normal.len()
-        + textures.leaf_color.len()
-        + 64 * (mesh.parts.len() + 4);
-    if bytes_needed > (u32::MAX as usize) / 2 {
-        return Err(ExportError::TooLarge { bytes: bytes_needed });
-    }
-    let whole;
-    let parts: &[MeshPart] = if mesh.parts.is_empty() {
-        whole = [MeshPart {
-            name: "branches".to_owned(),
-            material: Material::Bark,
-            indices: 0..mesh.indices.len() as u32,
-            vertices: 0..vertex_count as u32,
-        }];
-        &whole
-    } else {
-        &mesh.parts
-    };
 
     // Per-leaf transforms and the template, when leaves are instanced.
     let instanced = options.instancing && !mesh.leaf_instances.is_empty();
@@ -368,25 +422,7 @@ pub fn to_glb_with_options(
     }
     let mut instancing_node = None;
 
-    let mut root = json::Root {
-        asset: json::Asset {
-            generator: Some(GENERATOR.to_owned()),
-            version: "2.0".to_owned(),
-            copyright: None,
-            extensions: None,
-            extras: Default::default(),
-            min_version: None,
-        },
-        ..Default::default()
-    };
-    let buffer = root.push(json::Buffer {
-        byte_length: USize64(0),
-        name: None,
-        uri: None,
-        extensions: None,
-        extras: Default::default(),
-    });
-    let mut w = Writer { root, len: 0, chunks: Vec::with_capacity(parts.len() * 5 + 3), buffer };
+    let mut w = Writer::new(parts.len());
 
     let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
     let mut nodes = Vec::with_capacity(parts.len());
@@ -497,20 +533,7 @@ pub fn to_glb_with_options(
     if nodes.is_empty() {
         return Err(ExportError::EmptyMesh);
     }
-    w.len = w.len.next_multiple_of(4);
-    let tree = w.root.push(json::Node {
-        children: Some(nodes),
-        name: Some("tree".to_owned()),
-        ..Default::default()
-    });
-    let scene = w.root.push(json::Scene {
-        extensions: None,
-        extras: Default::default(),
-        name: Some("treesketch".to_owned()),
-        nodes: vec![tree],
-    });
-    w.root.scene = Some(scene);
-    w.root.buffers[0].byte_length = USize64::from(w.len);
+    w.finish_scene(nodes);
 
     let text = match instancing_node {
         None => json::serialize::to_string(&w.root).map_err(|e| ExportError::Json(e.to_string()))?,
@@ -831,38 +854,8 @@ fn encode_part(mesh: &Mesh, part: &MeshPart, grid: &PositionGrid, uv: UvStorage)
 /// `round(f · 65535)`); accessor `min`/`max` hold the stored integers. Same mesh ⇒ same
 /// bytes.
 pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, ExportError> {
-    if mesh.indices.is_empty() || mesh.positions.is_empty() {
-        return Err(ExportError::EmptyMesh);
-    }
+    let all_parts = checked_parts(mesh, textures, 8 + 4 + 8 + 4)?;
     let vertex_count = mesh.positions.len();
-    if mesh.normals.len() != vertex_count || mesh.uvs.len() != vertex_count {
-        return Err(ExportError::AttributeLengths {
-            positions: vertex_count,
-            normals: mesh.normals.len(),
-            uvs: mesh.uvs.len(),
-        });
-    }
-    let bytes_needed = vertex_count * (8 + 4 + 8 + 4)
-        + mesh.indices.len() * 4
-        + textures.bark_color.len()
-        + textures.bark_normal.len()
-        + textures.leaf_color.len()
-        + 64 * (mesh.parts.len() + 4);
-    if bytes_needed > (u32::MAX as usize) / 2 {
-        return Err(ExportError::TooLarge { bytes: bytes_needed });
-    }
-    let whole;
-    let all_parts: &[MeshPart] = if mesh.parts.is_empty() {
-        whole = [MeshPart {
-            name: "branches".to_owned(),
-            material: Material::Bark,
-            indices: 0..mesh.indices.len() as u32,
-            vertices: 0..vertex_count as u32,
-        }];
-        &whole
-    } else {
-        &mesh.parts
-    };
     let parts: Vec<&MeshPart> = all_parts
         .iter()
         .filter(|p| {
@@ -911,32 +904,14 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
     let encoded: Vec<QuantizedPart> =
         parts.iter().map(|p| encode_part(mesh, p, &grid, uv_storage[&p.material])).collect();
 
-    let mut root = json::Root {
-        asset: json::Asset {
-            generator: Some(GENERATOR.to_owned()),
-            version: "2.0".to_owned(),
-            copyright: None,
-            extensions: None,
-            extras: Default::default(),
-            min_version: None,
-        },
-        ..Default::default()
-    };
+    let mut w = Writer::new(parts.len());
     let transformed = uv_storage.values().any(|u| matches!(u, UvStorage::Transformed { .. }));
     let mut extensions = vec![KHR_MESH_QUANTIZATION.to_owned()];
     if transformed {
         extensions.push(KHR_TEXTURE_TRANSFORM.to_owned());
     }
-    root.extensions_used = extensions.clone();
-    root.extensions_required = extensions;
-    let buffer = root.push(json::Buffer {
-        byte_length: USize64(0),
-        name: None,
-        uri: None,
-        extensions: None,
-        extras: Default::default(),
-    });
-    let mut w = Writer { root, len: 0, chunks: Vec::with_capacity(parts.len() * 5 + 3), buffer };
+    w.root.extensions_used = extensions.clone();
+    w.root.extensions_required = extensions;
     let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
     let mut nodes = Vec::with_capacity(parts.len());
 
@@ -1041,20 +1016,7 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
             ..Default::default()
         }));
     }
-    w.len = w.len.next_multiple_of(4);
-    let tree = w.root.push(json::Node {
-        children: Some(nodes),
-        name: Some("tree".to_owned()),
-        ..Default::default()
-    });
-    let scene = w.root.push(json::Scene {
-        extensions: None,
-        extras: Default::default(),
-        name: Some("treesketch".to_owned()),
-        nodes: vec![tree],
-    });
-    w.root.scene = Some(scene);
-    w.root.buffers[0].byte_length = USize64::from(w.len);
+    w.finish_scene(nodes);
 
     let mut value = json::serialize::to_value(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
     for (m, index) in &materials {

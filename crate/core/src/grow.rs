@@ -155,6 +155,9 @@ struct Key {
 pub struct Grower {
     cache: Vec<(Key, Prepared, u64)>,
     clock: u64,
+    /// The full development (`n`) of the rules last grown, so that re-growing while the
+    /// pen moves does not parse them again: (rules, overrides, steps).
+    steps_of: Option<(String, BTreeMap<String, f64>, u32)>,
 }
 
 /// Entries a [`Grower`] keeps.
@@ -211,10 +214,15 @@ impl Grower {
         // `n` is read by the parser as an override, like any constant.
         let overrides: BTreeMap<String, f64> = stroke.params.clone();
         let key_seed = seed ^ (si as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let max_steps = {
-            let sys = lsystem::parse_with(rules, &overrides)
-                .map_err(|e| GrowError::Rules { stroke: si, error: e.into() })?;
-            sys.steps().unwrap_or(DEFAULT_MAX_STEPS).min(MAX_BRUSH_STEPS)
+        let max_steps = match &self.steps_of {
+            Some((r, o, n)) if r == rules && *o == overrides => *n,
+            _ => {
+                let sys = lsystem::parse_with(rules, &overrides)
+                    .map_err(|e| GrowError::Rules { stroke: si, error: e.into() })?;
+                let n = sys.steps().unwrap_or(DEFAULT_MAX_STEPS).min(MAX_BRUSH_STEPS);
+                self.steps_of = Some((rules.to_owned(), overrides.clone(), n));
+                n
+            }
         };
         let steps = ((f64::from(len) / internode).ceil() as u32).clamp(1, max_steps.max(1));
         let key = Key { rules: rules.to_owned(), overrides, steps, seed: key_seed };
