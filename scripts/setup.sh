@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # Installs what treesketch needs on a Debian machine, skipping whatever is present:
 # Debian chromium + chromedriver (browser tests), binaryen, Mesa's lavapipe Vulkan
-# driver (native offscreen rendering), Blender with NumPy (its glTF importer checks the
-# exports), the wasm32 Rust target, wasm-bindgen-cli 0.2.130
-# (must match the wasm-bindgen crate), and the npm packages from package-lock.json.
+# driver (native offscreen rendering), Blender with NumPy and Godot 3's headless
+# godot3-server (their glTF importers check the exports), the wasm32 Rust target,
+# wasm-bindgen-cli 0.2.130 (must match the wasm-bindgen crate), and the npm packages
+# from package-lock.json.
 # Idempotent; quick when everything is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 WASM_BINDGEN_VERSION=0.2.130
-APT_PACKAGES=(chromium chromium-driver binaryen mesa-vulkan-drivers libvulkan1 blender python3-numpy)
+APT_PACKAGES=(chromium chromium-driver binaryen mesa-vulkan-drivers libvulkan1 blender python3-numpy godot3-server)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

@@ -3,7 +3,7 @@
 #   fmt, clippy (native and wasm32, -D warnings), rustdoc (-D warnings)
 #   cargo tests: core units and properties, CLI bad-input cases, golden render (lavapipe)
 #   Khronos glTF validator over every .glb the tests exported, then three.js's GLTFLoader
-#   and Blender's glTF importer (headless) on each of them
+#   and Blender's and Godot's glTF importers (headless) on each of them
 #   wasm-bindgen tests in headless Chromium, on WebGPU and on WebGL2
 #   end-to-end: the built app served, driven with real pointer events (playwright-core)
 set -euo pipefail
@@ -46,6 +46,9 @@ node tests/import-three.mjs "$GLB_OUT"
 step "Blender's glTF importer (headless) imports every exported .glb"
 blender -b --factory-startup --python-exit-code 1 --python tests/import-blender.py -- "$GLB_OUT" \
   2>&1 | grep -E '^(ok|FAIL|skip|     |import-blender)'
+
+step "Godot's glTF importer (headless) imports every exported .glb"
+tests/import-godot.sh "$GLB_OUT"
 
 step "build the web app"
 ./scripts/build-web.sh
