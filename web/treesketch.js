@@ -2,7 +2,8 @@
 //
 //   import { mount } from "./treesketch.js";
 //   const handle = await mount(document.querySelector("#tree"), { example: "oak" });
-//   handle.exportGlb();   // Uint8Array
+//   handle.exportGlb();   // Uint8Array, as the glb menu is set
+//   handle.exportGlb("instanced-quantized");   // or "plain", "instanced", "quantized"
 //
 // Every mount is independent (its own app, history and GPU resources). The wasm module
 // itself is loaded once per page.

@@ -196,7 +196,25 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.equal(report.numErrors, 0, JSON.stringify(report.messages));
       assert.equal(report.numWarnings, 0, JSON.stringify(report.messages));
 
-      log(`exported and validated (${backend})`);
+      // Every export kind through the widget API, each validated; the smallest is smallest.
+      const sizes = {};
+      for (const kind of ["plain", "instanced", "quantized", "instanced-quantized"]) {
+        const bytes = Buffer.from(await page.evaluate((k) => Array.from(window.treesketch.exportGlb(k)), kind));
+        const r = await validateBytes(bytes, `${kind}.glb`);
+        assert.equal(r.numErrors + r.numWarnings, 0, `${kind}: ${JSON.stringify(r.messages)}`);
+        sizes[kind] = bytes.length;
+      }
+      assert.ok(sizes["instanced-quantized"] < Math.min(sizes.instanced, sizes.quantized), JSON.stringify(sizes));
+      const unknown = await page.evaluate(() => {
+        try {
+          window.treesketch.exportGlb("draco");
+          return "no error";
+        } catch (e) {
+          return String(e.message ?? e);
+        }
+      });
+      assert.match(unknown, /unknown export kind "draco"/);
+      log(`exported and validated (${backend}): ${JSON.stringify(sizes)}`);
       // The L-system brush: a new trunk to the right that grows while it is drawn.
       await click(page, "Reset view");
       await click(page, "tool:brush");

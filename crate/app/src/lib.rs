@@ -116,6 +116,60 @@ pub enum ExportKind {
     Instanced,
     /// 16- and 8-bit vertex data (`KHR_mesh_quantization`, required).
     Quantized,
+    /// Both: quantized branches and instanced leaves, the smallest file.
+    InstancedQuantized,
+}
+
+impl ExportKind {
+    /// Every kind, in the order the menu lists them.
+    pub const ALL: [ExportKind; 4] =
+        [ExportKind::Plain, ExportKind::Instanced, ExportKind::Quantized, ExportKind::InstancedQuantized];
+
+    /// The kind's name in the widget API (`exportGlb(kind)`): "plain", "instanced",
+    /// "quantized" or "instanced-quantized".
+    pub fn name(self) -> &'static str {
+        match self {
+            ExportKind::Plain => "plain",
+            ExportKind::Instanced => "instanced",
+            ExportKind::Quantized => "quantized",
+            ExportKind::InstancedQuantized => "instanced-quantized",
+        }
+    }
+
+    /// The kind of that [`name`](Self::name).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The menu's label.
+    pub fn label(self) -> &'static str {
+        match self {
+            ExportKind::Plain => "plain",
+            ExportKind::Instanced => "instanced leaves",
+            ExportKind::Quantized => "quantized",
+            ExportKind::InstancedQuantized => "quantized, instanced leaves",
+        }
+    }
+
+    /// What the kind is for, shown on hover.
+    pub fn hint(self) -> &'static str {
+        match self {
+            ExportKind::Plain => "float data, leaves merged: opens everywhere",
+            ExportKind::Instanced => "EXT_mesh_gpu_instancing: one leaf mesh drawn per leaf, smaller",
+            ExportKind::Quantized => "KHR_mesh_quantization: 16/8-bit vertex data, about half the size",
+            ExportKind::InstancedQuantized => {
+                "both extensions: the smallest file, for viewers that have both"
+            }
+        }
+    }
+
+    /// The export options it stands for.
+    pub fn options(self) -> export::ExportOptions {
+        export::ExportOptions {
+            instancing: matches!(self, ExportKind::Instanced | ExportKind::InstancedQuantized),
+            quantize: matches!(self, ExportKind::Quantized | ExportKind::InstancedQuantized),
+        }
+    }
 }
 
 /// A message for the status line.
@@ -298,19 +352,19 @@ impl TreesketchApp {
 
     /// The .glb of the current tree, in the chosen [`ExportKind`].
     pub fn export_glb(&self) -> Result<Vec<u8>, String> {
+        self.export_glb_as(self.export_kind)
+    }
+
+    /// The .glb of the current tree, written as `kind`.
+    pub fn export_glb_as(&self, kind: ExportKind) -> Result<Vec<u8>, String> {
         let built = self.built.as_ref().ok_or_else(|| {
             self.build_error.clone().unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned())
         })?;
         let mesh = &built.mesh;
-        match self.export_kind {
-            ExportKind::Plain => export::to_glb(mesh),
-            ExportKind::Instanced => treesketch_core::texture::Textures::generate().and_then(|t| {
-                export::to_glb_with_options(mesh, &t, export::ExportOptions { instancing: true })
-            }),
-            ExportKind::Quantized => treesketch_core::texture::Textures::generate()
-                .and_then(|t| export::to_glb_quantized(mesh, &t)),
-        }
-        .map_err(|e| e.to_string())
+        let options = kind.options();
+        treesketch_core::texture::Textures::generate()
+            .and_then(|t| export::to_glb_with_options(mesh, &t, options))
+            .map_err(|e| e.to_string())
     }
 
     /// Chooses how [`TreesketchApp::export_glb`] writes the file.
@@ -538,20 +592,11 @@ impl TreesketchApp {
         ui.separator();
 
         ui.label("Document");
-        egui::ComboBox::from_label("glb")
-            .selected_text(match self.export_kind {
-                ExportKind::Plain => "plain",
-                ExportKind::Instanced => "instanced leaves",
-                ExportKind::Quantized => "quantized",
-            })
-            .show_ui(ui, |ui| {
-                ui.selectable_value(&mut self.export_kind, ExportKind::Plain, "plain")
-                    .on_hover_text("float data, leaves merged: opens everywhere");
-                ui.selectable_value(&mut self.export_kind, ExportKind::Instanced, "instanced leaves")
-                    .on_hover_text("EXT_mesh_gpu_instancing: one leaf mesh drawn per leaf, smaller");
-                ui.selectable_value(&mut self.export_kind, ExportKind::Quantized, "quantized")
-                    .on_hover_text("KHR_mesh_quantization: 16/8-bit vertex data, about half the size");
-            });
+        egui::ComboBox::from_label("glb").selected_text(self.export_kind.label()).show_ui(ui, |ui| {
+            for kind in ExportKind::ALL {
+                ui.selectable_value(&mut self.export_kind, kind, kind.label()).on_hover_text(kind.hint());
+            }
+        });
         if self.button(ui, "Export .glb", self.built.is_some()) {
             match self.export_glb() {
                 Ok(bytes) => {
@@ -925,6 +970,11 @@ mod tests {
         let q = a.export_glb().unwrap();
         assert!(json_of(&q).contains("KHR_mesh_quantization"));
         assert!(q.len() < plain.len());
+        a.set_export_kind(ExportKind::InstancedQuantized);
+        let both = a.export_glb().unwrap();
+        assert!(json_of(&both).contains("KHR_mesh_quantization"));
+        assert!(json_of(&both).contains("EXT_mesh_gpu_instancing"));
+        assert!(both.len() < q.len());
     }
 
     #[test]

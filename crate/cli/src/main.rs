@@ -3,7 +3,8 @@
 //! ```text
 //! treesketch build DOC.json -o OUT.glb          build a document into a .glb, print stats
 //!                  [--quantize]                 16/8-bit vertex data (KHR_mesh_quantization)
-//!                  [--instanced]                one leaf mesh drawn per leaf (EXT_mesh_gpu_instancing)
+//!                  [--instanced]                one leaf mesh drawn per leaf (EXT_mesh_gpu_instancing);
+//!                                               the two combine
 //! treesketch derive FILE [-n N] [--seed S]      print an L-system's derived string
 //! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
 //! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
@@ -22,7 +23,7 @@ use treesketch_core::{Document, export, lift, mesh, pipeline, texture};
 mod lift_cmd;
 mod lsystem_cmd;
 
-const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize | --instanced]
+const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize] [--instanced]
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
        treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]
        treesketch lift DOC.json
@@ -146,9 +147,6 @@ fn lsystem(args: &[String]) -> Result<String, Failure> {
 fn build(args: &[String]) -> Result<String, Failure> {
     let quantize = args.iter().any(|a| a == "--quantize");
     let instanced = args.iter().any(|a| a == "--instanced");
-    if quantize && instanced {
-        return Err(Failure::usage("--quantize and --instanced cannot be combined yet"));
-    }
     let args: Vec<String> =
         args.iter().filter(|a| *a != "--quantize" && *a != "--instanced").cloned().collect();
     let (input, output) = input_and_output(&args)?;
@@ -179,16 +177,10 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let mesh_ms = ms(t);
 
     let t = Instant::now();
-    let glb = if quantize {
-        texture::Textures::generate().and_then(|textures| export::to_glb_quantized(&mesh, &textures))
-    } else if instanced {
-        texture::Textures::generate().and_then(|textures| {
-            export::to_glb_with_options(&mesh, &textures, export::ExportOptions { instancing: true })
-        })
-    } else {
-        export::to_glb(&mesh)
-    }
-    .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let options = export::ExportOptions { instancing: instanced, quantize };
+    let glb = texture::Textures::generate()
+        .and_then(|textures| export::to_glb_with_options(&mesh, &textures, options))
+        .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let export_ms = ms(t);
 
     std::fs::write(&output, &glb)

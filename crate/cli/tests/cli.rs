@@ -119,10 +119,29 @@ fn builds_the_oak_with_instanced_leaves_and_smaller() {
     let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
     assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|e| e == "EXT_mesh_gpu_instancing"));
-    let both =
-        bin().arg("build").arg(&oak).args(["--instanced", "--quantize", "-o"]).arg(&glb).output().unwrap();
-    assert_eq!(both.status.code(), Some(2), "a bad command line");
-    assert!(String::from_utf8_lossy(&both.stderr).contains("cannot be combined"));
+
+    // Both together: smaller than either alone, and requiring both extensions.
+    let quantized = out_dir().join("cli-oak-quantized-for-instancing.glb");
+    let out = bin().arg("build").arg(&oak).arg("--quantize").arg("-o").arg(&quantized).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let smallest = out_dir().join("cli-oak-instanced-quantized.glb");
+    let out = bin()
+        .arg("build")
+        .arg(&oak)
+        .args(["--instanced", "--quantize", "-o"])
+        .arg(&smallest)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let both = std::fs::read(&smallest).unwrap();
+    assert!(both.len() < bytes.len(), "{} vs instanced {}", both.len(), bytes.len());
+    assert!(both.len() < std::fs::read(&quantized).unwrap().len());
+    let json_len = u32::from_le_bytes(both[12..16].try_into().unwrap()) as usize;
+    let json: serde_json::Value = serde_json::from_slice(&both[20..20 + json_len]).unwrap();
+    let required = json["extensionsRequired"].as_array().unwrap();
+    for ext in ["EXT_mesh_gpu_instancing", "KHR_mesh_quantization"] {
+        assert!(required.iter().any(|e| e == ext), "{ext} not required: {required:?}");
+    }
 }
 
 #[test]

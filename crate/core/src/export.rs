@@ -31,6 +31,13 @@
 //! `extensions/2.0/Khronos/KHR_mesh_quantization`; texture coordinates mapped back with
 //! `KHR_texture_transform` where they leave `[0, 1]`): 24 bytes per bark vertex instead
 //! of 48, 16 per leaf vertex instead of 32.
+//!
+//! The two combine ([`ExportOptions`] with both set): bark quantized as above, leaves
+//! instanced with the per-leaf rotations as normalized `SHORT` (which
+//! `EXT_mesh_gpu_instancing` allows; `TRANSLATION` and `SCALE` must stay `FLOAT`), 32
+//! bytes a leaf instead of 40. The leaf template keeps float vertices: it is 15 vertices,
+//! and a node-level dequantization transform cannot be used for it, since the instance
+//! transforms apply inside the node's.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -40,7 +47,7 @@ use json::validation::Checked::Valid;
 use json::validation::USize64;
 
 use crate::error::ExportError;
-use crate::mesh::{LEAF_VERTICES, LeafPlacement, Material, Mesh, MeshPart, leaf_template};
+use crate::mesh::{LEAF_VERTICES, LeafPlacement, LeafTemplate, Material, Mesh, MeshPart, leaf_template};
 use crate::texture::Textures;
 
 /// The `asset.generator` string.
@@ -56,6 +63,11 @@ pub struct ExportOptions {
     /// `EXT_mesh_gpu_instancing` (then a required extension) instead of one merged
     /// buffer. Needs [`Mesh::leaf_instances`] to describe the leaf part.
     pub instancing: bool,
+    /// Write 16- and 8-bit vertex data with `KHR_mesh_quantization` (then a required
+    /// extension), as [`to_glb_quantized`] describes. With [`instancing`](Self::instancing)
+    /// too, the leaf template stays float and the per-leaf rotations are stored as
+    /// normalized `SHORT`s, which `EXT_mesh_gpu_instancing` allows.
+    pub quantize: bool,
 }
 
 /// Writes a mesh as a .glb file's bytes, generating the textures.
@@ -157,11 +169,18 @@ struct Writer<'a> {
     len: usize,
     chunks: Vec<(usize, Chunk<'a>)>,
     buffer: json::Index<json::Buffer>,
+    textures: &'a Textures,
+    /// The materials written so far (each on first use).
+    materials: BTreeMap<Material, json::Index<json::Material>>,
 }
 
+/// A primitive's vertex attributes.
+type Attributes = BTreeMap<json::validation::Checked<json::mesh::Semantic>, json::Index<json::Accessor>>;
+
 impl<'a> Writer<'a> {
-    /// An empty document with its asset header and the one buffer, for `parts` parts.
-    fn new(parts: usize) -> Self {
+    /// An empty document with its asset header and the one buffer, for `parts` parts
+    /// whose materials use `textures`.
+    fn new(parts: usize, textures: &'a Textures) -> Self {
         let mut root = json::Root {
             asset: json::Asset {
                 generator: Some(GENERATOR.to_owned()),
@@ -180,7 +199,14 @@ impl<'a> Writer<'a> {
             extensions: None,
             extras: Default::default(),
         });
-        Writer { root, len: 0, chunks: Vec::with_capacity(parts * 5 + 3), buffer }
+        Writer {
+            root,
+            len: 0,
+            chunks: Vec::with_capacity(parts * 5 + 6),
+            buffer,
+            textures,
+            materials: BTreeMap::new(),
+        }
     }
 
     /// Puts `nodes` under one "tree" node in the scene and sets the buffer's length
@@ -308,9 +334,13 @@ impl<'a> Writer<'a> {
         json::texture::Info { index, tex_coord: 0, extensions: None, extras: Default::default() }
     }
 
-    /// The PBR material for a mesh part, with its textures.
-    fn material(&mut self, m: Material, textures: &'a Textures) -> json::Index<json::Material> {
+    /// The PBR material for a mesh part, with its textures, written on first use.
+    fn material(&mut self, m: Material) -> json::Index<json::Material> {
+        if let Some(&index) = self.materials.get(&m) {
+            return index;
+        }
         use json::texture::WrappingMode::{ClampToEdge, Repeat};
+        let textures = self.textures;
         let material = match m {
             Material::Bark => {
                 let color = self.texture(&textures.bark_color, "bark_color", Repeat);
@@ -350,8 +380,234 @@ impl<'a> Writer<'a> {
                 }
             }
         };
-        self.root.push(material)
+        let index = self.root.push(material);
+        self.materials.insert(m, index);
+        index
     }
+
+    /// A one-primitive triangle mesh of `material` and the node named `name` that draws
+    /// it, with a translation and uniform scale when `transform` gives them.
+    fn mesh_node(
+        &mut self,
+        name: &str,
+        attributes: Attributes,
+        indices: json::Index<json::Accessor>,
+        material: Material,
+        transform: Option<([f32; 3], f32)>,
+    ) -> json::Index<json::Node> {
+        let material = self.material(material);
+        let mesh = self.root.push(json::Mesh {
+            extensions: None,
+            extras: Default::default(),
+            name: Some(name.to_owned()),
+            primitives: vec![json::mesh::Primitive {
+                attributes,
+                extensions: None,
+                extras: Default::default(),
+                indices: Some(indices),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            }],
+            weights: None,
+        });
+        self.root.push(json::Node {
+            mesh: Some(mesh),
+            name: Some(name.to_owned()),
+            translation: transform.map(|t| t.0),
+            scale: transform.map(|t| [t.1; 3]),
+            ..Default::default()
+        })
+    }
+
+    /// `FLOAT` positions, normals, UVs (and tangents where given) and `UNSIGNED_INT`
+    /// indices rebased to the part's first vertex, each with its bounds.
+    fn float_attributes(
+        &mut self,
+        name: &str,
+        (positions, normals, uvs, indices, index_base): PartData<'a>,
+        tangents: Option<&'a [[f32; 4]]>,
+    ) -> Result<(Attributes, json::Index<json::Accessor>), ExportError> {
+        use json::accessor::{ComponentType as C, Type as T};
+        use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
+        use json::mesh::Semantic;
+        let count = positions.len();
+        let mut attributes = Attributes::new();
+        let (lo, hi) = min_max(positions);
+        let view = self.view(Chunk::F3(positions), Some(ArrayBuffer), &format!("{name}_positions"));
+        let a = self.accessor(view, count, T::Vec3, C::F32, lo, hi, &format!("{name}_POSITION"));
+        attributes.insert(Valid(Semantic::Positions), a);
+        let (lo, hi) = min_max(normals);
+        let view = self.view(Chunk::F3(normals), Some(ArrayBuffer), &format!("{name}_normals"));
+        let a = self.accessor(view, count, T::Vec3, C::F32, lo, hi, &format!("{name}_NORMAL"));
+        attributes.insert(Valid(Semantic::Normals), a);
+        let (lo, hi) = min_max(uvs);
+        let view = self.view(Chunk::F2(uvs), Some(ArrayBuffer), &format!("{name}_uvs"));
+        let a = self.accessor(view, count, T::Vec2, C::F32, lo, hi, &format!("{name}_TEXCOORD_0"));
+        attributes.insert(Valid(Semantic::TexCoords(0)), a);
+        if let Some(tangents) = tangents {
+            let (lo, hi) = min_max(tangents);
+            let view = self.view(Chunk::F4(tangents), Some(ArrayBuffer), &format!("{name}_tangents"));
+            let a = self.accessor(view, count, T::Vec4, C::F32, lo, hi, &format!("{name}_TANGENT"));
+            attributes.insert(Valid(Semantic::Tangents), a);
+        }
+        let (mut imin, mut imax) = (u32::MAX, 0u32);
+        for &i in indices {
+            let local = i.wrapping_sub(index_base);
+            imin = imin.min(local);
+            imax = imax.max(local);
+        }
+        if imax as usize >= count {
+            let index = imax.wrapping_add(index_base);
+            return Err(ExportError::IndexOutsidePart { part: name.to_owned(), index });
+        }
+        let view = self.view(
+            Chunk::Indices(indices, index_base),
+            Some(ElementArrayBuffer),
+            &format!("{name}_indices"),
+        );
+        let a_idx = self.accessor(
+            view,
+            indices.len(),
+            T::Scalar,
+            C::U32,
+            vec![imin as f64],
+            vec![imax as f64],
+            &format!("{name}_indices"),
+        );
+        Ok((attributes, a_idx))
+    }
+
+    /// The instanced leaves: the leaf template (float vertex data) on a node with no
+    /// transform of its own, since `EXT_mesh_gpu_instancing` applies the instance
+    /// transforms inside the node's, and the per-instance `TRANSLATION`, `ROTATION` and
+    /// `SCALE` accessors. Returns the node and those accessors' indices.
+    fn instanced_leaves(
+        &mut self,
+        name: &str,
+        template: &'a LeafTemplate,
+        instances: &'a Instances,
+    ) -> Result<(json::Index<json::Node>, [usize; 3]), ExportError> {
+        use json::accessor::{ComponentType as C, Type as T};
+        let data =
+            (&template.positions[..], &template.normals[..], &template.uvs[..], &template.indices[..], 0);
+        let (attributes, a_idx) = self.float_attributes(name, data, None)?;
+        let node = self.mesh_node(name, attributes, a_idx, Material::Leaf, None);
+        let n = instances.translations.len();
+        let a_t = self.instance_attribute(
+            Chunk::F3(&instances.translations),
+            n,
+            T::Vec3,
+            &format!("{name}_TRANSLATION"),
+        );
+        let a_r = match &instances.rotations16 {
+            Some(e) => {
+                let view = self.view(Chunk::Bytes(&e.bytes), None, &format!("{name}_ROTATION"));
+                let (lo, hi) = (e.min.clone(), e.max.clone());
+                let a = self.accessor(view, n, T::Vec4, C::I16, lo, hi, &format!("{name}_ROTATION"));
+                self.root.accessors[a.value()].normalized = true;
+                a
+            }
+            None => self.instance_attribute(
+                Chunk::F4(&instances.rotations),
+                n,
+                T::Vec4,
+                &format!("{name}_ROTATION"),
+            ),
+        };
+        let a_s = self.instance_attribute(Chunk::F3(&instances.scales), n, T::Vec3, &format!("{name}_SCALE"));
+        Ok((node, [a_t.value(), a_r.value(), a_s.value()]))
+    }
+}
+
+/// The per-leaf transforms of instanced leaves, one entry per [`Mesh::leaf_instances`]
+/// element (see [`leaf_trs`]).
+struct Instances {
+    translations: Vec<[f32; 3]>,
+    rotations: Vec<[f32; 4]>,
+    scales: Vec<[f32; 3]>,
+    /// The rotations as normalized `SHORT`s (`c = round(q · 32767)`), for the quantized
+    /// export.
+    rotations16: Option<Encoded>,
+}
+
+impl Instances {
+    /// The instances of `mesh`'s leaves, `None` when `instancing` is off or the mesh
+    /// describes none; an error when they do not account for the leaf part's vertices.
+    fn of(mesh: &Mesh, instancing: bool, short_rotations: bool) -> Result<Option<Self>, ExportError> {
+        if !instancing || mesh.leaf_instances.is_empty() {
+            return Ok(None);
+        }
+        let leaf_vertices = mesh.part(Material::Leaf).map_or(0, |p| p.vertices.len());
+        if leaf_vertices != mesh.leaf_instances.len() * LEAF_VERTICES {
+            return Err(ExportError::LeafInstances {
+                instances: mesh.leaf_instances.len(),
+                vertices: leaf_vertices,
+            });
+        }
+        let n = mesh.leaf_instances.len();
+        let mut out = Instances {
+            translations: Vec::with_capacity(n),
+            rotations: Vec::with_capacity(n),
+            scales: Vec::with_capacity(n),
+            rotations16: None,
+        };
+        for leaf in &mesh.leaf_instances {
+            let (t, r, s) = leaf_trs(leaf);
+            out.translations.push(t);
+            out.rotations.push(r);
+            out.scales.push(s);
+        }
+        if short_rotations {
+            let q16 = out
+                .rotations
+                .iter()
+                .map(|q| q.map(|c| (c * 32767.0).round().clamp(-32767.0, 32767.0) as i16));
+            out.rotations16 = Some(encode(q16, 0));
+        }
+        Ok(Some(out))
+    }
+}
+
+/// Whether a part's index and vertex ranges are non-empty and inside the mesh (parts
+/// that are not are left out of the file).
+fn part_in_range(mesh: &Mesh, part: &MeshPart) -> bool {
+    let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+    let (i0, i1) = (part.indices.start as usize, part.indices.end as usize);
+    v1 <= mesh.positions.len() && v0 < v1 && i1 <= mesh.indices.len() && i0 < i1
+}
+
+/// The document's JSON text: gltf-json's own serialisation, or, when a node carries
+/// `EXT_mesh_gpu_instancing` (`instancing`: the node and its three accessors) or
+/// materials take a `KHR_texture_transform` (material, offset, scale), which gltf-json's
+/// types do not hold, its JSON value with those added.
+fn json_text(
+    root: &json::Root,
+    instancing: Option<(usize, [usize; 3])>,
+    texture_transforms: &[(usize, [f32; 2], [f32; 2])],
+) -> Result<String, ExportError> {
+    let fail = |e: serde_json::Error| ExportError::Json(e.to_string());
+    if instancing.is_none() && texture_transforms.is_empty() {
+        return json::serialize::to_string(root).map_err(fail);
+    }
+    let mut value = json::serialize::to_value(root).map_err(fail)?;
+    if let Some((node, [t, r, s])) = instancing {
+        let slot = value
+            .get_mut("nodes")
+            .and_then(|n| n.get_mut(node))
+            .and_then(|n| n.as_object_mut())
+            .ok_or_else(|| ExportError::Json("instanced node missing".to_owned()))?;
+        slot.insert(
+            "extensions".to_owned(),
+            serde_json::json!({ EXT_MESH_GPU_INSTANCING: {
+                "attributes": { "TRANSLATION": t, "ROTATION": r, "SCALE": s }
+            }}),
+        );
+    }
+    for &(material, offset, scale) in texture_transforms {
+        add_texture_transform(value.get_mut("materials").and_then(|m| m.get_mut(material)), offset, scale);
+    }
+    json::serialize::to_string(&value).map_err(fail)
 }
 
 /// Writes a mesh as a .glb file's bytes with textures generated beforehand (so repeated
@@ -388,173 +644,53 @@ pub fn leaf_trs(leaf: &LeafPlacement) -> ([f32; 3], [f32; 4], [f32; 3]) {
 }
 
 /// Writes a mesh as a .glb file's bytes with the given options (see the module docs for
-/// the instanced layout).
+/// the instanced layout, and [`to_glb_quantized`] for the quantized one).
 pub fn to_glb_with_options(
     mesh: &Mesh,
     textures: &Textures,
     options: ExportOptions,
 ) -> Result<Vec<u8>, ExportError> {
-    let parts = checked_parts(mesh, textures, 12 + 12 + 8 + 16)?;
-    let parts: &[MeshPart] = &parts;
-    let vertex_count = mesh.positions.len();
-
-    // Per-leaf transforms and the template, when leaves are instanced.
-    let instanced = options.instancing && !mesh.leaf_instances.is_empty();
-    let template = leaf_template();
-    let (mut translations, mut rotations, mut scales) = (Vec::new(), Vec::new(), Vec::new());
-    if instanced {
-        let leaf_vertices = mesh.part(Material::Leaf).map_or(0, |p| p.vertices.len());
-        if leaf_vertices != mesh.leaf_instances.len() * LEAF_VERTICES {
-            return Err(ExportError::LeafInstances {
-                instances: mesh.leaf_instances.len(),
-                vertices: leaf_vertices,
-            });
-        }
-        translations.reserve(mesh.leaf_instances.len());
-        rotations.reserve(mesh.leaf_instances.len());
-        scales.reserve(mesh.leaf_instances.len());
-        for leaf in &mesh.leaf_instances {
-            let (t, r, s) = leaf_trs(leaf);
-            translations.push(t);
-            rotations.push(r);
-            scales.push(s);
-        }
+    if options.quantize {
+        return quantized(mesh, textures, options.instancing);
     }
-    let mut instancing_node = None;
-
-    let mut w = Writer::new(parts.len());
-
-    let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
+    let parts = checked_parts(mesh, textures, 12 + 12 + 8 + 16)?;
+    let instances = Instances::of(mesh, options.instancing, false)?;
+    let template = leaf_template();
+    let mut w = Writer::new(parts.len(), textures);
     let mut nodes = Vec::with_capacity(parts.len());
-
-    use json::accessor::{ComponentType as C, Type as T};
-    use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
-    for part in parts {
-        let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
-        let (i0, i1) = (part.indices.start as usize, part.indices.end as usize);
-        if v1 > vertex_count || v0 >= v1 || i1 > mesh.indices.len() || i0 >= i1 {
+    let mut instancing_node = None;
+    for part in parts.iter().filter(|p| part_in_range(mesh, p)) {
+        let name = &part.name;
+        if let (Some(instances), Material::Leaf) = (&instances, part.material) {
+            let (node, accessors) = w.instanced_leaves(name, &template, instances)?;
+            instancing_node = Some((node.value(), accessors));
+            nodes.push(node);
             continue;
         }
-        let name = &part.name;
-        let instance_part = instanced && part.material == Material::Leaf;
-        let (positions, normals, uvs, indices, index_base): PartData<'_> = if instance_part {
-            (&template.positions, &template.normals, &template.uvs, &template.indices, 0)
-        } else {
-            (
-                &mesh.positions[v0..v1],
-                &mesh.normals[v0..v1],
-                &mesh.uvs[v0..v1],
-                &mesh.indices[i0..i1],
-                part.vertices.start,
-            )
-        };
-        let count = positions.len();
-        let (pmin, pmax) = min_max(positions);
-        let (nmin, nmax) = min_max(normals);
-        let (umin, umax) = min_max(uvs);
-        let view = w.view(Chunk::F3(positions), Some(ArrayBuffer), &format!("{name}_positions"));
-        let a_pos = w.accessor(view, count, T::Vec3, C::F32, pmin, pmax, &format!("{name}_POSITION"));
-        let view = w.view(Chunk::F3(normals), Some(ArrayBuffer), &format!("{name}_normals"));
-        let a_nrm = w.accessor(view, count, T::Vec3, C::F32, nmin, nmax, &format!("{name}_NORMAL"));
-        let view = w.view(Chunk::F2(uvs), Some(ArrayBuffer), &format!("{name}_uvs"));
-        let a_uv = w.accessor(view, count, T::Vec2, C::F32, umin, umax, &format!("{name}_TEXCOORD_0"));
-        // Tangents only where the material has a normal map (bark).
-        let a_tan = if part.material == Material::Bark && mesh.tangents.len() == vertex_count {
-            let tangents = &mesh.tangents[v0..v1];
-            let (tmin, tmax) = min_max(tangents);
-            let view = w.view(Chunk::F4(tangents), Some(ArrayBuffer), &format!("{name}_tangents"));
-            Some(w.accessor(view, count, T::Vec4, C::F32, tmin, tmax, &format!("{name}_TANGENT")))
-        } else {
-            None
-        };
-        let (mut imin, mut imax) = (u32::MAX, 0u32);
-        for &i in indices {
-            let local = i.wrapping_sub(index_base);
-            imin = imin.min(local);
-            imax = imax.max(local);
-        }
-        if imax as usize >= count {
-            let index = imax.wrapping_add(index_base);
-            return Err(ExportError::IndexOutsidePart { part: name.clone(), index });
-        }
-        let view =
-            w.view(Chunk::Indices(indices, index_base), Some(ElementArrayBuffer), &format!("{name}_indices"));
-        let a_idx = w.accessor(
-            view,
-            indices.len(),
-            T::Scalar,
-            C::U32,
-            vec![imin as f64],
-            vec![imax as f64],
-            &format!("{name}_indices"),
+        let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
+        let (i0, i1) = (part.indices.start as usize, part.indices.end as usize);
+        let data = (
+            &mesh.positions[v0..v1],
+            &mesh.normals[v0..v1],
+            &mesh.uvs[v0..v1],
+            &mesh.indices[i0..i1],
+            part.vertices.start,
         );
-        let material = match materials.get(&part.material) {
-            Some(m) => *m,
-            None => {
-                let m = w.material(part.material, textures);
-                materials.insert(part.material, m);
-                m
-            }
-        };
-        let mut attributes = BTreeMap::new();
-        attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
-        attributes.insert(Valid(json::mesh::Semantic::Normals), a_nrm);
-        attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), a_uv);
-        if let Some(a_tan) = a_tan {
-            attributes.insert(Valid(json::mesh::Semantic::Tangents), a_tan);
-        }
-        let gmesh = w.root.push(json::Mesh {
-            extensions: None,
-            extras: Default::default(),
-            name: Some(name.clone()),
-            primitives: vec![json::mesh::Primitive {
-                attributes,
-                extensions: None,
-                extras: Default::default(),
-                indices: Some(a_idx),
-                material: Some(material),
-                mode: Valid(json::mesh::Mode::Triangles),
-                targets: None,
-            }],
-            weights: None,
-        });
-        let node =
-            w.root.push(json::Node { mesh: Some(gmesh), name: Some(name.clone()), ..Default::default() });
-        if instance_part {
-            let n = translations.len();
-            let a_t =
-                w.instance_attribute(Chunk::F3(&translations), n, T::Vec3, &format!("{name}_TRANSLATION"));
-            let a_r = w.instance_attribute(Chunk::F4(&rotations), n, T::Vec4, &format!("{name}_ROTATION"));
-            let a_s = w.instance_attribute(Chunk::F3(&scales), n, T::Vec3, &format!("{name}_SCALE"));
-            instancing_node = Some((node.value(), [a_t.value(), a_r.value(), a_s.value()]));
-        }
-        nodes.push(node);
+        // Tangents only where the material has a normal map (bark).
+        let tangents = (part.material == Material::Bark && mesh.tangents.len() == mesh.positions.len())
+            .then(|| &mesh.tangents[v0..v1]);
+        let (attributes, indices) = w.float_attributes(name, data, tangents)?;
+        nodes.push(w.mesh_node(name, attributes, indices, part.material, None));
     }
     if nodes.is_empty() {
         return Err(ExportError::EmptyMesh);
     }
     w.finish_scene(nodes);
-
-    let text = match instancing_node {
-        None => json::serialize::to_string(&w.root).map_err(|e| ExportError::Json(e.to_string()))?,
-        Some((node, [t, r, s])) => {
-            w.root.extensions_used.push(EXT_MESH_GPU_INSTANCING.to_owned());
-            w.root.extensions_required.push(EXT_MESH_GPU_INSTANCING.to_owned());
-            let mut value = serde_json::to_value(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
-            let slot = value
-                .get_mut("nodes")
-                .and_then(|n| n.get_mut(node))
-                .and_then(|n| n.as_object_mut())
-                .ok_or_else(|| ExportError::Json("instanced node missing".to_owned()))?;
-            slot.insert(
-                "extensions".to_owned(),
-                serde_json::json!({ EXT_MESH_GPU_INSTANCING: {
-                    "attributes": { "TRANSLATION": t, "ROTATION": r, "SCALE": s }
-                }}),
-            );
-            serde_json::to_string(&value).map_err(|e| ExportError::Json(e.to_string()))?
-        }
-    };
+    if instancing_node.is_some() {
+        w.root.extensions_used.push(EXT_MESH_GPU_INSTANCING.to_owned());
+        w.root.extensions_required.push(EXT_MESH_GPU_INSTANCING.to_owned());
+    }
+    let text = json_text(&w.root, instancing_node, &[])?;
     Ok(glb_container(text.into_bytes(), w.len, &w.chunks))
 }
 
@@ -767,6 +903,16 @@ impl Component for u16 {
     }
 }
 
+impl Component for i16 {
+    const SIZE: usize = 2;
+    fn put(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn value(self) -> i32 {
+        self.into()
+    }
+}
+
 impl Component for i8 {
     const SIZE: usize = 1;
     fn put(self, out: &mut Vec<u8>) {
@@ -854,16 +1000,13 @@ fn encode_part(mesh: &Mesh, part: &MeshPart, grid: &PositionGrid, uv: UvStorage)
 /// `round(f · 65535)`); accessor `min`/`max` hold the stored integers. Same mesh ⇒ same
 /// bytes.
 pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, ExportError> {
+    quantized(mesh, textures, false)
+}
+
+/// The quantized export ([`to_glb_quantized`]), with instanced leaves when `instancing`.
+fn quantized(mesh: &Mesh, textures: &Textures, instancing: bool) -> Result<Vec<u8>, ExportError> {
     let all_parts = checked_parts(mesh, textures, 8 + 4 + 8 + 4)?;
-    let vertex_count = mesh.positions.len();
-    let parts: Vec<&MeshPart> = all_parts
-        .iter()
-        .filter(|p| {
-            let (v0, v1) = (p.vertices.start as usize, p.vertices.end as usize);
-            let (i0, i1) = (p.indices.start as usize, p.indices.end as usize);
-            v1 <= vertex_count && v0 < v1 && i1 <= mesh.indices.len() && i0 < i1
-        })
-        .collect();
+    let parts: Vec<&MeshPart> = all_parts.iter().filter(|p| part_in_range(mesh, p)).collect();
     if parts.is_empty() {
         return Err(ExportError::EmptyMesh);
     }
@@ -882,47 +1025,68 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
             return Err(ExportError::IndexOutsidePart { part: part.name.clone(), index: bad });
         }
     }
-    let (lo, hi) = parts.iter().fold(([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]), |(lo, hi), p| {
-        let pos = &mesh.positions[p.vertices.start as usize..p.vertices.end as usize];
-        let (plo, phi) = min_max(pos);
-        (std::array::from_fn(|k| lo[k].min(plo[k] as f32)), std::array::from_fn(|k| hi[k].max(phi[k] as f32)))
-    });
+    let instances = Instances::of(mesh, instancing, true)?;
+    // The parts written with quantized vertices: all but instanced leaves.
+    let quantized_parts: Vec<&MeshPart> =
+        parts.iter().copied().filter(|p| !(instances.is_some() && p.material == Material::Leaf)).collect();
+    let (lo, hi) =
+        quantized_parts.iter().fold(([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]), |(lo, hi), p| {
+            let pos = &mesh.positions[p.vertices.start as usize..p.vertices.end as usize];
+            let (plo, phi) = min_max(pos);
+            (
+                std::array::from_fn(|k| lo[k].min(plo[k] as f32)),
+                std::array::from_fn(|k| hi[k].max(phi[k] as f32)),
+            )
+        });
     // Finite and non-empty, checked above; only an extent beyond f32 is left to fail.
-    let grid = PositionGrid::covering(&[lo, hi])
-        .ok_or_else(|| ExportError::NonFinite { part: parts[0].name.clone() })?;
+    let grid = match quantized_parts.first() {
+        Some(first) => Some(
+            PositionGrid::covering(&[lo, hi])
+                .ok_or_else(|| ExportError::NonFinite { part: first.name.clone() })?,
+        ),
+        None => None,
+    };
     let mut uv_storage: BTreeMap<Material, UvStorage> = BTreeMap::new();
-    for m in parts.iter().map(|p| p.material) {
+    for m in quantized_parts.iter().map(|p| p.material) {
         uv_storage.entry(m).or_insert_with(|| {
             UvStorage::for_uvs(
-                parts
+                quantized_parts
                     .iter()
                     .filter(|p| p.material == m)
                     .flat_map(|p| &mesh.uvs[p.vertices.start as usize..p.vertices.end as usize]),
             )
         });
     }
-    let encoded: Vec<QuantizedPart> =
-        parts.iter().map(|p| encode_part(mesh, p, &grid, uv_storage[&p.material])).collect();
+    let encoded: Vec<QuantizedPart> = match &grid {
+        Some(grid) => {
+            quantized_parts.iter().map(|p| encode_part(mesh, p, grid, uv_storage[&p.material])).collect()
+        }
+        None => Vec::new(),
+    };
+    let template = leaf_template();
 
-    let mut w = Writer::new(parts.len());
-    let transformed = uv_storage.values().any(|u| matches!(u, UvStorage::Transformed { .. }));
-    let mut extensions = vec![KHR_MESH_QUANTIZATION.to_owned()];
-    if transformed {
-        extensions.push(KHR_TEXTURE_TRANSFORM.to_owned());
-    }
-    w.root.extensions_used = extensions.clone();
-    w.root.extensions_required = extensions;
-    let mut materials: BTreeMap<Material, json::Index<json::Material>> = BTreeMap::new();
+    let mut w = Writer::new(parts.len(), textures);
     let mut nodes = Vec::with_capacity(parts.len());
+    let mut instancing_node = None;
 
     use json::accessor::{ComponentType as C, Type as T};
     use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
-    for (part, q) in parts.iter().zip(&encoded) {
+    let mut encoded_parts = encoded.iter();
+    for part in &parts {
         let name = &part.name;
+        if let (Some(instances), Material::Leaf) = (&instances, part.material) {
+            let (node, accessors) = w.instanced_leaves(name, &template, instances)?;
+            instancing_node = Some((node.value(), accessors));
+            nodes.push(node);
+            continue;
+        }
+        let (Some(q), Some(grid)) = (encoded_parts.next(), &grid) else {
+            return Err(ExportError::Json(format!("part {name} was not encoded")));
+        };
         let (v0, v1) = (part.vertices.start as usize, part.vertices.end as usize);
         let (i0, i1) = (part.indices.start as usize, part.indices.end as usize);
         let count = v1 - v0;
-        let mut attributes = BTreeMap::new();
+        let mut attributes = Attributes::new();
 
         let e = &q.positions;
         let view = w.view(Chunk::Bytes(&e.bytes), Some(ArrayBuffer), &format!("{name}_positions"));
@@ -984,48 +1148,32 @@ pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, Exp
             vec![imax as f64],
             &format!("{name}_indices"),
         );
-
-        let material = match materials.get(&part.material) {
-            Some(m) => *m,
-            None => {
-                let m = w.material(part.material, textures);
-                materials.insert(part.material, m);
-                m
-            }
-        };
-        let gmesh = w.root.push(json::Mesh {
-            extensions: None,
-            extras: Default::default(),
-            name: Some(name.clone()),
-            primitives: vec![json::mesh::Primitive {
-                attributes,
-                extensions: None,
-                extras: Default::default(),
-                indices: Some(a_idx),
-                material: Some(material),
-                mode: Valid(json::mesh::Mode::Triangles),
-                targets: None,
-            }],
-            weights: None,
-        });
-        nodes.push(w.root.push(json::Node {
-            mesh: Some(gmesh),
-            name: Some(name.clone()),
-            translation: Some(grid.offset),
-            scale: Some([grid.step; 3]),
-            ..Default::default()
-        }));
+        nodes.push(w.mesh_node(name, attributes, a_idx, part.material, Some((grid.offset, grid.step))));
     }
     w.finish_scene(nodes);
 
-    let mut value = json::serialize::to_value(&w.root).map_err(|e| ExportError::Json(e.to_string()))?;
-    for (m, index) in &materials {
-        if let Some(UvStorage::Transformed { offset, scale }) = uv_storage.get(m) {
-            let material = value.get_mut("materials").and_then(|m| m.get_mut(index.value()));
-            add_texture_transform(material, *offset, *scale);
-        }
+    let transformed = uv_storage.values().any(|u| matches!(u, UvStorage::Transformed { .. }));
+    let mut extensions = Vec::new();
+    if !encoded.is_empty() {
+        extensions.push(KHR_MESH_QUANTIZATION.to_owned());
     }
-    let text = json::serialize::to_string(&value).map_err(|e| ExportError::Json(e.to_string()))?;
+    if transformed {
+        extensions.push(KHR_TEXTURE_TRANSFORM.to_owned());
+    }
+    if instancing_node.is_some() {
+        extensions.push(EXT_MESH_GPU_INSTANCING.to_owned());
+    }
+    w.root.extensions_used = extensions.clone();
+    w.root.extensions_required = extensions;
+    let texture_transforms: Vec<(usize, [f32; 2], [f32; 2])> = w
+        .materials
+        .iter()
+        .filter_map(|(m, index)| match uv_storage.get(m) {
+            Some(&UvStorage::Transformed { offset, scale }) => Some((index.value(), offset, scale)),
+            _ => None,
+        })
+        .collect();
+    let text = json_text(&w.root, instancing_node, &texture_transforms)?;
     Ok(glb_container(text.into_bytes(), w.len, &w.chunks))
 }
 

@@ -1,6 +1,7 @@
 //! `EXT_mesh_gpu_instancing` export of leaves: one template, per-leaf TRS accessors that
 //! reproduce the merged leaves exactly, the extension declared used and required, and
-//! much smaller files. Writes the instanced .glb files into `$TREESKETCH_GLB_OUT` when
+//! much smaller files; alone and together with `KHR_mesh_quantization` (normalized
+//! 16-bit rotations, quantized bark). Writes the instanced .glb files into `$TREESKETCH_GLB_OUT` when
 //! set, so the test script runs the Khronos validator over them.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
@@ -19,6 +20,9 @@ use treesketch_core::skeleton::{
 };
 use treesketch_core::texture::Textures;
 use treesketch_core::{Document, build};
+
+const INSTANCED: ExportOptions = ExportOptions { instancing: true, quantize: false };
+const BOTH: ExportOptions = ExportOptions { instancing: true, quantize: true };
 
 fn out(name: &str, bytes: &[u8]) {
     if let Some(dir) = std::env::var_os("TREESKETCH_GLB_OUT") {
@@ -88,6 +92,32 @@ fn floats(json: &serde_json::Value, bin: &[u8], accessor: u64, width: usize) -> 
         .collect()
 }
 
+/// Reads a `VEC4` rotation accessor: `FLOAT`, or normalized `SHORT` (`max(c / 32767, -1)`).
+fn rotations(json: &serde_json::Value, bin: &[u8], accessor: u64) -> Vec<Vec<f32>> {
+    let a = &json["accessors"][accessor as usize];
+    match a["componentType"].as_u64().unwrap() {
+        5126 => floats(json, bin, accessor, 4),
+        5122 => {
+            assert_eq!(a["normalized"], true);
+            let view = &json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+            let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+            let count = a["count"].as_u64().unwrap() as usize;
+            (0..count)
+                .map(|i| {
+                    (0..4)
+                        .map(|k| {
+                            let at = offset + (i * 4 + k) * 2;
+                            let c = i16::from_le_bytes(bin[at..at + 2].try_into().unwrap());
+                            (c as f32 / 32767.0).max(-1.0)
+                        })
+                        .collect()
+                })
+                .collect()
+        }
+        other => panic!("ROTATION component type {other}"),
+    }
+}
+
 /// Splits a .glb into its JSON and BIN chunks.
 fn chunks(glb: &[u8]) -> (serde_json::Value, &[u8]) {
     let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
@@ -97,19 +127,22 @@ fn chunks(glb: &[u8]) -> (serde_json::Value, &[u8]) {
     (json, &glb[bin_start..])
 }
 
-fn check_instanced(mesh: &Mesh, glb: &[u8]) {
+/// Checks an instanced export, `quantized` or not, against the merged leaves of `mesh`.
+fn check_instanced(mesh: &Mesh, glb: &[u8], quantized: bool) {
     assert_eq!(&glb[0..4], b"glTF");
     assert_eq!(u32::from_le_bytes(glb[8..12].try_into().unwrap()) as usize, glb.len());
     let (json, bin) = chunks(glb);
-    assert_eq!(json["extensionsUsed"], serde_json::json!([EXT_MESH_GPU_INSTANCING]));
-    assert_eq!(json["extensionsRequired"], serde_json::json!([EXT_MESH_GPU_INSTANCING]));
+    let required = json["extensionsRequired"].as_array().unwrap();
+    assert_eq!(json["extensionsUsed"].as_array().unwrap(), required);
+    assert!(required.iter().any(|e| e == EXT_MESH_GPU_INSTANCING));
+    assert_eq!(required.iter().any(|e| e == "KHR_mesh_quantization"), quantized);
     let nodes = json["nodes"].as_array().unwrap();
     let leaf_node = nodes.iter().find(|n| n["name"] == "leaves").unwrap();
     let attrs = &leaf_node["extensions"][EXT_MESH_GPU_INSTANCING]["attributes"];
     // Only the leaf node is instanced.
     assert_eq!(nodes.iter().filter(|n| n.get("extensions").is_some()).count(), 1);
     let t = floats(&json, bin, attrs["TRANSLATION"].as_u64().unwrap(), 3);
-    let r = floats(&json, bin, attrs["ROTATION"].as_u64().unwrap(), 4);
+    let r = rotations(&json, bin, attrs["ROTATION"].as_u64().unwrap());
     let s = floats(&json, bin, attrs["SCALE"].as_u64().unwrap(), 3);
     assert_eq!(t.len(), mesh.leaf_instances.len());
     assert_eq!((r.len(), s.len()), (t.len(), t.len()));
@@ -120,16 +153,34 @@ fn check_instanced(mesh: &Mesh, glb: &[u8]) {
     let tpl = leaf_template();
     assert_eq!(pos.len(), LEAF_VERTICES);
     assert!(pos.iter().zip(&tpl.positions).all(|(a, b)| a[..] == b[..]));
-    // T · R · S of every instance maps the template onto the merged leaf.
+    // The leaf node has no transform of its own (the instances' apply inside it).
+    assert!(leaf_node.get("translation").is_none() && leaf_node.get("scale").is_none());
+    // T · R · S of every instance maps the template onto the merged leaf: exactly with
+    // float rotations; with 16-bit ones (each component within 1/65534) within
+    // 1e-4 of the leaf's size.
     let part = mesh.part(Material::Leaf).unwrap();
+    let (unit_tol, rel_tol) = if quantized { (1e-4, 1e-4) } else { (1e-5, 0.0) };
+    let mut worst = 0.0f32;
     for i in 0..t.len() {
         let q = Quat::from_xyzw(r[i][0], r[i][1], r[i][2], r[i][3]);
-        assert!((q.length() - 1.0).abs() < 1e-5);
+        assert!((q.length() - 1.0).abs() < unit_tol, "rotation {i} has length {}", q.length());
         for k in 0..LEAF_VERTICES {
             let p = Vec3::from_slice(&t[i]) + q * (Vec3::from(tpl.positions[k]) * Vec3::from_slice(&s[i]));
             let merged = Vec3::from(mesh.positions[part.vertices.start as usize + i * LEAF_VERTICES + k]);
-            assert!(p.distance(merged) < 1e-5, "leaf {i} vertex {k}: {p} vs {merged}");
+            let tol = 1e-5 + rel_tol * s[i][0];
+            worst = worst.max(p.distance(merged) / s[i][0]);
+            assert!(p.distance(merged) < tol, "leaf {i} vertex {k}: {p} vs {merged}");
         }
+    }
+    eprintln!("worst instanced vertex error: {worst:e} of the leaf's size");
+    // The other parts: quantized (16-bit positions on a grid the node undoes) or float.
+    for node in nodes.iter().filter(|n| n.get("mesh").is_some() && n["name"] != "leaves") {
+        let gmesh = &json["meshes"][node["mesh"].as_u64().unwrap() as usize];
+        let position =
+            &json["accessors"][gmesh["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize];
+        let ty = position["componentType"].as_u64().unwrap();
+        assert_eq!(ty, if quantized { 5123 } else { 5126 }, "{} positions", node["name"]);
+        assert_eq!(node.get("scale").is_some(), quantized);
     }
 }
 
@@ -140,9 +191,9 @@ fn instanced_leaves_reproduce_the_merged_ones() {
     assert!(!mesh.leaf_instances.is_empty());
     let plain = to_glb_with_textures(&mesh, &textures).unwrap();
     assert_eq!(to_glb_with_options(&mesh, &textures, ExportOptions::default()).unwrap(), plain);
-    let instanced = to_glb_with_options(&mesh, &textures, ExportOptions { instancing: true }).unwrap();
-    check_instanced(&mesh, &instanced);
-    assert_eq!(instanced, to_glb_with_options(&mesh, &textures, ExportOptions { instancing: true }).unwrap());
+    let instanced = to_glb_with_options(&mesh, &textures, INSTANCED).unwrap();
+    check_instanced(&mesh, &instanced, false);
+    assert_eq!(instanced, to_glb_with_options(&mesh, &textures, INSTANCED).unwrap());
     // Bark is written the same way: read it back without the extension's validation.
     let doc = gltf::Gltf::from_slice_without_validation(&instanced).unwrap();
     assert_eq!(doc.meshes().count(), 2);
@@ -163,8 +214,8 @@ fn fifty_thousand_leaves_instanced_are_far_smaller() {
     let n = mesh.leaf_instances.len();
     assert!((45_000..=55_000).contains(&n), "{n} leaves");
     let plain = to_glb_with_textures(&mesh, &textures).unwrap();
-    let instanced = to_glb_with_options(&mesh, &textures, ExportOptions { instancing: true }).unwrap();
-    check_instanced(&mesh, &instanced);
+    let instanced = to_glb_with_options(&mesh, &textures, INSTANCED).unwrap();
+    check_instanced(&mesh, &instanced, false);
     out("instanced-50k.glb", &instanced);
     eprintln!("{n} leaves: plain {} bytes, instanced {} bytes", plain.len(), instanced.len());
     // 672 bytes a merged leaf (15 vertices of position, normal, uv and 48 indices)
@@ -174,12 +225,37 @@ fn fifty_thousand_leaves_instanced_are_far_smaller() {
 }
 
 #[test]
+fn instanced_and_quantized_together_are_the_smallest() {
+    let textures = Textures::generate().unwrap();
+    for (name, mesh) in [("oak", oak()), ("50k", big_tree())] {
+        let instanced = to_glb_with_options(&mesh, &textures, INSTANCED).unwrap();
+        let quantized =
+            to_glb_with_options(&mesh, &textures, ExportOptions { instancing: false, quantize: true })
+                .unwrap();
+        assert!(quantized == treesketch_core::export::to_glb_quantized(&mesh, &textures).unwrap());
+        let both = to_glb_with_options(&mesh, &textures, BOTH).unwrap();
+        check_instanced(&mesh, &both, true);
+        assert!(both == to_glb_with_options(&mesh, &textures, BOTH).unwrap(), "not deterministic");
+        out(&format!("instanced-quantized-{name}.glb"), &both);
+        eprintln!(
+            "{name}: instanced {} bytes, quantized {} bytes, both {} bytes",
+            instanced.len(),
+            quantized.len(),
+            both.len()
+        );
+        assert!(both.len() < instanced.len() && both.len() < quantized.len());
+    }
+}
+
+#[test]
 fn mismatched_instances_are_an_error() {
     let textures = Textures::generate().unwrap();
     let mut mesh = oak();
     mesh.leaf_instances.pop();
-    let e = to_glb_with_options(&mesh, &textures, ExportOptions { instancing: true }).unwrap_err();
-    assert!(matches!(e, treesketch_core::error::ExportError::LeafInstances { .. }), "{e}");
+    for options in [INSTANCED, BOTH] {
+        let e = to_glb_with_options(&mesh, &textures, options).unwrap_err();
+        assert!(matches!(e, treesketch_core::error::ExportError::LeafInstances { .. }), "{e}");
+    }
     // Without leaves, instancing changes nothing.
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../static/examples/oak.json");
     let mut doc = Document::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
@@ -187,7 +263,7 @@ fn mismatched_instances_are_an_error() {
     let bare = build(&doc).unwrap().mesh;
     assert!(bare.leaf_instances.is_empty());
     assert_eq!(
-        to_glb_with_options(&bare, &textures, ExportOptions { instancing: true }).unwrap(),
+        to_glb_with_options(&bare, &textures, INSTANCED).unwrap(),
         to_glb_with_textures(&bare, &textures).unwrap()
     );
 }

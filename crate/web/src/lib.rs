@@ -5,7 +5,8 @@
 //! import init, { mount } from "./pkg/treesketch_web.js";
 //! await init();
 //! const handle = await mount(document.getElementById("tree"), { example: "oak" });
-//! const glb = handle.exportGlb();          // Uint8Array
+//! const glb = handle.exportGlb();          // Uint8Array, as the glb menu is set
+//! const small = handle.exportGlb("instanced-quantized"); // or "plain", "instanced", "quantized"
 //! ```
 //!
 //! Options: `document` (JSON text to open), `example` (name of a bundled example),

@@ -3,7 +3,7 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use treesketch_app::{Host, Inbox, Incoming, Options, TreesketchApp, WidgetRects};
+use treesketch_app::{ExportKind, Host, Inbox, Incoming, Options, TreesketchApp, WidgetRects};
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
@@ -107,10 +107,23 @@ impl Handle {
         self.with_app(|a| a.document_json())
     }
 
-    /// The current tree as .glb bytes.
+    /// The current tree as .glb bytes: as the app's glb menu is set, or as `kind` says
+    /// ("plain", "instanced", "quantized" or "instanced-quantized"; another name throws).
     #[wasm_bindgen(js_name = exportGlb)]
-    pub fn export_glb(&self) -> Result<js_sys::Uint8Array, JsError> {
-        let bytes = self.with_app(|a| a.export_glb())?.map_err(js_err)?;
+    pub fn export_glb(&self, kind: Option<String>) -> Result<js_sys::Uint8Array, JsError> {
+        let kind = match kind.as_deref() {
+            None => None,
+            Some(name) => Some(ExportKind::from_name(name).ok_or_else(|| {
+                let names: Vec<&str> = ExportKind::ALL.iter().map(|k| k.name()).collect();
+                JsError::new(&format!("unknown export kind {name:?}: one of {}", names.join(", ")))
+            })?),
+        };
+        let bytes = self
+            .with_app(|a| match kind {
+                Some(kind) => a.export_glb_as(kind),
+                None => a.export_glb(),
+            })?
+            .map_err(js_err)?;
         Ok(js_sys::Uint8Array::from(bytes.as_slice()))
     }
 
