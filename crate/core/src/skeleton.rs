@@ -147,8 +147,11 @@ pub const MURRAY_EXPONENT: f32 = 2.49;
 /// At every point the radius is the larger of that and `(Σ r_child^e)^{1/e}`
 /// over the children attached beyond the point ([`allometry_exponent`]): the rule holds
 /// at each fork along the branch, so a limb thickens where it carries branches and thins
-/// beyond them. A child never starts thicker than its parent: one that would is scaled
-/// down to 95 % of the parent there.
+/// beyond them. Each child's share fades out smoothly above its fork, over the distance
+/// to the next fork more than two parent diameters above, so the limb tapers between forks
+/// instead of stepping down above each (the blend only adds thickness). A child never
+/// starts thicker than its parent: one that would is scaled down to 95 % of the parent
+/// there.
 pub fn assign_radii_with(skeleton: &mut Skeleton, settings: RadiusSettings, allometry: Allometry) {
     assign_radii_grown(skeleton, settings, allometry, None);
 }
@@ -188,11 +191,17 @@ pub fn assign_radii_grown(
             child_sum[p] += power(base[i]);
         }
     }
-    // Profile along each branch, from the tip down: at every point the larger of the
-    // branch's own taper and the rule over the children attached above that
-    // point, so the branch thickens at each fork it carries (the pipe model along the
-    // branch, not only at its base). Children are visited in one list sorted by
-    // (parent, t).
+    // Profile along each branch: at every point the larger of the branch's own taper
+    // and the rule over the children it carries there, so the branch thickens at each
+    // fork (the pipe model along the branch, not only at its base). A child's share
+    // counts in full at and below its fork and fades out above it, over the distance to
+    // the next fork more than two parent diameters above (or to the tip), with the weight
+    // `1 − smoothstep`: the area the child's pipes take is handed over gradually rather
+    // than dropped at the fork, so the limb tapers between forks instead of stepping
+    // down just above each one (a step of 29 % of the radius where two equal children
+    // leave). The blend only ever adds thickness: the rule still holds at every fork,
+    // and the profile never grows towards the tip. Children are visited in one list
+    // sorted by (parent, t).
     let mut kids: Vec<(u32, f32, f32)> = skeleton
         .branches
         .iter()
@@ -201,6 +210,8 @@ pub fn assign_radii_grown(
         .collect();
     kids.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let mut cursor = 0usize;
+    // Σ r_child^e carried at each point of the branch being profiled.
+    let mut sums: Vec<f32> = Vec::new();
     for (bi, b) in skeleton.branches.iter_mut().enumerate() {
         let start = cursor;
         while cursor < kids.len() && kids[cursor].0 as usize == bi {
@@ -218,19 +229,43 @@ pub fn assign_radii_grown(
             }
             b.radii.push(s);
         }
-        // Point k carries the children attached beyond the point before it, so both ends
-        // of the segment holding a fork are at least as thick as the rule there (radii
-        // are interpolated linearly between points).
+        // In full: point k carries the children attached beyond the point before it, so
+        // both ends of the segment holding a fork are at least as thick as the rule there
+        // (radii are interpolated linearly between points).
+        sums.clear();
+        sums.resize(b.radii.len(), 0.0);
         let mut sum = 0.0f32;
         let mut next = mine.len();
         for k in (0..b.radii.len()).rev() {
-            let s = b.radii[k];
             let before = if k > 0 { b.radii[k - 1] / len } else { f32::NEG_INFINITY };
             while next > 0 && mine[next - 1].1 > before {
                 next -= 1;
                 sum += mine[next].2;
             }
-            b.radii[k] = (tip + taper * (len - s).max(0.0)).max(root(sum));
+            sums[k] = sum;
+        }
+        // Fading: above the first point at or beyond the fork.
+        for (j, &(_, t, share)) in mine.iter().enumerate() {
+            let at = t * len;
+            let first = b.radii.partition_point(|&s| s < at);
+            if first + 1 >= b.radii.len() {
+                continue;
+            }
+            // Forks closer than two diameters (a whorl, a cluster) fade out together, to
+            // the next fork beyond them.
+            let reach = 4.0 * root(sums[first]);
+            let next_fork = mine[j + 1..].iter().map(|c| c.1 * len).find(|&s| s > at + reach).unwrap_or(len);
+            let blend = (next_fork - at).max(reach);
+            for (sum, &s) in sums[first + 1..].iter_mut().zip(&b.radii[first + 1..]) {
+                let x = (s - at) / blend;
+                if x >= 1.0 {
+                    break;
+                }
+                *sum += share * (1.0 - x * x * (3.0 - 2.0 * x));
+            }
+        }
+        for (r, &sum) in b.radii.iter_mut().zip(&sums) {
+            *r = (tip + taper * (len - *r).max(0.0)).max(root(sum));
         }
     }
     // A child never starts thicker than its parent at the attachment point.

@@ -65,6 +65,40 @@ fn exponents_hold_at_forks() {
     assert!(murray.branches[0].radii[0] < pipe.branches[0].radii[0] * 0.97);
 }
 
+/// A 5 m trunk sampled every 5 cm carrying two equal limbs at mid-height. By the rule
+/// alone its radius would drop by about 40 % from the point at the fork to the next;
+/// blended, the drop is spread over more than two trunk diameters, while the rule still
+/// holds at the fork, the profile never thickens towards the tip, and the tip keeps its
+/// own radius.
+#[test]
+fn thickness_fades_smoothly_above_forks() {
+    for allometry in [Allometry::Pipe, Allometry::Murray] {
+        let trunk = line(Vec3::ZERO, Vec3::Y, 0.05, 101);
+        let at = point_at(&trunk, 0.5);
+        let mut s = Skeleton {
+            branches: vec![
+                branch(trunk, None, 0.0, 0, Source::Drawn),
+                branch(line(at, Vec3::new(1.0, 1.0, 0.0), 0.25, 13), Some(0), 0.5, 1, Source::Drawn),
+                branch(line(at, Vec3::new(-1.0, 1.0, 0.0), 0.25, 13), Some(0), 0.5, 1, Source::Drawn),
+            ],
+        };
+        assign_radii_with(&mut s, RADII, allometry);
+        let e = if allometry == Allometry::Pipe { 2.0 } else { MURRAY_EXPONENT };
+        let r = &s.branches[0].radii;
+        let fork = radius_at(&s.branches[0], 0.5);
+        let carried: f32 = s.branches[1..].iter().map(|b| b.radii[0].powf(e)).sum();
+        assert!(fork.powf(e) >= carried * (1.0 - 1e-4), "{allometry:?}: the rule holds at the fork");
+        let own_above = RADII.tip_radius + RADII.taper * 2.45;
+        assert!(fork > own_above * 1.3, "{allometry:?}: the limbs, not the trunk's taper, set it");
+        assert!(r.windows(2).all(|w| w[1] <= w[0] + 1e-6), "{allometry:?}: thickens towards the tip");
+        let worst = r.windows(2).map(|w| w[0] - w[1]).fold(0.0f32, f32::max);
+        assert!(worst < 0.06 * fork, "{allometry:?}: a drop of {worst} m between points (fork {fork} m)");
+        // The fade ends: well above the fork the trunk is back to its own taper.
+        let top = r.len() - 1;
+        assert!((r[top] - RADII.tip_radius).abs() < 1e-6, "{allometry:?}: tip {}", r[top]);
+    }
+}
+
 /// Random-ish deep trees: no child starts thicker than its parent, under both rules.
 #[test]
 fn no_child_thicker_than_its_parent() {
