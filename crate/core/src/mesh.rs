@@ -10,8 +10,11 @@
 //! "Computation of rotation minimizing frames", Algorithm 1), so tubes do not twist.
 //! The ring vertex count falls with the square root of the branch's base radius and
 //! scales with `detail`; radii come from the skeleton's allometry (pipe model) and are
-//! interpolated along the curve. Flat caps close both ends, so every tube is a closed
-//! surface once coincident seam vertices are welded.
+//! interpolated along the curve, and a child swells into a collar where it leaves its
+//! parent's surface (up to 40 % thicker, fading over four radii; see `collar`).
+//! Normals lean with the radius' slope along the axis.
+//! Flat caps close both ends, so every tube is a closed surface once coincident seam
+//! vertices are welded.
 //!
 //! Bark UVs: `u` runs once around the ring (0 → 1, a duplicated seam column), `v`
 //! advances by arc length divided by the local circumference, so a square texel stays
@@ -369,6 +372,18 @@ const RING_SPACING: f32 = 0.12;
 /// Turn (radians) below which a segment is left straight.
 const STRAIGHT: f32 = 0.035;
 
+/// Collar: how much thicker a child branch is where it leaves its parent's surface, as a
+/// fraction of its base radius (less where the parent is not thick enough to hide it).
+const COLLAR_SWELL: f32 = 0.4;
+/// Collar: the length beyond the parent's surface over which the swell fades, in child
+/// base radii.
+const COLLAR_LENGTH: f32 = 4.0;
+/// Collar: children thinner than this (metres, at detail 1) get none; a twig's joint is
+/// too small to see.
+const COLLAR_MIN_RADIUS: f32 = 0.008;
+/// Rings added to a collared branch so the swell has samples to follow.
+const COLLAR_RINGS: usize = 5;
+
 /// Seeded jitter of node positions, as a fraction of the node spacing (±).
 const NODE_JITTER: f32 = 0.2;
 /// Fraction of a leafy branch (order ≥ 1) below its leafy zone when nothing is painted.
@@ -389,11 +404,12 @@ struct Scratch {
     ring: Vec<[f32; 2]>,
 }
 
-/// Fills the scratch curve of one branch: its axis (with the attachment point
-/// prepended when the branch starts away from it), resampled, with tangents,
-/// rotation-minimising normals and arc length. `false` when the axis has fewer than
-/// two distinct points (nothing to mesh).
-fn branch_curve(b: &Branch, detail: f32, s: &mut Scratch) -> bool {
+/// Fills the scratch curve of branch `bi`: its axis (with the attachment point
+/// prepended when the branch starts away from it), resampled, with its collar (see
+/// [`collar`]), tangents, rotation-minimising normals and arc length. `false` when the
+/// axis has fewer than two distinct points (nothing to mesh).
+fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut Scratch) -> bool {
+    let b = &skeleton.branches[bi];
     s.axis.clear();
     s.radii.clear();
     let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
@@ -412,6 +428,12 @@ fn branch_curve(b: &Branch, detail: f32, s: &mut Scratch) -> bool {
         return false;
     }
     resample(&s.axis, &s.radii, detail, &mut s.curve, &mut s.curve_r);
+    let parent = b.parent.filter(|&p| p < bi).map(|p| &skeleton.branches[p]);
+    if let Some(parent) = parent {
+        let r_parent = crate::skeleton::radius_at(parent, b.attach.t);
+        let t_parent = crate::skeleton::tangent_at(&parent.points, b.attach.t);
+        collar(s, r0, r_parent, t_parent, detail);
+    }
     tangents(&s.curve, &mut s.tangents);
     rmf_normals(&s.curve, &s.tangents, &mut s.normals);
     s.arc.clear();
@@ -423,6 +445,98 @@ fn branch_curve(b: &Branch, detail: f32, s: &mut Scratch) -> bool {
         s.arc.push(acc);
     }
     true
+}
+
+/// Swells a child's tube where it leaves its parent, so the joint reads as one piece of
+/// wood grown out of the other (a branch collar) instead of a cylinder stuck into a
+/// cylinder. The curve starts on the parent's axis; the exit is where it first gets
+/// `r_parent` away from that axis (the line through its start along the parent's
+/// tangent), found by walking the curve, so a base that hooks inside the parent does
+/// not mislead it. The radius swells by the factor `1 + k · w`: `w` rises with
+/// `smoothstep` over the last `2 · r0` before the exit and falls with `1 − smoothstep`
+/// over `COLLAR_LENGTH · r0` after it, so only the part of the tube near the parent's
+/// surface swells; `k` is `COLLAR_SWELL`, less where the swollen tube would reach 97 %
+/// of the parent's radius, so a child as thick as its parent gets none. Rings are added
+/// through the rise and the fall. Only the mesh changes: the skeleton's radii, and so
+/// the allometry, stay as they are. Children thinner than `COLLAR_MIN_RADIUS / detail`,
+/// or that never leave the parent, are left alone.
+fn collar(s: &mut Scratch, r0: f32, r_parent: f32, t_parent: Vec3, detail: f32) {
+    let n = s.curve.len();
+    if n < 2 || r0 * detail < COLLAR_MIN_RADIUS {
+        return;
+    }
+    let swell = COLLAR_SWELL.min(0.97 * r_parent / r0 - 1.0);
+    if swell < 0.05 {
+        return;
+    }
+    let origin = s.curve[0];
+    let off_axis = |p: Vec3| {
+        let d = p - origin;
+        (d - t_parent * d.dot(t_parent)).length()
+    };
+    let (mut arc, mut exit) = (0.0f32, None);
+    for i in 1..n {
+        let len = s.curve[i].distance(s.curve[i - 1]);
+        let (d0, d1) = (off_axis(s.curve[i - 1]), off_axis(s.curve[i]));
+        if d1 >= r_parent {
+            let f = if d1 > d0 { ((r_parent - d0) / (d1 - d0)).clamp(0.0, 1.0) } else { 1.0 };
+            exit = Some(arc + f * len);
+            break;
+        }
+        arc += len;
+    }
+    let total: f32 = s.curve.windows(2).map(|w| w[0].distance(w[1])).sum();
+    let Some(exit) = exit.filter(|&e| e < 0.5 * total) else { return };
+    let rise = exit.min(2.0 * r0);
+    let fade = (COLLAR_LENGTH * r0).min(0.6 * total - exit);
+    if fade <= 1e-4 || rise <= 1e-4 {
+        return;
+    }
+    // Resample into the free axis buffers with rings inserted through the rise and the
+    // fall, then swell.
+    let marks = [exit - 0.5 * rise, exit, exit + fade / 3.0, exit + fade * 2.0 / 3.0, exit + fade];
+    let mut inserts = marks.into_iter().peekable();
+    s.axis.clear();
+    s.radii.clear();
+    s.axis.push(s.curve[0]);
+    s.radii.push(s.curve_r[0]);
+    let mut arc = 0.0f32;
+    for i in 1..n {
+        let len = s.curve[i].distance(s.curve[i - 1]);
+        while let Some(&at) = inserts.peek() {
+            if at >= arc + len {
+                break;
+            }
+            inserts.next();
+            // Not right on a sample already there.
+            let f = (at - arc) / len.max(1e-9);
+            if f * len > 0.1 * rise.min(fade) && (1.0 - f) * len > 0.1 * rise.min(fade) {
+                s.axis.push(s.curve[i - 1].lerp(s.curve[i], f));
+                s.radii.push(s.curve_r[i - 1] + (s.curve_r[i] - s.curve_r[i - 1]) * f);
+            }
+        }
+        arc += len;
+        s.axis.push(s.curve[i]);
+        s.radii.push(s.curve_r[i]);
+    }
+    std::mem::swap(&mut s.axis, &mut s.curve);
+    std::mem::swap(&mut s.radii, &mut s.curve_r);
+    let smoothstep = |x: f32| {
+        let x = x.clamp(0.0, 1.0);
+        x * x * (3.0 - 2.0 * x)
+    };
+    let mut arc = 0.0f32;
+    for i in 0..s.curve.len() {
+        if i > 0 {
+            arc += s.curve[i].distance(s.curve[i - 1]);
+        }
+        let w = if arc < exit {
+            smoothstep((arc - (exit - rise)) / rise)
+        } else {
+            1.0 - smoothstep((arc - exit) / fade)
+        };
+        s.curve_r[i] *= 1.0 + swell * w;
+    }
 }
 
 /// The mesher's detail factor, clamped.
@@ -502,7 +616,7 @@ pub fn leaf_placements(
         if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
             continue;
         }
-        if branch_curve(b, detail, &mut s) {
+        if branch_curve(skeleton, bi, detail, &mut s) {
             place_leaves(&s, b, bi, from, &leaves, paint, &mut out);
         }
     }
@@ -569,7 +683,7 @@ pub fn mesh_skeleton_painted_into(
         if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
             return Err(MeshError::NonFinite { branch: bi });
         }
-        if !branch_curve(b, detail, &mut s) {
+        if !branch_curve(skeleton, bi, detail, &mut s) {
             continue;
         }
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
@@ -645,7 +759,8 @@ fn reserve_estimate(
             (Some(_), Some(&first)) => pieces(b.attach.point, first),
             _ => 0,
         };
-        let rings = 1 + attach + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
+        let collar = if b.parent.is_some() { COLLAR_RINGS } else { 0 };
+        let rings = 1 + attach + collar + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
         verts += rings * (ring + 1) + 2 * (ring + 1);
         tris += rings.saturating_sub(1) * ring * 2 + 2 * ring;
         if let Some(&Some(from)) = starts.get(bi) {
@@ -776,12 +891,19 @@ fn tube(mesh: &mut Mesh, s: &Scratch, ring: usize) {
         }
         let (c, t, rv, rad) = (s.curve[i], s.tangents[i], s.normals[i], s.curve_r[i]);
         let bv = t.cross(rv);
+        // The surface leans with the radius' slope dr/ds (taper, collar): normal
+        // (dir − t · dr/ds) / √(1 + (dr/ds)²), one scale per ring.
+        let (lo, hi) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let ds = s.arc[hi] - s.arc[lo];
+        let slope = if ds > 1e-9 { (s.curve_r[hi] - s.curve_r[lo]) / ds } else { 0.0 };
+        let lean = 1.0 / (1.0 + slope * slope).sqrt();
+        let along = t * (-slope * lean);
         for j in 0..=ring {
             let [cos, sin] = s.ring[j % ring];
             let dir = rv * cos + bv * sin;
             mesh.positions.push((c + dir * rad).to_array());
-            // rv ⟂ bv, both unit, cos² + sin² = 1: dir is unit already.
-            mesh.normals.push(dir.to_array());
+            // rv ⟂ bv ⟂ t, all unit, cos² + sin² = 1: the normal is unit already.
+            mesh.normals.push((dir * lean + along).to_array());
             mesh.uvs.push([j as f32 / ring as f32, v]);
             // Along growing u; normal × tangent is the axis direction (growing v), so w = -1.
             let tan = bv * cos - rv * sin;

@@ -226,3 +226,63 @@ fn leaves_only_on_the_outer_part_of_childless_branches() {
     let lowest = m.positions[leaf.vertices.start as usize..].iter().map(|p| p[1]).fold(f32::MAX, f32::min);
     assert!(lowest > 3.5, "a leaf hangs at {lowest} m, below the leafy zone");
 }
+
+/// A 3 m trunk (radius 0.15 m where the limb leaves) and a 2 m limb (0.05 m times
+/// `limb_radius_scale` at its base) leaving it at right angles along +x. Trunk vertices lie within its radius of the y axis, so every
+/// vertex beyond that in x belongs to the limb, and its distance from the limb's axis is
+/// the tube's radius there.
+fn limb_tube_radii(limb_radius_scale: f32) -> (f32, f32, Vec<(f32, f32)>) {
+    let trunk: Vec<Vec3> = (0..16).map(|i| Vec3::Y * (i as f32 * 0.2)).collect();
+    let at = point_at(&trunk, 0.5);
+    let limb: Vec<Vec3> = (0..11).map(|i| at + Vec3::X * (i as f32 * 0.2)).collect();
+    let branch = |points: Vec<Vec3>, parent: Option<usize>, t: f32| Branch {
+        attach: Attachment { t, point: points[0] },
+        points,
+        radii: Vec::new(),
+        parent,
+        stroke: None,
+        order: parent.map_or(0, |_| 1),
+        source: Source::Drawn,
+    };
+    let mut s = Skeleton { branches: vec![branch(trunk, None, 0.0), branch(limb, Some(0), 0.5)] };
+    assign_radii(&mut s, RadiusSettings { tip_radius: 0.01, taper: 0.02 });
+    for r in &mut s.branches[0].radii {
+        *r *= 3.0;
+    }
+    for r in &mut s.branches[1].radii {
+        *r *= limb_radius_scale;
+    }
+    let r_trunk = treesketch_core::skeleton::radius_at(&s.branches[0], 0.5);
+    let r_limb = s.branches[1].radii[0];
+    let settings = MeshSettings {
+        leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
+        ..MeshSettings::default()
+    };
+    let mesh = mesh_skeleton(&s, settings).unwrap();
+    let radii = mesh
+        .positions
+        .iter()
+        .map(|p| Vec3::from(*p))
+        .filter(|p| p.x > r_trunk * 1.25 && (p.y - at.y).abs() < 0.4)
+        .map(|p| (p.x, Vec3::new(0.0, p.y - at.y, p.z).length()))
+        .collect();
+    (r_trunk, r_limb, radii)
+}
+
+/// The branch collar: a limb swells where it leaves its parent's surface, back to its
+/// own radius a few radii further out; a limb nearly as thick as its parent does not.
+#[test]
+fn limbs_swell_into_a_collar_where_they_leave_the_parent() {
+    let (r_trunk, r_limb, radii) = limb_tube_radii(1.0);
+    assert!(r_limb < 0.6 * r_trunk, "limb {r_limb} m, trunk {r_trunk} m");
+    let near = radii.iter().filter(|(x, _)| *x < r_trunk + 2.0 * r_limb).map(|r| r.1).fold(0.0f32, f32::max);
+    let far = radii.iter().filter(|(x, _)| *x > r_trunk + 6.0 * r_limb).map(|r| r.1).fold(0.0f32, f32::max);
+    assert!(near > 1.2 * r_limb, "just outside the trunk the limb is {near} m for {r_limb} m");
+    assert!(far <= r_limb * 1.001, "beyond the collar the limb is {far} m for {r_limb} m");
+    // Never thicker than the swell allows, nor outside the trunk's reach at its base.
+    assert!(radii.iter().all(|r| r.1 <= 1.4 * r_limb * 1.001 && r.1 <= 0.97 * r_trunk * 1.001));
+    // Thick as the parent: no swell (it would show through the parent).
+    let (r_trunk, r_limb, radii) = limb_tube_radii(3.0);
+    assert!(r_limb > 0.97 * r_trunk / 1.05, "limb {r_limb} m, trunk {r_trunk} m");
+    assert!(radii.iter().all(|r| r.1 <= r_limb * 1.001), "a limb as thick as its parent swelled");
+}
