@@ -1,10 +1,13 @@
 //! Renders a document offscreen to a PNG, to look at a tree without a browser:
 //!
 //! ```text
-//! cargo run -p treesketch-render --example snapshot -- DOC.json OUT.png [YAW_DEGREES]
+//! cargo run -p treesketch-render --example snapshot -- DOC.json OUT.png [YAW_DEGREES [ZOOM [HEIGHT [ACROSS]]]]
 //! ```
 //!
-//! The camera frames the tree from the default front view turned by `YAW_DEGREES`.
+//! The camera frames the tree from the default front view turned by `YAW_DEGREES`,
+//! `ZOOM` times closer (default 1), aimed at `HEIGHT` (0 the bottom of the tree's
+//! bounds, 1 the top; default 0.5) and `ACROSS` (0 the bounds' smallest x, 1 the
+//! largest; default 0.5), to look at a joint or a leaf up close.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a developer tool: fail loudly
 
@@ -17,16 +20,22 @@ const HEIGHT: u32 = 480;
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [doc_path, out, rest @ ..] = args.as_slice() else {
-        eprintln!("usage: snapshot DOC.json OUT.png [YAW_DEGREES]");
+        eprintln!("usage: snapshot DOC.json OUT.png [YAW_DEGREES [ZOOM [HEIGHT [ACROSS]]]]");
         std::process::exit(2);
     };
     let yaw: f32 = rest.first().map_or(0.0, |s| s.parse().expect("yaw in degrees"));
+    let zoom: f32 = rest.get(1).map_or(1.0, |s| s.parse().expect("zoom factor"));
+    let height: f32 = rest.get(2).map_or(0.5, |s| s.parse().expect("height in [0, 1]"));
+    let across: f32 = rest.get(3).map_or(0.5, |s| s.parse().expect("across in [0, 1]"));
     let doc = Document::from_json(&std::fs::read_to_string(doc_path).unwrap()).unwrap();
     let built = build(&doc).unwrap_or_else(|e| panic!("{doc_path}: {e}"));
     let (lo, hi) = built.skeleton.bounds().expect("a tree");
-    let centre = (lo + hi) * 0.5;
+    let mut centre = (lo + hi) * 0.5;
+    centre.y = lo.y + (hi.y - lo.y) * height;
+    centre.x = lo.x + (hi.x - lo.x) * across;
     let size = (hi - lo).max_element().max(0.1);
-    let camera = Camera { yaw, pitch: 8.0, distance: size * 1.9, target: centre.into(), ..Camera::default() }
+    let distance = size * 1.9 / zoom.max(0.01);
+    let camera = Camera { yaw, pitch: 8.0, distance, target: centre.into(), ..Camera::default() }
         .with_viewport(WIDTH as f32, HEIGHT as f32);
 
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
