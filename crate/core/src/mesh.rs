@@ -16,10 +16,14 @@
 //! Flat caps close both ends, so every tube is a closed surface once coincident seam
 //! vertices are welded.
 //!
-//! Bark UVs: `u` runs once around the ring (0 → 1, a duplicated seam column), `v`
-//! advances by arc length divided by the local circumference, so a square texel stays
-//! square on every branch (the texel density follows the circumference; it is constant
-//! along a branch of constant radius, not across branches of different radii).
+//! Bark UVs: `u` runs `k` times around the ring (0 → k, a duplicated seam column), `k`
+//! the whole number of [`BARK_TILE`]s that best fits the branch's base circumference
+//! (at least 1), and `v` advances by arc length times `k` over the local circumference,
+//! so texels stay square. Every branch thicker than a tile therefore starts with about
+//! the same texel density (within the rounding of `k`: ± half a tile over the
+//! circumference, so ±10 % from five tiles around); along a branch it
+//! follows the taper, and twigs thinner than a tile get one repeat around, so theirs is
+//! higher.
 //!
 //! Leaves ([`LeafSettings`], [`leaf_placements`]): phyllotaxis after ABOP §4.1
 //! (Prusinkiewicz & Lindenmayer 1990, "The Algorithmic Beauty of Plants"). Along each
@@ -384,6 +388,17 @@ const COLLAR_MIN_RADIUS: f32 = 0.008;
 /// Rings added to a collared branch so the swell has samples to follow.
 const COLLAR_RINGS: usize = 5;
 
+/// World size of one bark texture repeat around a branch, metres (the bark texture has
+/// seven furrows across, so they are about 4 cm apart).
+pub const BARK_TILE: f32 = 0.3;
+
+/// How many times the bark texture wraps around a branch of base radius `r0`: the whole
+/// number of [`BARK_TILE`]s nearest its circumference, at least 1.
+pub fn bark_repeats(r0: f32) -> u32 {
+    let k = (TAU * r0 / BARK_TILE).round();
+    if k.is_finite() { k.clamp(1.0, 4096.0) as u32 } else { 1 }
+}
+
 /// Seeded jitter of node positions, as a fraction of the node spacing (±).
 const NODE_JITTER: f32 = 0.2;
 /// Fraction of a leafy branch (order ≥ 1) below its leafy zone when nothing is painted.
@@ -697,7 +712,7 @@ pub fn mesh_skeleton_painted_into(
             let a = TAU * j as f32 / ring as f32;
             [libm::cosf(a), libm::sinf(a)]
         }));
-        tube(&mut mesh, &s, ring);
+        tube(&mut mesh, &s, ring, bark_repeats(r0) as f32);
         if let Some(&Some(from)) = starts.get(bi) {
             place_leaves(&s, b, bi, from, &leaves, paint, &mut mesh.leaf_instances);
         }
@@ -872,8 +887,9 @@ fn rmf_normals(axis: &[Vec3], tangents: &[Vec3], out: &mut Vec<Vec3>) {
     }
 }
 
-/// Appends one closed tube along the scratch curve with `ring` vertices per ring.
-fn tube(mesh: &mut Mesh, s: &Scratch, ring: usize) {
+/// Appends one closed tube along the scratch curve with `ring` vertices per ring and
+/// the bark texture wrapping `repeats` times around (see [`bark_repeats`]).
+fn tube(mesh: &mut Mesh, s: &Scratch, ring: usize, repeats: f32) {
     let n = s.curve.len();
     let stride = ring + 1;
     let verts = n * stride + 2 * (ring + 1);
@@ -887,7 +903,7 @@ fn tube(mesh: &mut Mesh, s: &Scratch, ring: usize) {
     for i in 0..n {
         if i > 0 {
             let circ = TAU * 0.5 * (s.curve_r[i] + s.curve_r[i - 1]);
-            v += (s.arc[i] - s.arc[i - 1]) / circ.max(1e-6);
+            v += (s.arc[i] - s.arc[i - 1]) * repeats / circ.max(1e-6);
         }
         let (c, t, rv, rad) = (s.curve[i], s.tangents[i], s.normals[i], s.curve_r[i]);
         let bv = t.cross(rv);
@@ -904,7 +920,7 @@ fn tube(mesh: &mut Mesh, s: &Scratch, ring: usize) {
             mesh.positions.push((c + dir * rad).to_array());
             // rv ⟂ bv ⟂ t, all unit, cos² + sin² = 1: the normal is unit already.
             mesh.normals.push((dir * lean + along).to_array());
-            mesh.uvs.push([j as f32 / ring as f32, v]);
+            mesh.uvs.push([repeats * j as f32 / ring as f32, v]);
             // Along growing u; normal × tangent is the axis direction (growing v), so w = -1.
             let tan = bv * cos - rv * sin;
             mesh.tangents.push([tan.x, tan.y, tan.z, -1.0]);

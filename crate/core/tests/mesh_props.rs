@@ -120,7 +120,17 @@ proptest! {
         }
         prop_assert!(edges.values().all(|&c| c == 2), "an edge is not shared by exactly two triangles");
         // Side triangles (vertex normals differ; cap normals are all equal) never jump
-        // across the u seam: neighbouring ring vertices are at most 1/5 apart in u.
+        // across the u seam. A ring's u runs from 0 to its repeat count k, which its
+        // seam column holds (the last of its vertices, which share one v, before u falls
+        // back), in at least 5 steps: neighbouring ring vertices are at most k/5 apart.
+        let seam_u = |first: usize| {
+            let v = m.uvs[first][1];
+            let mut i = first;
+            while i + 1 < m.uvs.len() && m.uvs[i + 1][1] == v && m.uvs[i + 1][0] > m.uvs[i][0] {
+                i += 1;
+            }
+            m.uvs[i][0]
+        };
         for t in bark.chunks(3) {
             let n = [0, 1, 2].map(|k| m.normals[t[k] as usize]);
             if n[0] == n[1] && n[1] == n[2] {
@@ -128,7 +138,9 @@ proptest! {
             }
             let u = [0, 1, 2].map(|k| m.uvs[t[k] as usize][0]);
             let du = u.iter().fold(f32::MIN, |a, &b| a.max(b)) - u.iter().fold(f32::MAX, |a, &b| a.min(b));
-            prop_assert!(du <= 0.2 + 1e-6, "u jumps by {du}");
+            let k = seam_u(*t.iter().min().unwrap() as usize);
+            prop_assert!(k >= 1.0 && k == k.round(), "a ring wraps the texture {k} times");
+            prop_assert!(du <= k * (0.2 + 1e-6), "u jumps by {du} on a ring wrapping {k} times");
         }
     }
 
@@ -285,4 +297,48 @@ fn limbs_swell_into_a_collar_where_they_leave_the_parent() {
     let (r_trunk, r_limb, radii) = limb_tube_radii(3.0);
     assert!(r_limb > 0.97 * r_trunk / 1.05, "limb {r_limb} m, trunk {r_trunk} m");
     assert!(radii.iter().all(|r| r.1 <= r_limb * 1.001), "a limb as thick as its parent swelled");
+}
+
+/// Bark texel density: every branch thicker than a tile starts with about one texture
+/// repeat per `BARK_TILE` around and along (within the rounding of the repeat count),
+/// whatever its radius; texels stay square.
+#[test]
+fn bark_texel_density_is_about_constant_across_radii() {
+    use treesketch_core::mesh::{BARK_TILE, bark_repeats};
+    for r in [0.05f32, 0.08, 0.12, 0.2, 0.35, 0.6] {
+        let points: Vec<Vec3> = (0..6).map(|i| Vec3::Y * (i as f32 * 0.4)).collect();
+        let mut s = Skeleton {
+            branches: vec![Branch {
+                attach: Attachment { t: 0.0, point: Vec3::ZERO },
+                points,
+                radii: Vec::new(),
+                parent: None,
+                stroke: None,
+                order: 0,
+                source: Source::Drawn,
+            }],
+        };
+        assign_radii(&mut s, RadiusSettings { tip_radius: r, taper: 0.0 });
+        let settings = MeshSettings {
+            leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
+            ..MeshSettings::default()
+        };
+        let m = mesh_skeleton(&s, settings).unwrap();
+        let circumference = std::f32::consts::TAU * r;
+        let k = bark_repeats(r) as f32;
+        // Around: the seam column of the base ring holds k.
+        let around = m.uvs.iter().filter(|uv| uv[1] == 0.0).map(|uv| uv[0]).fold(0.0f32, f32::max);
+        assert_eq!(around, k, "r = {r}");
+        let density_around = around / circumference;
+        // k is C / tile rounded: off by at most half a repeat.
+        let rounding = if circumference >= BARK_TILE { 0.5 * BARK_TILE / circumference } else { 0.0 };
+        assert!(
+            ((density_around * BARK_TILE) - 1.0).abs() <= rounding + 1e-4,
+            "r = {r}: {density_around} repeats per metre around, want {} ± {rounding}",
+            1.0 / BARK_TILE
+        );
+        // Along: the same density, so texels are square (a straight tube of constant radius).
+        let along = m.uvs.iter().map(|uv| uv[1]).fold(0.0f32, f32::max) / 2.0;
+        assert!((along - density_around).abs() < 1e-3 * density_around, "r = {r}: {along} along");
+    }
 }
