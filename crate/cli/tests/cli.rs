@@ -14,6 +14,28 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// Every bundled example document with its file stem (at least three).
+fn examples() -> Vec<(PathBuf, String)> {
+    let mut out: Vec<(PathBuf, String)> = std::fs::read_dir(repo().join("static/examples"))
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .filter(|path| path.extension().is_some_and(|e| e == "json"))
+        .map(|path| {
+            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+            (path, stem)
+        })
+        .collect();
+    out.sort();
+    assert!(out.len() >= 3, "expected at least three examples, found {}", out.len());
+    out
+}
+
+/// The JSON chunk of a .glb.
+fn glb_json(bytes: &[u8]) -> serde_json::Value {
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&bytes[20..20 + json_len]).unwrap()
+}
+
 /// Where exported files go: `TREESKETCH_GLB_OUT` (the test script validates everything
 /// there with the Khronos validator) or a temporary directory.
 fn out_dir() -> PathBuf {
@@ -45,62 +67,45 @@ fn assert_clean_failure(out: &Output, needle: &str) {
 
 #[test]
 fn builds_every_example_and_prints_stats() {
-    let examples = repo().join("static/examples");
-    let mut count = 0;
-    for entry in std::fs::read_dir(&examples).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "json") {
-            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-            let glb = out_dir().join(format!("cli-{stem}.glb"));
-            let out = bin().arg("build").arg(&path).arg("-o").arg(&glb).output().unwrap();
-            assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
-            let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-            assert!(stats["triangles"].as_u64().unwrap() > 100, "{stats}");
-            assert!(stats["branches"].as_u64().unwrap() >= 3, "{stats}");
-            for stage in ["parse", "lift", "skeleton", "mesh", "export", "total"] {
-                assert!(stats["ms"][stage].is_number(), "{stage} in {stats}");
-            }
-            let bytes = std::fs::read(&glb).unwrap();
-            let (doc, _, _) = gltf::import_slice(&bytes).unwrap();
-            assert!(doc.materials().any(|m| m.name() == Some("bark")));
-            assert_eq!(stats["bytes"].as_u64().unwrap() as usize, bytes.len());
-            count += 1;
+    for (path, stem) in examples() {
+        let glb = out_dir().join(format!("cli-{stem}.glb"));
+        let out = bin().arg("build").arg(&path).arg("-o").arg(&glb).output().unwrap();
+        assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+        let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(stats["triangles"].as_u64().unwrap() > 100, "{stats}");
+        assert!(stats["branches"].as_u64().unwrap() >= 3, "{stats}");
+        for stage in ["parse", "lift", "skeleton", "mesh", "export", "total"] {
+            assert!(stats["ms"][stage].is_number(), "{stage} in {stats}");
         }
+        let bytes = std::fs::read(&glb).unwrap();
+        let (doc, _, _) = gltf::import_slice(&bytes).unwrap();
+        assert!(doc.materials().any(|m| m.name() == Some("bark")));
+        assert_eq!(stats["bytes"].as_u64().unwrap() as usize, bytes.len());
     }
-    assert!(count >= 3, "expected at least three examples, found {count}");
 }
 
 #[test]
 fn builds_every_example_quantized_and_smaller() {
-    let examples = repo().join("static/examples");
-    let mut count = 0;
-    for entry in std::fs::read_dir(&examples).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "json") {
-            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-            let float = out_dir().join(format!("cli-{stem}.glb"));
-            let out = bin().arg("build").arg(&path).arg("-o").arg(&float).output().unwrap();
-            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-            let glb = out_dir().join(format!("cli-{stem}-quantized.glb"));
-            let out = bin().arg("build").arg(&path).arg("--quantize").arg("-o").arg(&glb).output().unwrap();
-            assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
-            let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-            let step = stats["position_step_mm"].as_f64().unwrap();
-            assert!(step > 0.0 && step < 1.0, "{stats}");
-            let bytes = std::fs::read(&glb).unwrap();
-            assert_eq!(stats["bytes"].as_u64().unwrap() as usize, bytes.len());
-            let float_len = std::fs::read(&float).unwrap().len();
-            assert!(bytes.len() < float_len, "{stem}: {} vs {float_len} bytes", bytes.len());
-            let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-            let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
-            assert!(
-                json["extensionsRequired"].as_array().unwrap().iter().any(|e| e == "KHR_mesh_quantization"),
-                "{stem}"
-            );
-            count += 1;
-        }
+    for (path, stem) in examples() {
+        let float = out_dir().join(format!("cli-{stem}.glb"));
+        let out = bin().arg("build").arg(&path).arg("-o").arg(&float).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let glb = out_dir().join(format!("cli-{stem}-quantized.glb"));
+        let out = bin().arg("build").arg(&path).arg("--quantize").arg("-o").arg(&glb).output().unwrap();
+        assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+        let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let step = stats["position_step_mm"].as_f64().unwrap();
+        assert!(step > 0.0 && step < 1.0, "{stats}");
+        let bytes = std::fs::read(&glb).unwrap();
+        assert_eq!(stats["bytes"].as_u64().unwrap() as usize, bytes.len());
+        let float_len = std::fs::read(&float).unwrap().len();
+        assert!(bytes.len() < float_len, "{stem}: {} vs {float_len} bytes", bytes.len());
+        let json = glb_json(&bytes);
+        assert!(
+            json["extensionsRequired"].as_array().unwrap().iter().any(|e| e == "KHR_mesh_quantization"),
+            "{stem}"
+        );
     }
-    assert!(count >= 3, "expected at least three examples, found {count}");
 }
 
 #[test]
@@ -116,8 +121,7 @@ fn builds_the_oak_with_instanced_leaves_and_smaller() {
     assert!(stats["leaves"].as_u64().unwrap() > 50, "{stats}");
     let bytes = std::fs::read(&glb).unwrap();
     assert!(bytes.len() < std::fs::read(&float).unwrap().len());
-    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let json = glb_json(&bytes);
     assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|e| e == "EXT_mesh_gpu_instancing"));
 
     // Both together: smaller than either alone, and requiring both extensions.
@@ -136,8 +140,7 @@ fn builds_the_oak_with_instanced_leaves_and_smaller() {
     let both = std::fs::read(&smallest).unwrap();
     assert!(both.len() < bytes.len(), "{} vs instanced {}", both.len(), bytes.len());
     assert!(both.len() < std::fs::read(&quantized).unwrap().len());
-    let json_len = u32::from_le_bytes(both[12..16].try_into().unwrap()) as usize;
-    let json: serde_json::Value = serde_json::from_slice(&both[20..20 + json_len]).unwrap();
+    let json = glb_json(&both);
     let required = json["extensionsRequired"].as_array().unwrap();
     for ext in ["EXT_mesh_gpu_instancing", "KHR_mesh_quantization"] {
         assert!(required.iter().any(|e| e == ext), "{ext} not required: {required:?}");

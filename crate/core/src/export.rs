@@ -893,35 +893,21 @@ trait Component: Copy {
     fn value(self) -> i32;
 }
 
-impl Component for u16 {
-    const SIZE: usize = 2;
-    fn put(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
-    }
-    fn value(self) -> i32 {
-        self.into()
-    }
+/// Little-endian integers of every width the quantized export writes.
+macro_rules! component {
+    ($($t:ty),*) => {$(
+        impl Component for $t {
+            const SIZE: usize = std::mem::size_of::<$t>();
+            fn put(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+            fn value(self) -> i32 {
+                self.into()
+            }
+        }
+    )*};
 }
-
-impl Component for i16 {
-    const SIZE: usize = 2;
-    fn put(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
-    }
-    fn value(self) -> i32 {
-        self.into()
-    }
-}
-
-impl Component for i8 {
-    const SIZE: usize = 1;
-    fn put(self, out: &mut Vec<u8>) {
-        out.push(self as u8);
-    }
-    fn value(self) -> i32 {
-        self.into()
-    }
-}
+component!(u16, i16, i8);
 
 /// Writes `N`-component elements little-endian, each followed by `pad` zero bytes (to
 /// the 4-byte element alignment vertex attributes need), and tracks the raw bounds.

@@ -540,13 +540,7 @@ impl Search {
     fn new(camera: &Camera, pts: &[Vec2], d0: f32, scale: f32) -> Self {
         let flat: Vec<Vec3> = pts.iter().map(|p| camera.point_at_depth(*p, d0)).collect();
         let mut sigma_all = Vec::with_capacity(pts.len());
-        let mut s = 0.0;
-        for (i, p) in flat.iter().enumerate() {
-            if i > 0 {
-                s += p.distance(flat[i - 1]);
-            }
-            sigma_all.push(s);
-        }
+        crate::skeleton::arc_lengths(&flat, &mut sigma_all);
         let idx = sample_indices(pts.len(), SAMPLES);
         let fwd = camera.forward();
         let dirs = idx
@@ -558,7 +552,8 @@ impl Search {
             .collect();
         let sigma: Vec<f32> = idx.iter().map(|&i| sigma_all[i]).collect();
         let flat_len = idx.windows(2).map(|w| flat[w[0]].distance(flat[w[1]])).sum::<f32>().max(1e-9);
-        Search { d0, scale, sigma_l: s.max(1e-9), sigma_all, eye: camera.eye(), dirs, sigma, flat_len }
+        let sigma_l = sigma_all.last().copied().unwrap_or(0.0).max(1e-9);
+        Search { d0, scale, sigma_l, sigma_all, eye: camera.eye(), dirs, sigma, flat_len }
     }
 
     fn depth(&self, a: f32, b: f32, sigma: f32) -> f32 {

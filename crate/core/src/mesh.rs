@@ -69,7 +69,7 @@ use crate::camera::Camera;
 use crate::document::{Document, LeafArrangement, Tool};
 use crate::error::MeshError;
 use crate::lsystem::rng::SplitMix64;
-use crate::skeleton::{Branch, Skeleton};
+use crate::skeleton::{Branch, Skeleton, arc_lengths, smoothstep};
 
 /// Material of a mesh part.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -443,22 +443,15 @@ fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut Scratch) ->
         return false;
     }
     resample(&s.axis, &s.radii, detail, &mut s.curve, &mut s.curve_r);
-    let parent = b.parent.filter(|&p| p < bi).map(|p| &skeleton.branches[p]);
+    arc_lengths(&s.curve, &mut s.arc);
+    let parent = b.parent.filter(|&p| p < bi && collared(r0, detail)).map(|p| &skeleton.branches[p]);
     if let Some(parent) = parent {
         let r_parent = crate::skeleton::radius_at(parent, b.attach.t);
         let t_parent = crate::skeleton::tangent_at(&parent.points, b.attach.t);
-        collar(s, r0, r_parent, t_parent, detail);
+        collar(s, r0, r_parent, t_parent);
     }
     tangents(&s.curve, &mut s.tangents);
     rmf_normals(&s.curve, &s.tangents, &mut s.normals);
-    s.arc.clear();
-    let mut acc = 0.0f32;
-    for (i, p) in s.curve.iter().enumerate() {
-        if i > 0 {
-            acc += p.distance(s.curve[i - 1]);
-        }
-        s.arc.push(acc);
-    }
     true
 }
 
@@ -473,11 +466,11 @@ fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut Scratch) ->
 /// surface swells; `k` is `COLLAR_SWELL`, less where the swollen tube would reach 97 %
 /// of the parent's radius, so a child as thick as its parent gets none. Rings are added
 /// through the rise and the fall. Only the mesh changes: the skeleton's radii, and so
-/// the allometry, stay as they are. Children thinner than `COLLAR_MIN_RADIUS / detail`,
-/// or that never leave the parent, are left alone.
-fn collar(s: &mut Scratch, r0: f32, r_parent: f32, t_parent: Vec3, detail: f32) {
+/// the allometry, stay as they are. Children that never leave the parent are left
+/// alone, and [`collared`] says which are thick enough to be given one.
+fn collar(s: &mut Scratch, r0: f32, r_parent: f32, t_parent: Vec3) {
     let n = s.curve.len();
-    if n < 2 || r0 * detail < COLLAR_MIN_RADIUS {
+    if n < 2 {
         return;
     }
     let swell = COLLAR_SWELL.min(0.97 * r_parent / r0 - 1.0);
@@ -489,18 +482,14 @@ fn collar(s: &mut Scratch, r0: f32, r_parent: f32, t_parent: Vec3, detail: f32) 
         let d = p - origin;
         (d - t_parent * d.dot(t_parent)).length()
     };
-    let (mut arc, mut exit) = (0.0f32, None);
-    for i in 1..n {
-        let len = s.curve[i].distance(s.curve[i - 1]);
+    let exit = (1..n).find_map(|i| {
         let (d0, d1) = (off_axis(s.curve[i - 1]), off_axis(s.curve[i]));
-        if d1 >= r_parent {
+        (d1 >= r_parent).then(|| {
             let f = if d1 > d0 { ((r_parent - d0) / (d1 - d0)).clamp(0.0, 1.0) } else { 1.0 };
-            exit = Some(arc + f * len);
-            break;
-        }
-        arc += len;
-    }
-    let total: f32 = s.curve.windows(2).map(|w| w[0].distance(w[1])).sum();
+            s.arc[i - 1] + f * s.curve[i].distance(s.curve[i - 1])
+        })
+    });
+    let total = s.arc[n - 1];
     let Some(exit) = exit.filter(|&e| e < 0.5 * total) else { return };
     let rise = exit.min(2.0 * r0);
     let fade = (COLLAR_LENGTH * r0).min(0.6 * total - exit);
@@ -515,9 +504,8 @@ fn collar(s: &mut Scratch, r0: f32, r_parent: f32, t_parent: Vec3, detail: f32) 
     s.radii.clear();
     s.axis.push(s.curve[0]);
     s.radii.push(s.curve_r[0]);
-    let mut arc = 0.0f32;
     for i in 1..n {
-        let len = s.curve[i].distance(s.curve[i - 1]);
+        let (arc, len) = (s.arc[i - 1], s.curve[i].distance(s.curve[i - 1]));
         while let Some(&at) = inserts.peek() {
             if at >= arc + len {
                 break;
@@ -530,28 +518,26 @@ fn collar(s: &mut Scratch, r0: f32, r_parent: f32, t_parent: Vec3, detail: f32) 
                 s.radii.push(s.curve_r[i - 1] + (s.curve_r[i] - s.curve_r[i - 1]) * f);
             }
         }
-        arc += len;
         s.axis.push(s.curve[i]);
         s.radii.push(s.curve_r[i]);
     }
     std::mem::swap(&mut s.axis, &mut s.curve);
     std::mem::swap(&mut s.radii, &mut s.curve_r);
-    let smoothstep = |x: f32| {
-        let x = x.clamp(0.0, 1.0);
-        x * x * (3.0 - 2.0 * x)
-    };
-    let mut arc = 0.0f32;
-    for i in 0..s.curve.len() {
-        if i > 0 {
-            arc += s.curve[i].distance(s.curve[i - 1]);
-        }
+    arc_lengths(&s.curve, &mut s.arc);
+    for (r, &arc) in s.curve_r.iter_mut().zip(&s.arc) {
         let w = if arc < exit {
             smoothstep((arc - (exit - rise)) / rise)
         } else {
             1.0 - smoothstep((arc - exit) / fade)
         };
-        s.curve_r[i] *= 1.0 + swell * w;
+        *r *= 1.0 + swell * w;
     }
+}
+
+/// Whether a child of base radius `r0` gets a [`collar`] at `detail`: not under
+/// `COLLAR_MIN_RADIUS / detail`, where the joint is too small to see.
+fn collared(r0: f32, detail: f32) -> bool {
+    r0 * detail >= COLLAR_MIN_RADIUS
 }
 
 /// The mesher's detail factor, clamped.
@@ -774,7 +760,7 @@ fn reserve_estimate(
             (Some(_), Some(&first)) => pieces(b.attach.point, first),
             _ => 0,
         };
-        let collar = if b.parent.is_some() { COLLAR_RINGS } else { 0 };
+        let collar = if b.parent.is_some() && collared(r0, detail) { COLLAR_RINGS } else { 0 };
         let rings = 1 + attach + collar + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
         verts += rings * (ring + 1) + 2 * (ring + 1);
         tris += rings.saturating_sub(1) * ring * 2 + 2 * ring;

@@ -123,6 +123,24 @@ pub fn polyline_length(points: &[Vec3]) -> f32 {
     points.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
 
+/// Cumulative arc length at each point of a polyline (0 at the first) into `out`.
+pub(crate) fn arc_lengths(points: &[Vec3], out: &mut Vec<f32>) {
+    out.clear();
+    let mut acc = 0.0f32;
+    for (i, p) in points.iter().enumerate() {
+        if i > 0 {
+            acc += p.distance(points[i - 1]);
+        }
+        out.push(acc);
+    }
+}
+
+/// `3x² − 2x³` of `x` clamped to `[0, 1]`: a blend weight rising smoothly from 0 to 1.
+pub(crate) fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
 /// Gives every branch per-point radii by the pipe model, from the tips down
 /// ([`assign_radii_with`] with [`Allometry::Pipe`]).
 pub fn assign_radii(skeleton: &mut Skeleton, settings: RadiusSettings) {
@@ -221,14 +239,7 @@ pub fn assign_radii_grown(
         let (tip, taper) = own_tip(b);
         let len = polyline_length(&b.points).max(1e-9);
         // Arc length of each point, kept in `radii` until the radius replaces it.
-        b.radii.clear();
-        let mut s = 0.0;
-        for (k, p) in b.points.iter().enumerate() {
-            if k > 0 {
-                s += p.distance(b.points[k - 1]);
-            }
-            b.radii.push(s);
-        }
+        arc_lengths(&b.points, &mut b.radii);
         // In full: point k carries the children attached beyond the point before it, so
         // both ends of the segment holding a fork are at least as thick as the rule there
         // (radii are interpolated linearly between points).
@@ -261,7 +272,7 @@ pub fn assign_radii_grown(
                 if x >= 1.0 {
                     break;
                 }
-                *sum += share * (1.0 - x * x * (3.0 - 2.0 * x));
+                *sum += share * (1.0 - smoothstep(x));
             }
         }
         for (r, &sum) in b.radii.iter_mut().zip(&sums) {
