@@ -138,14 +138,25 @@ proptest! {
             }
             m.uvs[i][0]
         };
-        for t in bark.chunks(3) {
+        // The junctions' bands (after the tubes' faces) wrap the texture around the
+        // child with the polar angle, from a rim of at least 4 vertices and a ring of at
+        // least 5: a triangle spans at most half a turn, so u changes by at most half the
+        // largest wrap count in the mesh.
+        let bands = m.joints.bands.start as usize..m.joints.bands.end as usize;
+        let mut k_max = 1.0f32;
+        for (i, t) in bark.chunks(3).enumerate() {
             let n = [0, 1, 2].map(|k| m.normals[t[k] as usize]);
+            let u = [0, 1, 2].map(|k| m.uvs[t[k] as usize][0]);
+            let du = u.iter().fold(f32::MIN, |a, &b| a.max(b)) - u.iter().fold(f32::MAX, |a, &b| a.min(b));
+            if bands.contains(&(3 * i)) {
+                prop_assert!(du <= 0.5 * k_max + 1e-4, "u jumps by {du} in a junction band");
+                continue;
+            }
             if n[0] == n[1] && n[1] == n[2] {
                 continue;
             }
-            let u = [0, 1, 2].map(|k| m.uvs[t[k] as usize][0]);
-            let du = u.iter().fold(f32::MIN, |a, &b| a.max(b)) - u.iter().fold(f32::MAX, |a, &b| a.min(b));
             let k = seam_u(*t.iter().min().unwrap() as usize);
+            k_max = k_max.max(k);
             prop_assert!(k >= 1.0 && k == k.round(), "a ring wraps the texture {k} times");
             prop_assert!(du <= k * (0.2 + 1e-6), "u jumps by {du} on a ring wrapping {k} times");
         }

@@ -1,0 +1,664 @@
+//! Junctions: every child's tube welded into its parent's, so a tree's bark is one
+//! surface from the root to the last twig.
+//!
+//! Bloomenthal 1985 ("Modeling the mighty maple") joins a child to its parent with a
+//! saddle surface: the parent's skin opens where the child leaves it and the child's
+//! skin flows into the rim of that opening. This module builds that saddle from the
+//! tubes themselves, with no remeshing:
+//!
+//! 1. **Trim the child.** Walk the child's curve from its base (which sits on the
+//!    parent's axis) to the first ring whose vertices all lie outside the parent's tube
+//!    (the union of the parent's segment cylinders and its inner joint spheres, which
+//!    holds the parent's polygonal tube), and bisect between that sample and the one
+//!    before it for the ring just outside. The child's tube starts there, with no cap.
+//! 2. **Open the parent.** Project that ring onto the parent's surface parameters
+//!    (arc length `s` along the parent's curve and angle `φ` in its rotation-minimising
+//!    frame). The opening is the rectangle of parent cells (ring `i` to `i + 1`,
+//!    column `j` to `j + 1`) that holds the projection: a rectangle of cells is always
+//!    a topological disk whose rim is one simple loop. A ring that projects past the
+//!    parent's tip opens the tip instead (its cap and the rows up to the ring), and the
+//!    rim is the parent's ring below.
+//! 3. **Stitch.** The band between the rim and the child's ring is triangulated by
+//!    merging the two loops by polar angle around the ring's centre (the greedy contour
+//!    merge of Christiansen & Sederberg 1978, "Conversion of complex contour line
+//!    definitions into polygonal element mosaics"). Each loop is walked once in its own
+//!    order, so every rim edge and every ring edge gets exactly one band triangle on the
+//!    side it lacked: the result is 2-manifold whatever the geometry.
+//!
+//! The rim's vertices are the parent's own and the ring's are the child's, so the band
+//! shares both tubes' normals and UVs: shading is continuous across the saddle, and
+//! the bark texture changes from the parent's wrap to the child's within the band. The
+//! child's collar ([`super::tube`]) has already swollen the tube near the surface, so
+//! the band is short and the joint reads as grown.
+//!
+//! Thin for now: two children whose openings would touch on the same parent (their
+//! rectangles share a vertex), a second child at a tip that is already taken, a ring
+//! that wraps the parent's whole circumference, and a child that never leaves its
+//! parent are not welded; they keep the sunk, capped tube every child had before. The
+//! mesh counts them ([`super::Joints`]). A child's tube may still cross a sibling's or
+//! another limb's: only parent and child are resolved here.
+
+use std::f32::consts::{PI, TAU};
+
+use glam::{Vec2, Vec3};
+
+use super::Mesh;
+use super::tube::{Scratch, Tube};
+
+/// A meshed branch's curve, as its tube was built.
+#[derive(Clone, Copy)]
+pub(super) struct Curve<'a> {
+    pub(super) points: &'a [Vec3],
+    pub(super) tangents: &'a [Vec3],
+    pub(super) normals: &'a [Vec3],
+    pub(super) radii: &'a [f32],
+    pub(super) arc: &'a [f32],
+}
+
+/// The cells of a parent's tube that one child's junction takes over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Claim {
+    /// Cell rows, inclusive (row `i` runs from ring `i` to ring `i + 1`).
+    pub(super) rows: [u32; 2],
+    /// Cell columns, inclusive, unwrapped (taken modulo the ring count); every column
+    /// for an end claim.
+    pub(super) cols: [i32; 2],
+    /// Whether the claim takes the parent's tip: its cap and every row from `rows[0]`.
+    pub(super) end: bool,
+}
+
+impl Claim {
+    /// Whether two claims on a tube of `ring` columns would share a vertex.
+    fn touches(&self, other: &Claim, ring: i32) -> bool {
+        let (a0, a1) = (self.rows[0], self.rows[1] + 1);
+        let (b0, b1) = (other.rows[0], other.rows[1] + 1);
+        if a1 < b0 || b1 < a0 {
+            return false;
+        }
+        if self.end || other.end {
+            return true;
+        }
+        let norm = |c: [i32; 2]| {
+            let shift = c[0].div_euclid(ring) * ring;
+            (c[0] - shift, c[1] + 1 - shift)
+        };
+        let ((c0, c1), (d0, d1)) = (norm(self.cols), norm(other.cols));
+        [-ring, 0, ring].iter().any(|&k| c0 <= d1 + k && d0 + k <= c1)
+    }
+
+    /// Marks the claimed cells of a tube (`removed[i * ring + j]`).
+    pub(super) fn mark(&self, tube: &Tube, removed: &mut [bool]) {
+        let ring = tube.ring as i32;
+        let last_row = tube.rings.saturating_sub(2);
+        let rows = if self.end { self.rows[0]..=last_row } else { self.rows[0]..=self.rows[1].min(last_row) };
+        let cols = if self.end { 0..=ring - 1 } else { self.cols[0]..=self.cols[1] };
+        for i in rows {
+            for c in cols.clone() {
+                if let Some(cell) = removed.get_mut((i as i32 * ring + c.rem_euclid(ring)) as usize) {
+                    *cell = true;
+                }
+            }
+        }
+    }
+}
+
+/// Buffers reused from junction to junction.
+#[derive(Default)]
+pub(super) struct JunctionScratch {
+    /// Parent segments near the child's base.
+    segments: Vec<u32>,
+    /// The child's first ring, world space.
+    ring: Vec<Vec3>,
+    /// The rim and the ring: vertex index and position in the stitching plane.
+    outer: Vec<(u32, Vec2)>,
+    inner: Vec<(u32, Vec2)>,
+    /// Polar angles of the two loops.
+    outer_angle: Vec<f32>,
+    inner_angle: Vec<f32>,
+    /// The band's triangles.
+    tris: Vec<[Corner; 3]>,
+}
+
+impl JunctionScratch {
+    /// Vertices on the rim last laid out.
+    pub(super) fn rim_len(&self) -> usize {
+        self.outer.len()
+    }
+}
+
+/// A ring of the child's curve: centre, unit tangent, unit normal, radius.
+#[derive(Clone, Copy, Debug)]
+struct Ring {
+    centre: Vec3,
+    tangent: Vec3,
+    normal: Vec3,
+    radius: f32,
+}
+
+impl Ring {
+    fn at(s: &Scratch, k: usize) -> Ring {
+        Ring { centre: s.curve[k], tangent: s.tangents[k], normal: s.normals[k], radius: s.curve_r[k] }
+    }
+
+    /// The ring `u` of the way from sample `k - 1` to sample `k`.
+    fn between(s: &Scratch, k: usize, u: f32) -> Ring {
+        let (a, b) = (Ring::at(s, k - 1), Ring::at(s, k));
+        let tangent = a.tangent.lerp(b.tangent, u).normalize_or(b.tangent);
+        let n = a.normal.lerp(b.normal, u);
+        let normal = (n - tangent * n.dot(tangent)).normalize_or(b.normal);
+        Ring {
+            centre: a.centre.lerp(b.centre, u),
+            tangent,
+            normal,
+            radius: a.radius + (b.radius - a.radius) * u,
+        }
+    }
+
+    /// Its vertices, as the tube lays them out (`s.ring` holds the cosines and sines).
+    fn vertices(&self, table: &[[f32; 2]], out: &mut Vec<Vec3>) {
+        out.clear();
+        let bv = self.tangent.cross(self.normal);
+        out.extend(table.iter().map(|&[c, s]| self.centre + (self.normal * c + bv * s) * self.radius));
+    }
+}
+
+/// Whether `q` lies inside the parent's tube, as far as the segments `near` tell: in a
+/// segment's cylinder (radius interpolated along it) or in the sphere of an inner joint.
+fn inside(parent: &Curve, near: &[u32], q: Vec3) -> bool {
+    let last = parent.points.len() - 1;
+    near.iter().any(|&k| {
+        let k = k as usize;
+        let (a, b) = (parent.points[k], parent.points[k + 1]);
+        let d = b - a;
+        let len2 = d.length_squared().max(1e-18);
+        let f = (q - a).dot(d) / len2;
+        let in_cylinder = (0.0..=1.0).contains(&f) && {
+            let r = parent.radii[k] + (parent.radii[k + 1] - parent.radii[k]) * f;
+            q.distance_squared(a + d * f) < (r * 1.001) * (r * 1.001)
+        };
+        let joint =
+            |i: usize| i > 0 && i < last && q.distance_squared(parent.points[i]) < parent.radii[i].powi(2);
+        in_cylinder || joint(k) || joint(k + 1)
+    })
+}
+
+/// Where `q` projects on the parent: segment, clamped fraction along it, and the raw
+/// fraction (below 0 before the base, above 1 past the tip).
+fn project(parent: &Curve, near: &[u32], q: Vec3) -> (usize, f32, f32) {
+    let mut best = (0usize, 0.0f32, 0.0f32, f32::INFINITY);
+    for &k in near {
+        let k = k as usize;
+        let (a, b) = (parent.points[k], parent.points[k + 1]);
+        let d = b - a;
+        let raw = (q - a).dot(d) / d.length_squared().max(1e-18);
+        let f = raw.clamp(0.0, 1.0);
+        let dist = q.distance_squared(a + d * f);
+        if dist < best.3 {
+            best = (k, f, raw, dist);
+        }
+    }
+    (best.0, best.1, best.2)
+}
+
+/// The angle of `q` around the parent's axis at segment `k`, fraction `f`, in the
+/// parent's ring frame there (the angle the tube gives column `j`: `2π j / ring`).
+fn angle_at(parent: &Curve, k: usize, f: f32, q: Vec3) -> f32 {
+    let (a, b) = (parent.points[k], parent.points[k + 1]);
+    let t = parent.tangents[k].lerp(parent.tangents[k + 1], f).normalize_or((b - a).normalize_or(Vec3::Y));
+    let n = parent.normals[k].lerp(parent.normals[k + 1], f);
+    let rv = (n - t * n.dot(t)).normalize_or(parent.normals[k]);
+    let bv = t.cross(rv);
+    let d = q - a.lerp(b, f);
+    libm::atan2f(d.dot(bv), d.dot(rv))
+}
+
+/// `a` wrapped into `(−π, π]`.
+fn wrap(a: f32) -> f32 {
+    let w = a - TAU * libm::floorf((a + PI) / TAU);
+    if w <= -PI { w + TAU } else { w }
+}
+
+/// Whether a loop turns once counter-clockwise around the origin (its polar angle
+/// gains 2π going round, each step taken the short way).
+fn winds_once(points: &[(u32, Vec2)]) -> bool {
+    let n = points.len();
+    let polar = |p: Vec2| libm::atan2f(p.y, p.x);
+    let turn: f32 = (0..n).map(|i| wrap(polar(points[(i + 1) % n].1) - polar(points[i].1))).sum();
+    turn > PI
+}
+
+/// Twice the signed area of a loop (positive counter-clockwise).
+fn signed_area(points: &[(u32, Vec2)]) -> f32 {
+    let n = points.len();
+    (0..n).map(|i| points[i].1.perp_dot(points[(i + 1) % n].1)).sum()
+}
+
+/// Where a child leaves its parent: the first ring of its curve wholly outside the
+/// parent's tube, and that ring's footprint on the parent's surface, in the
+/// coordinates of the parent's curve as [`super::tube::branch_curve`] gives it
+/// (before any trimming of its own).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Trim {
+    /// The ring lies between curve samples `k − 1` and `k` (`k = 0`: it is sample 0),
+    /// `u` of the way.
+    k: u32,
+    u: f32,
+    ring: Ring,
+    /// Arc length along the child's curve at the ring.
+    pub(super) at: f32,
+    /// Footprint: `feet[feet .. feet + count]` holds `(s, φ − φc)` per ring vertex, `s`
+    /// the parent's arc length and `φ` the angle in its ring frame.
+    feet: u32,
+    count: u32,
+    /// The ring centre's projection on the parent, and the parent's radius there.
+    s_centre: f32,
+    phi_centre: f32,
+    radius: f32,
+    /// The footprint's extent along the parent, and around it relative to `φc`.
+    pub(super) s_lo: f32,
+    pub(super) s_hi: f32,
+    phi_lo: f32,
+    phi_hi: f32,
+    /// Whether the ring projects past the parent's tip.
+    pub(super) end: bool,
+}
+
+impl Trim {
+    /// The footprint's angles around the parent, absolute: `[φc + lo, φc + hi]`.
+    pub(super) fn angles(&self) -> [f32; 2] {
+        [self.phi_centre + self.phi_lo, self.phi_centre + self.phi_hi]
+    }
+
+    /// Trims the child's curve to start at the ring (the samples before it dropped).
+    pub(super) fn apply(&self, s: &mut Scratch) {
+        // A ring on sample `k` itself replaces it.
+        let keep = self.k as usize + usize::from(self.u > 0.999);
+        if keep == 0 || keep >= s.curve.len() {
+            return;
+        }
+        let r = self.ring;
+        s.curve.splice(0..keep, [r.centre]);
+        s.curve_r.splice(0..keep, [r.radius]);
+        s.tangents.splice(0..keep, [r.tangent]);
+        s.normals.splice(0..keep, [r.normal]);
+        crate::skeleton::arc_lengths(&s.curve, &mut s.arc);
+    }
+}
+
+/// Finds where the child whose curve is in `s` (ring cosines and sines in `s.ring`)
+/// leaves the parent's tube built along `parent` (step 1 of the module docs), and the
+/// footprint of that ring, appended to `feet`. `None` when the child does not leave the
+/// parent within the first 60 % of its length, starts below the parent's base, or
+/// wraps most of its circumference.
+pub(super) fn trim(
+    parent: &Curve,
+    s: &Scratch,
+    j: &mut JunctionScratch,
+    feet: &mut Vec<(f32, f32)>,
+) -> Option<Trim> {
+    let n = s.curve.len();
+    let np = parent.points.len();
+    if n < 2 || np < 2 || s.ring.len() < 3 {
+        return None;
+    }
+    let walk = 0.6 * s.arc[n - 1];
+    let r_child = s.curve_r.iter().copied().fold(0.0f32, f32::max);
+    let r_parent = parent.radii.iter().copied().fold(0.0f32, f32::max);
+    let reach = walk + r_child + r_parent;
+    let base = s.curve[0];
+    j.segments.clear();
+    j.segments.extend((0..np as u32 - 1).filter(|&k| {
+        let (a, b) = (parent.points[k as usize], parent.points[k as usize + 1]);
+        crate::geom::point_segment_distance_3d(base, a, b) <= reach
+    }));
+    if j.segments.is_empty() {
+        return None;
+    }
+    let table = &s.ring;
+    let outside = |r: &Ring, buf: &mut Vec<Vec3>, segs: &[u32]| {
+        r.vertices(table, buf);
+        buf.iter().all(|&q| !inside(parent, segs, q))
+    };
+    let k = (0..n)
+        .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
+        .find(|&k| outside(&Ring::at(s, k), &mut j.ring, &j.segments))?;
+    let (first, at, u) = if k == 0 {
+        (Ring::at(s, 0), 0.0, 1.0)
+    } else {
+        let (mut lo, mut hi) = (0.0f32, 1.0f32);
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            if outside(&Ring::between(s, k, mid), &mut j.ring, &j.segments) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        (Ring::between(s, k, hi), s.arc[k - 1] + hi * (s.arc[k] - s.arc[k - 1]), hi)
+    };
+    // The trimmed curve must keep a sample beyond the ring.
+    if k == n - 1 && (u > 0.999 || s.arc[n - 1] - at < 1e-4 * (1.0 + s.arc[n - 1])) {
+        return None;
+    }
+    first.vertices(table, &mut j.ring);
+    let (kc, fc, _) = project(parent, &j.segments, first.centre);
+    let phi_centre = angle_at(parent, kc, fc, first.centre);
+    let radius = parent.radii[kc] + (parent.radii[kc + 1] - parent.radii[kc]) * fc;
+    let s_centre = parent.arc[kc] + fc * (parent.arc[kc + 1] - parent.arc[kc]);
+    let from = feet.len();
+    let (mut s_lo, mut s_hi, mut phi_lo, mut phi_hi) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+    let mut end = false;
+    for &q in &j.ring {
+        let (k, f, raw) = project(parent, &j.segments, q);
+        if k == 0 && raw < 0.0 {
+            feet.truncate(from);
+            return None;
+        }
+        end |= k == np - 2 && raw > 1.0;
+        let rel = wrap(angle_at(parent, k, f, q) - phi_centre);
+        let sq = parent.arc[k] + f * (parent.arc[k + 1] - parent.arc[k]);
+        s_lo = s_lo.min(sq);
+        s_hi = s_hi.max(sq);
+        phi_lo = phi_lo.min(rel);
+        phi_hi = phi_hi.max(rel);
+        feet.push((sq, rel));
+    }
+    if !end && phi_hi - phi_lo > 0.9 * TAU {
+        feet.truncate(from);
+        return None;
+    }
+    Some(Trim {
+        k: k as u32,
+        u,
+        ring: first,
+        at,
+        feet: from as u32,
+        count: (feet.len() - from) as u32,
+        s_centre,
+        phi_centre,
+        radius,
+        s_lo,
+        s_hi,
+        phi_lo,
+        phi_hi,
+        end,
+    })
+}
+
+/// The parent's tube as it was built: its curve's arc lengths from `offset` on (the
+/// arc length, in the coordinates of [`Trim`], of its first ring), its tube, and the
+/// positions of its vertices.
+pub(super) struct Built<'a> {
+    pub(super) arc: &'a [f32],
+    pub(super) offset: f32,
+    pub(super) tube: &'a Tube,
+    pub(super) positions: &'a [[f32; 3]],
+}
+
+/// Opens the parent's surface for a child trimmed by `trim` (step 2 of the module
+/// docs): the claim on the parent's cells, unless it would touch one of `claims`. The
+/// rim and the child's ring (cosines and sines in `table`) are left laid out in `j` for
+/// [`band`].
+pub(super) fn weld(
+    parent: &Built,
+    trim: &Trim,
+    feet: &[(f32, f32)],
+    table: &[[f32; 2]],
+    claims: &[Claim],
+    j: &mut JunctionScratch,
+) -> Option<Claim> {
+    let tube = parent.tube;
+    let ring = tube.ring as i32;
+    let rings = tube.rings as usize;
+    if rings < 2 || parent.arc.len() != rings || ring < 3 {
+        return None;
+    }
+    let step = TAU / ring as f32;
+    let feet = feet.get(trim.feet as usize..(trim.feet + trim.count) as usize)?;
+    let row = |s: f32| -> Option<u32> {
+        let s = s - parent.offset;
+        if s < 0.0 {
+            return None;
+        }
+        Some((parent.arc.partition_point(|&a| a <= s).saturating_sub(1)).min(rings - 2) as u32)
+    };
+    let (mut row0, mut row1, mut col0, mut col1) = (u32::MAX, 0u32, i32::MAX, i32::MIN);
+    for &(s, rel) in feet {
+        let r = row(s)?;
+        let col = libm::floorf((trim.phi_centre + rel) / step) as i32;
+        row0 = row0.min(r);
+        row1 = row1.max(r);
+        col0 = col0.min(col);
+        col1 = col1.max(col);
+    }
+    let claim = if trim.end {
+        Claim { rows: [row0, rings as u32 - 2], cols: [0, ring - 1], end: true }
+    } else {
+        if col1 - col0 + 1 > ring - 1 {
+            return None;
+        }
+        Claim { rows: [row0, row1], cols: [col0, col1], end: false }
+    };
+    if claims.iter().any(|c| c.touches(&claim, ring)) {
+        return None;
+    }
+    j.outer.clear();
+    j.inner.clear();
+    if trim.end {
+        // The rim is ring `row0`; lay both loops out in the plane across the parent's
+        // tip, seen from beyond it.
+        let (centre, t, rv) = tube.ends[1];
+        let bv = t.cross(rv);
+        let plane = |q: Vec3| Vec2::new((q - centre).dot(rv), (q - centre).dot(bv));
+        let o = plane(trim.ring.centre);
+        for c in 0..ring as u32 {
+            let v = tube.vertex(row0, c);
+            let p = Vec3::from(*parent.positions.get(v as usize)?);
+            j.outer.push((v, plane(p) - o));
+        }
+        trim.ring.vertices(table, &mut j.ring);
+        j.inner.extend(j.ring.iter().enumerate().map(|(v, &q)| (v as u32, plane(q) - o)));
+    } else {
+        let (r0, r1, c0, c1) = (row0, row1 + 1, col0, col1 + 1);
+        let (phi_c, radius, sc) = (trim.phi_centre, trim.radius, trim.s_centre - parent.offset);
+        let mut push = |r: u32, c: i32| {
+            let m = c.rem_euclid(ring);
+            // Past the seam use the repeated last column, so `u` runs on.
+            let col = if m == 0 && c != c0 { ring } else { m } as u32;
+            let x = (c as f32 * step - phi_c) * radius;
+            j.outer.push((tube.vertex(r, col), Vec2::new(x, parent.arc[r as usize] - sc)));
+        };
+        for c in c0..c1 {
+            push(r0, c);
+        }
+        for r in r0..r1 {
+            push(r, c1);
+        }
+        for c in (c0 + 1..=c1).rev() {
+            push(r1, c);
+        }
+        for r in (r0 + 1..=r1).rev() {
+            push(r, c0);
+        }
+        let sc = trim.s_centre;
+        j.inner.extend(
+            feet.iter().enumerate().map(|(v, &(s, rel))| (v as u32, Vec2::new(rel * radius, s - sc))),
+        );
+    }
+    // Both loops must turn once, counter-clockwise, around the ring's centre, or the
+    // band would fold over itself.
+    if signed_area(&j.outer) <= 0.0
+        || signed_area(&j.inner) <= 0.0
+        || !winds_once(&j.outer)
+        || !winds_once(&j.inner)
+    {
+        return None;
+    }
+    Some(claim)
+}
+
+/// One corner of a band triangle: a place along the rim or the ring (its length = the
+/// first vertex again, one turn on).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Corner {
+    Outer(usize),
+    Inner(usize),
+}
+
+/// Triangulates the band between the rim `j.outer` and the ring `j.inner` (both
+/// counter-clockwise seen from outside, centred on the ring's centre) into `j.tris` by
+/// merging them by polar angle, each loop started at its smallest angle (kept in
+/// `j.outer_angle`, `j.inner_angle`).
+fn stitch(j: &mut JunctionScratch) {
+    fn angles(points: &mut [(u32, Vec2)], angle: &mut Vec<f32>) {
+        let polar = |p: Vec2| libm::atan2f(p.y, p.x);
+        let start =
+            (0..points.len()).min_by(|&a, &b| polar(points[a].1).total_cmp(&polar(points[b].1))).unwrap_or(0);
+        points.rotate_left(start);
+        angle.clear();
+        angle.extend(points.iter().map(|p| polar(p.1)));
+    }
+    angles(&mut j.outer, &mut j.outer_angle);
+    angles(&mut j.inner, &mut j.inner_angle);
+    let (no, ni) = (j.outer.len(), j.inner.len());
+    let next = |angle: &[f32], i: usize| if i + 1 < angle.len() { angle[i + 1] } else { angle[0] + TAU };
+    let (mut a, mut b) = (0usize, 0usize);
+    j.tris.clear();
+    while a < no || b < ni {
+        let take_outer = a < no && (b >= ni || next(&j.outer_angle, a) <= next(&j.inner_angle, b));
+        let (oa, ib) = (Corner::Outer(a.min(no)), Corner::Inner(b.min(ni)));
+        if take_outer {
+            j.tris.push([oa, Corner::Outer(a + 1), ib]);
+            a += 1;
+        } else {
+            j.tris.push([oa, Corner::Inner(b + 1), ib]);
+            b += 1;
+        }
+    }
+}
+
+/// Appends the band of the junction [`weld`] laid out, once the child's tube is built
+/// (its first ring from vertex `child_base`, the bark wrapping `repeats` times around
+/// it): its own copies of the rim's and the ring's vertices, with their positions,
+/// normals and tangents, so the surface and its shading are continuous, and UVs of
+/// their own: `u` runs `repeats` times around with the polar angle and `v` falls from
+/// 0 at the ring towards the rim at the child's texel size, so the child's bark
+/// continues into the band and the texture's seam is the rim. Its triangles go to `out`.
+pub(super) fn band(
+    mesh: &mut Mesh,
+    j: &mut JunctionScratch,
+    child_base: u32,
+    repeats: f32,
+    out: &mut Vec<u32>,
+) {
+    stitch(j);
+    let (no, ni) = (j.outer.len(), j.inner.len());
+    if no == 0 || ni == 0 {
+        return;
+    }
+    let rho = j.inner.iter().map(|p| p.1.length()).sum::<f32>() / ni as f32;
+    let texel = (TAU * rho / repeats).max(1e-9);
+    let start = j.outer_angle[0].min(j.inner_angle[0]);
+    let first = mesh.positions.len() as u32;
+    for inner in [false, true] {
+        let (points, angle) = if inner { (&j.inner, &j.inner_angle) } else { (&j.outer, &j.outer_angle) };
+        let len = points.len();
+        for i in 0..=len {
+            let (src, p) = points[i % len];
+            let src = if inner { child_base + src } else { src } as usize;
+            let theta = if i < len { angle[i] } else { angle[0] + TAU };
+            let u = repeats * (theta - start) / TAU;
+            let v = if inner { 0.0 } else { -(p.length() - rho).max(0.0) / texel };
+            let (Some(&pos), Some(&nrm), Some(&tan)) =
+                (mesh.positions.get(src), mesh.normals.get(src), mesh.tangents.get(src))
+            else {
+                continue;
+            };
+            mesh.positions.push(pos);
+            mesh.normals.push(nrm);
+            mesh.tangents.push(tan);
+            mesh.uvs.push([u, v]);
+        }
+    }
+    let index = |c: Corner| match c {
+        Corner::Outer(i) => first + i as u32,
+        Corner::Inner(i) => first + (no + 1 + i) as u32,
+    };
+    for t in &j.tris {
+        out.extend(t.iter().map(|&c| index(c)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_stays_in_range() {
+        for a in [-7.0f32, -PI, -0.1, 0.0, PI, 4.0, 13.0] {
+            let w = wrap(a);
+            assert!(w > -PI - 1e-6 && w <= PI + 1e-6, "{a} → {w}");
+            assert!((libm::sinf(w) - libm::sinf(a)).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn claims_touch_across_the_seam_and_not_apart() {
+        let a = Claim { rows: [2, 3], cols: [6, 7], end: false };
+        let b = Claim { rows: [3, 4], cols: [-0, 0], end: false };
+        // Columns 6..=8 and 0..=1 of 8: vertex column 8 is column 0.
+        assert!(a.touches(&b, 8));
+        let c = Claim { rows: [2, 3], cols: [2, 3], end: false };
+        assert!(!a.touches(&c, 8));
+        let d = Claim { rows: [6, 7], cols: [6, 7], end: false };
+        assert!(!a.touches(&d, 8));
+        let tip = Claim { rows: [5, 9], cols: [0, 7], end: true };
+        assert!(tip.touches(&d, 8) && !tip.touches(&a, 8));
+    }
+
+    #[test]
+    fn stitch_uses_every_loop_edge_once() {
+        let mut j = JunctionScratch::default();
+        let square = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+        j.outer = square.iter().enumerate().map(|(i, &(x, y))| (i as u32, Vec2::new(x, y))).collect();
+        j.inner = (0..6)
+            .map(|v| {
+                let a = TAU * v as f32 / 6.0;
+                (v, Vec2::new(0.4 * libm::cosf(a), 0.4 * libm::sinf(a)))
+            })
+            .collect();
+        stitch(&mut j);
+        let (no, ni) = (j.outer.len(), j.inner.len());
+        let id = |c: Corner| match c {
+            Corner::Outer(i) => j.outer[i % no].0,
+            Corner::Inner(i) => 100 + j.inner[i % ni].0,
+        };
+        let out: Vec<u32> = j.tris.iter().flat_map(|t| t.map(id)).collect();
+        assert_eq!(out.len(), 3 * (4 + 6));
+        let mut edges = std::collections::HashMap::new();
+        for t in out.chunks(3) {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        // Rim edges run with the loop, ring edges against it, once each.
+        for i in 0..4u32 {
+            assert_eq!(edges.get(&(i, (i + 1) % 4)), Some(&1));
+        }
+        for v in 0..6u32 {
+            assert_eq!(edges.get(&(100 + (v + 1) % 6, 100 + v)), Some(&1));
+        }
+        // Every triangle is counter-clockwise in the plane.
+        let pos = |i: u32| {
+            if i >= 100 {
+                j.inner.iter().find(|p| p.0 == i - 100).unwrap().1
+            } else {
+                j.outer.iter().find(|p| p.0 == i).unwrap().1
+            }
+        };
+        for t in out.chunks(3) {
+            let (a, b, c) = (pos(t[0]), pos(t[1]), pos(t[2]));
+            assert!((b - a).perp_dot(c - a) > 0.0);
+        }
+    }
+}

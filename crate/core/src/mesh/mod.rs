@@ -1,0 +1,806 @@
+//! Skeleton → triangle mesh: branches as generalised cylinders, leaves as folded cards.
+//!
+//! - [`tube`] makes each branch a tube along its smoothed axis, with a collar where it
+//!   leaves its parent;
+//! - [`junction`] welds every child's tube into its parent's, so a tree's bark is one
+//!   surface;
+//! - [`leaves`] places the leaves and merges their cards;
+//! - [`check`] measures what a bark surface is: its pieces, open and non-manifold edges,
+//!   and crossing triangles.
+//!
+//! The hot loop writes straight into the output arrays (reserved per branch) and reuses
+//! its scratch buffers across branches: no allocation per ring or per leaf.
+
+pub mod check;
+pub mod junction;
+mod leaves;
+mod tube;
+
+pub use leaves::{
+    LEAF_BRUSH_RADIUS_PX, LEAF_TRIANGLES, LEAF_VARIANTS, LEAF_VERTICES, LeafPaint, LeafPlacement,
+    LeafSettings, LeafTemplate, leaf_placements, leaf_starts, leaf_template, leaf_variant, leafy_branches,
+    leaves_per_node,
+};
+pub use tube::{BARK_TILE, UV_MIN_RADIUS, bark_repeats};
+
+use std::f32::consts::TAU;
+use std::ops::Range;
+
+use glam::Vec3;
+
+use crate::error::MeshError;
+use crate::skeleton::Skeleton;
+use junction::{Claim, Curve, JunctionScratch, Trim};
+use leaves::{BARE_FRACTION, BARE_FRACTION_TRUNK, emit_leaves, place_leaves};
+use tube::{
+    COLLAR_RINGS, MAX_SUBDIVISIONS, RING_SPACING, Scratch, Tube, branch_curve, clamp_detail, collared,
+    insert_rings, ring_segments, tube_cap, tube_faces, tube_vertices,
+};
+
+/// Material of a mesh part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Material {
+    /// Bark: branches and trunks.
+    Bark,
+    /// Leaves: alpha-masked, double-sided.
+    Leaf,
+}
+
+impl Material {
+    /// Name used in exported files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Material::Bark => "bark",
+            Material::Leaf => "leaf",
+        }
+    }
+}
+
+/// A range of triangles drawn with one material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshPart {
+    /// Node and mesh name in exported files.
+    pub name: String,
+    /// Its material.
+    pub material: Material,
+    /// Range into [`Mesh::indices`] (a multiple of 3 long).
+    pub indices: Range<u32>,
+    /// Range of vertices its indices refer to (every index lies in it).
+    pub vertices: Range<u32>,
+}
+
+/// A triangle mesh as plain arrays; GPU layouts belong to the renderer.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions, metres, Y up.
+    pub positions: Vec<[f32; 3]>,
+    /// Unit vertex normals.
+    pub normals: Vec<[f32; 3]>,
+    /// Texture coordinates (glTF convention: `v` grows down the image).
+    pub uvs: Vec<[f32; 2]>,
+    /// Tangent space for normal maps, one per vertex: `xyz` the unit tangent along
+    /// growing `u`, `w` = ±1 the bitangent sign, bitangent = `w · normal × tangent`
+    /// pointing up the image (towards shrinking `v`), as glTF 2.0 `TANGENT` defines it.
+    pub tangents: Vec<[f32; 4]>,
+    /// Triangle list, counter-clockwise front faces.
+    pub indices: Vec<u32>,
+    /// Material ranges over `indices`.
+    pub parts: Vec<MeshPart>,
+    /// Where each leaf of the `leaves` part sits, in the order of its vertices: leaf `i`
+    /// is vertices `LEAF_VERTICES · i ..` of the part, the [`leaf_template`] placed by
+    /// [`LeafPlacement::transform`]. Empty when there are no leaves.
+    pub leaf_instances: Vec<LeafPlacement>,
+    /// How the children's tubes meet their parents'.
+    pub joints: Joints,
+}
+
+/// How the children's tubes of a mesh meet their parents' (see [`junction`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Joints {
+    /// Children welded into their parent's surface.
+    pub welded: u32,
+    /// Children left as a closed tube sunk into their parent (see the junction docs for
+    /// when).
+    pub capped: u32,
+    /// The junctions' bands: a range of [`Mesh::indices`] at the end of the bark part.
+    pub bands: Range<u32>,
+}
+
+/// Every meshed branch's curve, flat, as its tube was built.
+#[derive(Default)]
+struct Curves {
+    points: Vec<Vec3>,
+    tangents: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    radii: Vec<f32>,
+    arc: Vec<f32>,
+    /// Branch index → range into the arrays (empty for a branch not meshed).
+    spans: Vec<Range<usize>>,
+}
+
+impl Curves {
+    fn push(&mut self, branch: usize, s: &Scratch) {
+        let from = self.points.len();
+        self.points.extend_from_slice(&s.curve);
+        self.tangents.extend_from_slice(&s.tangents);
+        self.normals.extend_from_slice(&s.normals);
+        self.radii.extend_from_slice(&s.curve_r);
+        self.arc.extend_from_slice(&s.arc);
+        if self.spans.len() <= branch {
+            self.spans.resize(branch + 1, 0..0);
+        }
+        self.spans[branch] = from..self.points.len();
+    }
+
+    fn has(&self, branch: usize) -> bool {
+        self.spans.get(branch).is_some_and(|r| !r.is_empty())
+    }
+
+    /// Copies a branch's curve back into the scratch buffers.
+    fn load(&self, branch: usize, s: &mut Scratch) {
+        let r = self.spans.get(branch).cloned().unwrap_or(0..0);
+        s.curve.clear();
+        s.curve.extend_from_slice(&self.points[r.clone()]);
+        s.tangents.clear();
+        s.tangents.extend_from_slice(&self.tangents[r.clone()]);
+        s.normals.clear();
+        s.normals.extend_from_slice(&self.normals[r.clone()]);
+        s.curve_r.clear();
+        s.curve_r.extend_from_slice(&self.radii[r.clone()]);
+        s.arc.clear();
+        s.arc.extend_from_slice(&self.arc[r]);
+    }
+
+    fn get(&self, branch: usize) -> Curve<'_> {
+        let r = self.spans.get(branch).cloned().unwrap_or(0..0);
+        Curve {
+            points: &self.points[r.clone()],
+            tangents: &self.tangents[r.clone()],
+            normals: &self.normals[r.clone()],
+            radii: &self.radii[r.clone()],
+            arc: &self.arc[r],
+        }
+    }
+}
+
+impl Mesh {
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// Empties every array and the parts, keeping the arrays' capacity.
+    pub fn clear(&mut self) {
+        self.positions.clear();
+        self.normals.clear();
+        self.uvs.clear();
+        self.tangents.clear();
+        self.indices.clear();
+        self.parts.clear();
+        self.leaf_instances.clear();
+        self.joints = Joints::default();
+    }
+
+    /// The part drawn with `material`, if any.
+    pub fn part(&self, material: Material) -> Option<&MeshPart> {
+        self.parts.iter().find(|p| p.material == material)
+    }
+
+    /// Axis-aligned bounds of the positions, `None` when empty.
+    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
+        let first = *self.positions.first()?;
+        Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+            )
+        }))
+    }
+}
+
+/// Meshing settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshSettings {
+    /// Ring vertices on the thickest branch at detail 1; thinner branches get fewer
+    /// (at least 5, or `radial_segments` if that is smaller).
+    pub radial_segments: u32,
+    /// Overall detail factor: scales both the vertices per ring and the rings per metre
+    /// (the triangle count grows roughly with its square). 1 is the default.
+    pub detail: f32,
+    /// Leaves.
+    pub leaves: LeafSettings,
+}
+
+impl Default for MeshSettings {
+    fn default() -> Self {
+        Self { radial_segments: 16, detail: 1.0, leaves: LeafSettings::default() }
+    }
+}
+
+/// Largest vertex count a mesh may have.
+pub const MAX_VERTICES: usize = 1 << 26;
+
+/// Meshes every branch of a skeleton as one bark surface (each child's tube welded into
+/// its parent's, see [`junction`]) and adds the leaves, with no leaf-tool paint (see
+/// [`mesh_skeleton_painted`]).
+///
+/// The result has a part named `"branches"` ([`Material::Bark`]) and, when leaves are
+/// enabled and any were placed, a part `"leaves"` ([`Material::Leaf`]) after it.
+/// Allocates a new [`Mesh`]; a caller that rebuilds often can keep one and use
+/// [`mesh_skeleton_into`] instead (same result).
+pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh, MeshError> {
+    let mut mesh = Mesh::default();
+    mesh_skeleton_painted_into(skeleton, settings, &LeafPaint::default(), &mut mesh)?;
+    Ok(mesh)
+}
+
+/// [`mesh_skeleton`] with leaves only where `paint` covers leafy branches (when it is
+/// not empty). The leaves are those of [`leaf_placements`], also kept in
+/// [`Mesh::leaf_instances`].
+pub fn mesh_skeleton_painted(
+    skeleton: &Skeleton,
+    settings: MeshSettings,
+    paint: &LeafPaint,
+) -> Result<Mesh, MeshError> {
+    let mut mesh = Mesh::default();
+    mesh_skeleton_painted_into(skeleton, settings, paint, &mut mesh)?;
+    Ok(mesh)
+}
+
+/// [`mesh_skeleton`] into a kept mesh: `out` is cleared and refilled, its arrays keep
+/// their capacity, so a caller that rebuilds the mesh every frame writes into memory it
+/// already has instead of faulting in fresh pages. The result equals what
+/// [`mesh_skeleton`] returns. On error `out` is left empty (its buffers are released).
+pub fn mesh_skeleton_into(
+    skeleton: &Skeleton,
+    settings: MeshSettings,
+    out: &mut Mesh,
+) -> Result<(), MeshError> {
+    mesh_skeleton_painted_into(skeleton, settings, &LeafPaint::default(), out)
+}
+
+/// [`mesh_skeleton_painted`] into a kept mesh, as [`mesh_skeleton_into`] does.
+pub fn mesh_skeleton_painted_into(
+    skeleton: &Skeleton,
+    settings: MeshSettings,
+    paint: &LeafPaint,
+    out: &mut Mesh,
+) -> Result<(), MeshError> {
+    let mut mesh = std::mem::take(out);
+    mesh.clear();
+    let detail = clamp_detail(settings.detail);
+    let max_r =
+        skeleton.branches.iter().flat_map(|b| b.radii.iter().copied()).fold(0.0f32, f32::max).max(1e-6);
+    let leaves = settings.leaves;
+    let leafy_on = leaves.active();
+    let starts = if leafy_on { leaf_starts(skeleton, leaves.orders) } else { Vec::new() };
+
+    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, &starts);
+    let n = skeleton.branches.len();
+    let mut s = Scratch::default();
+    let mut js = JunctionScratch::default();
+
+    // 1. Every branch's curve as the skeleton gives it (leaves are placed on it), and
+    //    where each child leaves its parent's tube.
+    let mut curves = Curves::default();
+    let mut rings = vec![0u32; n];
+    let mut trims: Vec<Option<Trim>> = vec![None; n];
+    let mut feet: Vec<(f32, f32)> = Vec::new();
+    for (bi, b) in skeleton.branches.iter().enumerate() {
+        if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
+            return Err(MeshError::NonFinite { branch: bi });
+        }
+        if !branch_curve(skeleton, bi, detail, &mut s) {
+            continue;
+        }
+        if let Some(&Some(from)) = starts.get(bi) {
+            place_leaves(&s, b, bi, from, &leaves, paint, &mut mesh.leaf_instances);
+        }
+        let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
+        let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
+        ring_table(&mut s, ring);
+        rings[bi] = ring as u32;
+        if let Some(p) = b.parent.filter(|&p| p < bi && curves.has(p)) {
+            trims[bi] = junction::trim(&curves.get(p), &s, &mut js, &mut feet);
+        }
+        curves.push(bi, &s);
+    }
+
+    // 2. Rings added to parents where two children's openings could touch: on both
+    //    sides of each such child's footprint, so a row of cells parts them.
+    let inserts = separating_rings(skeleton, &curves, &rings, &trims);
+
+    // 3. Tubes, in branch order: each child is welded into its parent (already built)
+    //    unless its opening would touch another's, then its tube is built.
+    let mut built = Curves::default();
+    let mut offsets = vec![0.0f32; n];
+    let mut tubes: Vec<Option<Tube>> = vec![None; n];
+    // Claims form one list per parent: `head[p]` is its latest, `link[c]` the one before.
+    let mut claims: Vec<Claim> = Vec::new();
+    let mut link: Vec<u32> = Vec::new();
+    let mut head = vec![u32::MAX; n];
+    let mut taken: Vec<Claim> = Vec::new();
+    let mut welded = vec![false; n];
+    let mut bands: Vec<u32> = Vec::new();
+    let mut next_insert = 0usize;
+    let mut at: Vec<f32> = Vec::new();
+    for (bi, b) in skeleton.branches.iter().enumerate() {
+        if !curves.has(bi) {
+            continue;
+        }
+        curves.load(bi, &mut s);
+        let ring = rings[bi] as usize;
+        ring_table(&mut s, ring);
+        let base = mesh.positions.len() as u32;
+        let parent = b.parent.and_then(|p| Some((p, tubes.get(p).copied().flatten()?)));
+        if let (Some(trim), Some((p, parent_tube))) = (&trims[bi], parent) {
+            taken.clear();
+            let mut c = head[p];
+            while let Some(&claim) = claims.get(c as usize) {
+                taken.push(claim);
+                c = link[c as usize];
+            }
+            let on = junction::Built {
+                arc: built.get(p).arc,
+                offset: offsets[p],
+                tube: &parent_tube,
+                positions: &mesh.positions,
+            };
+            if let Some(claim) = junction::weld(&on, trim, &feet, &s.ring, &taken, &mut js) {
+                link.push(head[p]);
+                head[p] = claims.len() as u32;
+                claims.push(claim);
+                welded[bi] = true;
+                trim.apply(&mut s);
+                offsets[bi] = trim.at;
+            }
+        }
+        at.clear();
+        while next_insert < inserts.len() && (inserts[next_insert].0 as usize) < bi {
+            next_insert += 1;
+        }
+        while next_insert < inserts.len() && inserts[next_insert].0 as usize == bi {
+            at.push(inserts[next_insert].1 - offsets[bi]);
+            next_insert += 1;
+        }
+        insert_rings(&mut s, &at);
+        // The tube, its caps, and its band's copies of the rim and the ring.
+        let needed = mesh.positions.len() + (s.curve.len() + 3) * (ring + 1) + js.rim_len() + 1;
+        if needed > MAX_VERTICES {
+            return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
+        }
+        let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
+        let repeats = bark_repeats(r0) as f32;
+        tubes[bi] = Some(tube_vertices(&mut mesh, &s, ring, repeats));
+        if welded[bi] {
+            junction::band(&mut mesh, &mut js, base, repeats, &mut bands);
+        }
+        built.push(bi, &s);
+    }
+
+    // 4. Faces: each tube's side but for the cells its children took, its caps where
+    //    no child took them, then the bands.
+    let mut removed: Vec<bool> = Vec::new();
+    for (bi, tube) in tubes.iter().enumerate() {
+        let Some(tube) = tube else { continue };
+        removed.clear();
+        let mut tip_taken = false;
+        let mut c = head[bi];
+        while let Some(claim) = claims.get(c as usize) {
+            if removed.is_empty() {
+                removed.resize((tube.rings.saturating_sub(1) * tube.ring) as usize, false);
+            }
+            claim.mark(tube, &mut removed);
+            tip_taken |= claim.end;
+            c = link[c as usize];
+        }
+        tube_faces(&mut mesh, tube, &removed);
+        if !tip_taken {
+            tube_cap(&mut mesh, tube, true);
+        }
+        if !welded[bi] {
+            tube_cap(&mut mesh, tube, false);
+        }
+    }
+    let bands_from = mesh.indices.len() as u32;
+    mesh.indices.extend_from_slice(&bands);
+    let children =
+        skeleton.branches.iter().enumerate().filter(|(i, b)| b.parent.is_some() && tubes[*i].is_some());
+    let children = children.count() as u32;
+    let welded_count = welded.iter().filter(|&&w| w).count() as u32;
+    mesh.joints = Joints {
+        welded: welded_count,
+        capped: children - welded_count,
+        bands: bands_from..mesh.indices.len() as u32,
+    };
+    let bark_end = mesh.indices.len() as u32;
+    let bark_vertices = mesh.positions.len() as u32;
+    if bark_end > 0 {
+        mesh.parts.push(MeshPart {
+            name: "branches".to_owned(),
+            material: Material::Bark,
+            indices: 0..bark_end,
+            vertices: 0..bark_vertices,
+        });
+    }
+    if !mesh.leaf_instances.is_empty() {
+        let needed = mesh.positions.len() + mesh.leaf_instances.len() * LEAF_VERTICES;
+        if needed > MAX_VERTICES {
+            return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
+        }
+        emit_leaves(&mut mesh);
+        mesh.parts.push(MeshPart {
+            name: "leaves".to_owned(),
+            material: Material::Leaf,
+            indices: bark_end..mesh.indices.len() as u32,
+            vertices: bark_vertices..mesh.positions.len() as u32,
+        });
+    }
+    *out = mesh;
+    Ok(())
+}
+
+/// Fills the scratch ring table: the cosine and sine of each of `ring` columns.
+fn ring_table(s: &mut Scratch, ring: usize) {
+    s.ring.clear();
+    s.ring.extend((0..ring).map(|j| {
+        let a = TAU * j as f32 / ring as f32;
+        [libm::cosf(a), libm::sinf(a)]
+    }));
+}
+
+/// Where to add rings to each parent (`(parent, arc length)`, sorted) so that children
+/// whose openings could touch are parted by a row of cells: two children of one parent
+/// whose footprints lie within two of the parent's longest segment along it and whose
+/// angular extents (one column wider each way) overlap each get a ring just below and
+/// just above their footprint. A child that takes the parent's tip gets one below.
+fn separating_rings(
+    skeleton: &Skeleton,
+    curves: &Curves,
+    rings: &[u32],
+    trims: &[Option<Trim>],
+) -> Vec<(u32, f32)> {
+    // Children with a trim, grouped by parent and sorted along it.
+    let mut kids: Vec<(u32, f32, u32)> = trims
+        .iter()
+        .enumerate()
+        .filter_map(|(c, t)| Some((skeleton.branches[c].parent? as u32, t.as_ref()?.s_lo, c as u32)))
+        .collect();
+    kids.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut out = Vec::new();
+    let mut mark = vec![false; trims.len()];
+    let mut from = 0;
+    while from < kids.len() {
+        let p = kids[from].0;
+        let mut to = from;
+        while to < kids.len() && kids[to].0 == p {
+            to += 1;
+        }
+        let curve = curves.get(p as usize);
+        let longest = curve.arc.windows(2).map(|w| w[1] - w[0]).fold(0.0f32, f32::max);
+        let step = TAU / rings[p as usize].max(3) as f32;
+        let group = &kids[from..to];
+        for (i, &(_, _, a)) in group.iter().enumerate() {
+            let Some(ta) = trims[a as usize] else { continue };
+            for &(_, lo_b, b) in &group[i + 1..] {
+                if lo_b > ta.s_hi + 2.0 * longest {
+                    break;
+                }
+                let Some(tb) = trims[b as usize] else { continue };
+                let ([a0, a1], [b0, b1]) = (ta.angles(), tb.angles());
+                let (ca, wa) = (0.5 * (a0 + a1), 0.5 * (a1 - a0) + step);
+                let (cb, wb) = (0.5 * (b0 + b1), 0.5 * (b1 - b0) + step);
+                let apart = libm::fabsf(libm::remainderf(ca - cb, TAU));
+                if ta.end || tb.end || apart < wa + wb {
+                    mark[a as usize] = true;
+                    mark[b as usize] = true;
+                }
+            }
+        }
+        for &(_, _, c) in group {
+            let Some(t) = trims[c as usize].filter(|_| mark[c as usize]) else { continue };
+            let pad = 0.02 * (t.s_hi - t.s_lo) + 1e-4;
+            out.push((p, t.s_lo - pad));
+            if !t.end {
+                out.push((p, t.s_hi + pad));
+            }
+        }
+        from = to;
+    }
+    out.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    out
+}
+
+/// Reserves the output arrays once, before meshing, from a bound on what meshing writes:
+/// per branch, the rings `resample` can make at most (every segment split every
+/// `RING_SPACING / detail` metres, at most `MAX_SUBDIVISIONS` pieces, the attachment
+/// segment included) and, with leaves on, the leaves of its leafy zone (beyond the
+/// larger of the bare fraction and where [`leaf_starts`] lets leaves begin) at the set
+/// density and leaves per node, plus a tenth for the spline being longer than the
+/// polyline. Reserving touches no memory, but a tight
+/// reservation lets the allocator keep the freed arrays for the next rebuild (glibc
+/// returns a free block at the top of its heap to the kernel once it is more than twice
+/// the largest recent block, and a fresh block costs a page fault per 4 KiB written).
+/// A mesh that outgrows it grows as usual.
+fn reserve_estimate(
+    mesh: &mut Mesh,
+    skeleton: &Skeleton,
+    settings: &MeshSettings,
+    detail: f32,
+    max_r: f32,
+    starts: &[Option<f32>],
+) {
+    let per_node = leaves_per_node(settings.leaves.arrangement) as f32;
+    let spacing = RING_SPACING / detail;
+    let pieces = |a: Vec3, b: Vec3| ((a.distance(b) / spacing).ceil() as usize).clamp(1, MAX_SUBDIVISIONS);
+    let (mut verts, mut tris, mut leaves) = (0usize, 0usize, 0.0f32);
+    for (bi, b) in skeleton.branches.iter().enumerate() {
+        let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
+        let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
+        let attach = match (b.parent, b.points.first()) {
+            (Some(_), Some(&first)) => pieces(b.attach.point, first),
+            _ => 0,
+        };
+        let collar = if b.parent.is_some() && collared(r0, detail) { COLLAR_RINGS } else { 0 };
+        let rings = 1 + attach + collar + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
+        verts += rings * (ring + 1) + 2 * (ring + 1);
+        tris += rings.saturating_sub(1) * ring * 2 + 2 * ring;
+        if let Some(&Some(from)) = starts.get(bi) {
+            let bare = if b.order >= 1 { BARE_FRACTION } else { BARE_FRACTION_TRUNK };
+            let zone = crate::skeleton::polyline_length(&b.points) * (1.0 - bare.max(from).clamp(0.0, 1.0));
+            leaves +=
+                (settings.leaves.density * zone * 1.1 + 1.0) * per_node + settings.leaves.cluster as f32;
+        }
+    }
+    let leaves = if leaves.is_finite() { (leaves as usize).min(MAX_VERTICES / LEAF_VERTICES) } else { 0 };
+    mesh.leaf_instances.reserve(leaves);
+    verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
+    tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
+    let verts = verts.min(MAX_VERTICES);
+    let tris = tris.min(2 * MAX_VERTICES);
+    mesh.positions.reserve(verts);
+    mesh.normals.reserve(verts);
+    mesh.tangents.reserve(verts);
+    mesh.uvs.reserve(verts);
+    mesh.indices.reserve(tris * 3);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tube::{catmull_rom, resample, rmf_normals};
+    use super::*;
+    use crate::skeleton::{Attachment, Branch, RadiusSettings, Source, assign_radii};
+    use std::collections::HashMap;
+
+    fn sample() -> Skeleton {
+        let trunk: Vec<Vec3> =
+            (0..10).map(|i| Vec3::new((i as f32 * 0.3).sin() * 0.2, i as f32 * 0.4, 0.0)).collect();
+        let branch: Vec<Vec3> =
+            (0..8).map(|i| Vec3::new(0.1 + i as f32 * 0.3, 1.8 + i as f32 * 0.2, i as f32 * 0.1)).collect();
+        let mut s = Skeleton {
+            branches: vec![
+                Branch {
+                    attach: Attachment { t: 0.0, point: trunk[0] },
+                    points: trunk,
+                    radii: vec![],
+                    parent: None,
+                    stroke: Some(0),
+                    order: 0,
+                    source: Source::Drawn,
+                },
+                Branch {
+                    attach: Attachment { t: 0.45, point: Vec3::new(0.0, 1.8, 0.0) },
+                    points: branch,
+                    radii: vec![],
+                    parent: Some(0),
+                    stroke: Some(1),
+                    order: 1,
+                    source: Source::Drawn,
+                },
+            ],
+        };
+        assign_radii(&mut s, RadiusSettings::default());
+        s
+    }
+
+    fn bark_triangles(m: &Mesh) -> &[u32] {
+        let p = m.part(Material::Bark).unwrap();
+        &m.indices[p.indices.start as usize..p.indices.end as usize]
+    }
+
+    #[test]
+    fn indices_in_range_normals_unit_no_degenerates() {
+        let m = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        assert!(m.triangle_count() > 100);
+        assert!(m.indices.iter().all(|&i| (i as usize) < m.positions.len()));
+        assert!(m.normals.iter().all(|n| (Vec3::from(*n).length() - 1.0).abs() < 1e-4));
+        assert_eq!(m.tangents.len(), m.positions.len());
+        for (t, n) in m.tangents.iter().zip(&m.normals) {
+            let tv = Vec3::new(t[0], t[1], t[2]);
+            assert!(
+                (tv.length() - 1.0).abs() < 1e-4 && tv.dot(Vec3::from(*n)).abs() < 1e-3 && t[3].abs() == 1.0
+            );
+        }
+        for t in m.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(m.positions[t[k] as usize]));
+            assert!((b - a).cross(c - a).length() > 1e-10, "degenerate triangle");
+        }
+        for part in &m.parts {
+            let idx = &m.indices[part.indices.start as usize..part.indices.end as usize];
+            assert!(
+                idx.iter().all(|i| part.vertices.contains(i)),
+                "{} indexes outside its vertices",
+                part.name
+            );
+        }
+    }
+
+    #[test]
+    fn tubes_are_closed_after_welding() {
+        let m = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        let mut weld: HashMap<[u32; 3], u32> = HashMap::new();
+        let ids: Vec<u32> = m
+            .positions
+            .iter()
+            .map(|p| {
+                let key = p.map(f32::to_bits);
+                let next = weld.len() as u32;
+                *weld.entry(key).or_insert(next)
+            })
+            .collect();
+        let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+        for t in bark_triangles(&m).chunks(3) {
+            for k in 0..3 {
+                let (a, b) = (ids[t[k] as usize], ids[t[(k + 1) % 3] as usize]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        assert!(edges.values().all(|&c| c == 2), "open edges found");
+    }
+
+    #[test]
+    fn outward_winding() {
+        // Each bark triangle's face normal agrees with its vertex normals.
+        let m = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        for t in bark_triangles(&m).chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(m.positions[t[k] as usize]));
+            let face = (b - a).cross(c - a);
+            let n = Vec3::from(m.normals[t[0] as usize]);
+            assert!(face.dot(n) > 0.0);
+        }
+    }
+
+    #[test]
+    fn frames_do_not_twist_on_straight_axis() {
+        let axis: Vec<Vec3> = (0..5).map(|i| Vec3::Y * i as f32).collect();
+        let tangents = vec![Vec3::Y; 5];
+        let mut n = Vec::new();
+        rmf_normals(&axis, &tangents, &mut n);
+        assert!(n.windows(2).all(|w| w[0].distance(w[1]) < 1e-6));
+    }
+
+    #[test]
+    fn catmull_rom_interpolates_and_resample_keeps_points() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::new(2.0, 1.0, 0.0), Vec3::new(2.0, 3.0, 0.0)];
+        assert!(catmull_rom(p[0], p[1], p[2], p[3], 0.0).distance(p[1]) < 1e-5);
+        assert!(catmull_rom(p[0], p[1], p[2], p[3], 1.0).distance(p[2]) < 1e-5);
+        let (mut out, mut out_r) = (Vec::new(), Vec::new());
+        resample(&p, &[4.0, 3.0, 2.0, 1.0], 1.0, &mut out, &mut out_r);
+        assert!(out.len() > p.len(), "a bent polyline is subdivided");
+        for q in p {
+            assert!(out.iter().any(|o| o.distance(q) < 1e-6), "original point kept");
+        }
+        assert!(out_r.windows(2).all(|w| w[0] >= w[1]), "radii interpolate monotonically");
+        // A straight polyline is left alone.
+        let straight = [Vec3::ZERO, Vec3::Y, Vec3::Y * 2.0];
+        resample(&straight, &[1.0; 3], 1.0, &mut out, &mut out_r);
+        assert_eq!(out.len(), 3);
+    }
+
+    #[test]
+    fn detail_scales_triangle_count() {
+        let no_leaves = LeafSettings { enabled: false, ..LeafSettings::default() };
+        let tris = |detail| {
+            mesh_skeleton(&sample(), MeshSettings { detail, leaves: no_leaves, ..MeshSettings::default() })
+                .unwrap()
+                .triangle_count()
+        };
+        assert!(tris(0.5) < tris(1.0));
+        assert!(tris(1.0) * 2 < tris(2.0));
+    }
+
+    #[test]
+    fn leaves_are_a_separate_part_and_follow_density() {
+        let with = |density| {
+            let leaves = LeafSettings { density, ..LeafSettings::default() };
+            mesh_skeleton(&sample(), MeshSettings { leaves, ..MeshSettings::default() }).unwrap()
+        };
+        let m = with(30.0);
+        let leaf = m.part(Material::Leaf).expect("leaf part");
+        assert_eq!(leaf.name, "leaves");
+        let n = (leaf.indices.end - leaf.indices.start) as usize / 3 / LEAF_TRIANGLES;
+        assert!(n > 10, "{n} leaves");
+        assert_eq!((leaf.vertices.end - leaf.vertices.start) as usize, n * LEAF_VERTICES);
+        let m2 = with(60.0);
+        let n2 = m2
+            .part(Material::Leaf)
+            .map_or(0, |p| (p.indices.end - p.indices.start) as usize / 3 / LEAF_TRIANGLES);
+        assert!(n2 > n * 3 / 2, "{n2} vs {n}");
+        let off = mesh_skeleton(
+            &sample(),
+            MeshSettings {
+                leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(off.part(Material::Leaf).is_none());
+        // Leaf blades face the sky on average (tilt towards the light).
+        let up: f32 = m.normals[leaf.vertices.start as usize..].iter().map(|n| n[1]).sum::<f32>();
+        assert!(up > 0.5 * (leaf.vertices.end - leaf.vertices.start) as f32);
+    }
+
+    #[test]
+    fn seed_changes_leaves_not_bark() {
+        let mk = |seed| {
+            let leaves = LeafSettings { seed, ..LeafSettings::default() };
+            mesh_skeleton(&sample(), MeshSettings { leaves, ..MeshSettings::default() }).unwrap()
+        };
+        let (a, b) = (mk(1), mk(2));
+        let bark = a.part(Material::Bark).unwrap().vertices.end as usize;
+        assert_eq!(a.positions[..bark], b.positions[..bark]);
+        assert_ne!(a.positions[bark..], b.positions[bark.min(b.positions.len())..]);
+    }
+
+    #[test]
+    fn into_a_kept_mesh_equals_a_new_mesh_and_reuses_its_buffers() {
+        let fresh = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        // A kept mesh that held a larger, different mesh before.
+        let mut kept =
+            mesh_skeleton(&sample(), MeshSettings { detail: 2.5, ..MeshSettings::default() }).unwrap();
+        assert!(kept.positions.len() > fresh.positions.len());
+        mesh_skeleton_into(&sample(), MeshSettings::default(), &mut kept).unwrap();
+        assert_eq!(kept, fresh);
+        let ptrs = |m: &Mesh| {
+            (
+                m.positions.as_ptr(),
+                m.normals.as_ptr(),
+                m.uvs.as_ptr(),
+                m.tangents.as_ptr(),
+                m.indices.as_ptr(),
+            )
+        };
+        let before = ptrs(&kept);
+        mesh_skeleton_into(&sample(), MeshSettings::default(), &mut kept).unwrap();
+        assert_eq!(kept, fresh);
+        assert_eq!(ptrs(&kept), before, "a rebuild of the same size reallocates nothing");
+    }
+
+    #[test]
+    fn into_leaves_the_mesh_empty_on_error() {
+        let mut kept = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        let mut bad = sample();
+        bad.branches[1].points[2].x = f32::NAN;
+        let err = mesh_skeleton_into(&bad, MeshSettings::default(), &mut kept).unwrap_err();
+        assert_eq!(err, MeshError::NonFinite { branch: 1 });
+        assert_eq!(kept, Mesh::default());
+    }
+
+    #[test]
+    fn reservation_covers_the_mesh() {
+        // The estimate is a bound for bark and close for leaves: no growth while meshing,
+        // and less than half of the capacity unused.
+        for detail in [0.5, 1.0, 2.0] {
+            let m = mesh_skeleton(&sample(), MeshSettings { detail, ..MeshSettings::default() }).unwrap();
+            let (len, cap) = (m.positions.len(), m.positions.capacity());
+            assert!(cap >= len && cap < len * 2, "detail {detail}: {len} vertices, capacity {cap}");
+        }
+    }
+
+    #[test]
+    fn same_input_same_mesh() {
+        let a = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        let b = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        assert_eq!(a, b);
+    }
+}

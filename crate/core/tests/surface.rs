@@ -1,0 +1,83 @@
+//! The bark is one surface: each child's tube welded into its parent's
+//! (`core::mesh::junction`), checked with `core::mesh::check` after welding vertices by
+//! position, over the bundled examples and the hand-drawn-like sketches.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
+
+use treesketch_core::document::Document;
+use treesketch_core::mesh::{Material, Mesh, check};
+
+/// The bundled examples and the sketches of 7, 29 and 105 strokes; `true` where every
+/// branch was drawn or grown from drawn ones (no L-system).
+fn documents() -> Vec<(&'static str, bool, Document)> {
+    [
+        ("oak", true, include_str!("../../../static/examples/oak.json")),
+        ("grown", false, include_str!("../../../static/examples/grown.json")),
+        ("twin-birches", true, include_str!("../../../static/examples/twin-birches.json")),
+        ("side-view", true, include_str!("../../../static/examples/side-view.json")),
+        ("minimal", true, include_str!("../../../static/examples/minimal.json")),
+        ("sketch-7", true, include_str!("../../../tests/sketches/sketch-7.json")),
+        ("sketch-29", true, include_str!("../../../tests/sketches/sketch-29.json")),
+        ("sketch-105", true, include_str!("../../../tests/sketches/sketch-105.json")),
+    ]
+    .into_iter()
+    .map(|(name, drawn, text)| (name, drawn, Document::from_json(text).unwrap()))
+    .collect()
+}
+
+fn bark(m: &Mesh) -> &[u32] {
+    let part = m.part(Material::Bark).expect("a bark part");
+    &m.indices[part.indices.start as usize..part.indices.end as usize]
+}
+
+#[test]
+fn bark_is_closed_two_manifold_and_one_piece_per_trunk() {
+    for (name, drawn, doc) in documents() {
+        let out = treesketch_core::build(&doc).unwrap();
+        let m = &out.mesh;
+        let trunks = out.skeleton.branches.iter().filter(|b| b.parent.is_none()).count();
+        let children = out.skeleton.branches.len() - trunks;
+        let welded = check::weld(&m.positions);
+        let topo = check::topology(&welded, bark(m));
+        eprintln!("{name}: {topo:?}, joints {:?}", m.joints);
+        assert!(topo.is_closed_manifold(), "{name}: {topo:?}");
+        // Every child either welded or left as its own closed piece: nothing else.
+        assert_eq!(m.joints.welded + m.joints.capped, children as u32, "{name}");
+        assert_eq!(topo.components, trunks + m.joints.capped as usize, "{name}");
+        // Drawn trees weld all but one child in a hundred. An L-system's forks put two
+        // or three children at one tip, and only one can take it: the others stay
+        // capped (measured: 240 of 985 on the grown example).
+        let limit = if drawn { 0.01 } else { 0.3 };
+        assert!(
+            (m.joints.capped as f32) <= limit * children as f32,
+            "{name}: {} of {children} children not welded",
+            m.joints.capped
+        );
+    }
+}
+
+#[test]
+fn welded_bark_has_few_crossing_triangles() {
+    // The aim is none. Parent and child no longer cross: before welding every child's
+    // base was sunk into its parent, and the oak's bark had 18,616 crossing pairs in
+    // 1,328 pieces (92,144 triangles); welded it has 401 in 4 (123,204). What is left
+    // is mostly siblings and twigs crossing each other, which the junctions do not
+    // resolve.
+    // This bounds it so it cannot grow back: at most 12 crossing pairs per thousand
+    // bark triangles on drawn trees (measured 2.6–10.8).
+    for (name, drawn, doc) in documents() {
+        if !drawn {
+            continue;
+        }
+        let m = treesketch_core::build(&doc).unwrap().mesh;
+        let tris = bark(&m);
+        let welded = check::weld(&m.positions);
+        let crossings = check::crossings(&m.positions, &welded, tris);
+        let per_thousand = crossings as f32 * 1000.0 / (tris.len() / 3) as f32;
+        eprintln!(
+            "{name}: {crossings} crossing pairs in {} triangles ({per_thousand:.1} per 1000)",
+            tris.len() / 3
+        );
+        assert!(per_thousand <= 12.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
+    }
+}
