@@ -138,12 +138,17 @@ proptest! {
             }
             m.uvs[i][0]
         };
-        // The junctions' bands (after the tubes' faces) wrap the texture around the
+        // The junctions' bands (before the tubes' faces) wrap the texture around the
         // child with the polar angle, from a rim of at least 4 vertices and a ring of at
         // least 5: a triangle spans at most half a turn, so u changes by at most half the
         // largest wrap count in the mesh.
         let bands = m.joints.bands.start as usize..m.joints.bands.end as usize;
-        let mut k_max = 1.0f32;
+        let k_max = bark
+            .chunks(3)
+            .enumerate()
+            .filter(|(i, _)| !bands.contains(&(3 * i)))
+            .map(|(_, t)| seam_u(*t.iter().min().unwrap() as usize))
+            .fold(1.0f32, f32::max);
         for (i, t) in bark.chunks(3).enumerate() {
             let n = [0, 1, 2].map(|k| m.normals[t[k] as usize]);
             let u = [0, 1, 2].map(|k| m.uvs[t[k] as usize][0]);
@@ -156,7 +161,6 @@ proptest! {
                 continue;
             }
             let k = seam_u(*t.iter().min().unwrap() as usize);
-            k_max = k_max.max(k);
             prop_assert!(k >= 1.0 && k == k.round(), "a ring wraps the texture {k} times");
             prop_assert!(du <= k * (0.2 + 1e-6), "u jumps by {du} on a ring wrapping {k} times");
         }

@@ -45,6 +45,10 @@ use glam::{Vec2, Vec3};
 use super::Mesh;
 use super::tube::{Scratch, Tube};
 
+/// Most bisection steps for the ring just outside the parent (it is found within a
+/// quarter of the child's radius of the parent's surface, or 1/256 of a curve segment).
+const MAX_BISECTIONS: u32 = 8;
+
 /// A meshed branch's curve, as its tube was built.
 #[derive(Clone, Copy)]
 pub(super) struct Curve<'a> {
@@ -105,8 +109,11 @@ impl Claim {
 /// Buffers reused from junction to junction.
 #[derive(Default)]
 pub(super) struct JunctionScratch {
-    /// Parent segments near the child's base.
+    /// Parent segments near the child's base (by index, and ready for [`inside`]),
+    /// and every segment's distance from it.
     segments: Vec<u32>,
+    near: Vec<Segment>,
+    distances: Vec<f32>,
     /// The child's first ring, world space.
     ring: Vec<Vec3>,
     /// The rim and the ring: vertex index and position in the stitching plane.
@@ -162,23 +169,47 @@ impl Ring {
     }
 }
 
-/// Whether `q` lies inside the parent's tube, as far as the segments `near` tell: in a
-/// segment's cylinder (radius interpolated along it) or in the sphere of an inner joint.
-fn inside(parent: &Curve, near: &[u32], q: Vec3) -> bool {
-    let last = parent.points.len() - 1;
-    near.iter().any(|&k| {
-        let k = k as usize;
+/// One parent segment, ready for [`inside`]: start, direction, `1 / |d|²`, radii, and
+/// whether each end is an inner joint (whose sphere also counts).
+#[derive(Clone, Copy, Debug)]
+struct Segment {
+    a: Vec3,
+    d: Vec3,
+    inv_len2: f32,
+    r0: f32,
+    r1: f32,
+    joints: [bool; 2],
+}
+
+impl Segment {
+    fn new(parent: &Curve, k: usize) -> Segment {
+        let last = parent.points.len() - 1;
         let (a, b) = (parent.points[k], parent.points[k + 1]);
         let d = b - a;
-        let len2 = d.length_squared().max(1e-18);
-        let f = (q - a).dot(d) / len2;
-        let in_cylinder = (0.0..=1.0).contains(&f) && {
-            let r = parent.radii[k] + (parent.radii[k + 1] - parent.radii[k]) * f;
-            q.distance_squared(a + d * f) < (r * 1.001) * (r * 1.001)
-        };
-        let joint =
-            |i: usize| i > 0 && i < last && q.distance_squared(parent.points[i]) < parent.radii[i].powi(2);
-        in_cylinder || joint(k) || joint(k + 1)
+        Segment {
+            a,
+            d,
+            inv_len2: 1.0 / d.length_squared().max(1e-18),
+            r0: parent.radii[k],
+            r1: parent.radii[k + 1],
+            joints: [k > 0, k + 1 < last],
+        }
+    }
+}
+
+/// Whether `q` lies inside the parent's tube, as far as the segments `near` tell: in a
+/// segment's cylinder (radius interpolated along it) or in the sphere of an inner joint.
+fn inside(near: &[Segment], q: Vec3) -> bool {
+    near.iter().any(|s| {
+        let w = q - s.a;
+        let f = w.dot(s.d) * s.inv_len2;
+        if (0.0..=1.0).contains(&f) {
+            let r = (s.r0 + (s.r1 - s.r0) * f) * 1.001;
+            (w - s.d * f).length_squared() < r * r
+        } else {
+            (s.joints[0] && f < 0.0 && w.length_squared() < s.r0 * s.r0)
+                || (s.joints[1] && f > 1.0 && (w - s.d).length_squared() < s.r1 * s.r1)
+        }
     })
 }
 
@@ -288,8 +319,8 @@ impl Trim {
 /// Finds where the child whose curve is in `s` (ring cosines and sines in `s.ring`)
 /// leaves the parent's tube built along `parent` (step 1 of the module docs), and the
 /// footprint of that ring, appended to `feet`. `None` when the child does not leave the
-/// parent within the first 60 % of its length, starts below the parent's base, or
-/// wraps most of its circumference.
+/// parent within the first 60 % of its length (and twelve radii of both), starts below
+/// the parent's base, or wraps most of its circumference.
 pub(super) fn trim(
     parent: &Curve,
     s: &Scratch,
@@ -301,34 +332,46 @@ pub(super) fn trim(
     if n < 2 || np < 2 || s.ring.len() < 3 {
         return None;
     }
-    let walk = 0.6 * s.arc[n - 1];
+    // A ring leaving at angle θ clears a parent of radius R once it is about
+    // (R + r cos θ) / sin θ along: twelve radii covers θ down to about 10°. R is the
+    // parent's radius where the child starts, and the parent's segments within reach
+    // of the walk are the ones tested (their radius allowed half as much again).
     let r_child = s.curve_r.iter().copied().fold(0.0f32, f32::max);
-    let r_parent = parent.radii.iter().copied().fold(0.0f32, f32::max);
-    let reach = walk + r_child + r_parent;
     let base = s.curve[0];
+    j.distances.clear();
+    j.distances.extend(
+        (0..np - 1)
+            .map(|k| crate::geom::point_segment_distance_3d(base, parent.points[k], parent.points[k + 1])),
+    );
+    let nearest = (0..np - 1).min_by(|&a, &b| j.distances[a].total_cmp(&j.distances[b]))?;
+    let r_local = parent.radii[nearest].max(parent.radii[nearest + 1]);
+    let walk = (0.6 * s.arc[n - 1]).min(12.0 * (r_local + r_child));
+    let reach = walk + r_child + 1.5 * r_local;
     j.segments.clear();
-    j.segments.extend((0..np as u32 - 1).filter(|&k| {
-        let (a, b) = (parent.points[k as usize], parent.points[k as usize + 1]);
-        crate::geom::point_segment_distance_3d(base, a, b) <= reach
-    }));
+    j.segments.extend((0..np as u32 - 1).filter(|&k| j.distances[k as usize] <= reach));
+    j.near.clear();
+    j.near.extend(j.segments.iter().map(|&k| Segment::new(parent, k as usize)));
     if j.segments.is_empty() {
         return None;
     }
     let table = &s.ring;
-    let outside = |r: &Ring, buf: &mut Vec<Vec3>, segs: &[u32]| {
+    let outside = |r: &Ring, buf: &mut Vec<Vec3>, near: &[Segment]| {
         r.vertices(table, buf);
-        buf.iter().all(|&q| !inside(parent, segs, q))
+        buf.iter().all(|&q| !inside(near, q))
     };
     let k = (0..n)
         .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
-        .find(|&k| outside(&Ring::at(s, k), &mut j.ring, &j.segments))?;
+        .find(|&k| outside(&Ring::at(s, k), &mut j.ring, &j.near))?;
     let (first, at, u) = if k == 0 {
         (Ring::at(s, 0), 0.0, 1.0)
     } else {
         let (mut lo, mut hi) = (0.0f32, 1.0f32);
-        for _ in 0..12 {
+        // Halve until the step is under a quarter of the child's radius.
+        let len = s.arc[k] - s.arc[k - 1];
+        let steps = libm::ceilf(libm::log2f((4.0 * len / s.curve_r[k].max(1e-6)).max(1.0))) as u32;
+        for _ in 0..steps.clamp(2, MAX_BISECTIONS) {
             let mid = 0.5 * (lo + hi);
-            if outside(&Ring::between(s, k, mid), &mut j.ring, &j.segments) {
+            if outside(&Ring::between(s, k, mid), &mut j.ring, &j.near) {
                 hi = mid;
             } else {
                 lo = mid;
@@ -543,14 +586,8 @@ fn stitch(j: &mut JunctionScratch) {
 /// normals and tangents, so the surface and its shading are continuous, and UVs of
 /// their own: `u` runs `repeats` times around with the polar angle and `v` falls from
 /// 0 at the ring towards the rim at the child's texel size, so the child's bark
-/// continues into the band and the texture's seam is the rim. Its triangles go to `out`.
-pub(super) fn band(
-    mesh: &mut Mesh,
-    j: &mut JunctionScratch,
-    child_base: u32,
-    repeats: f32,
-    out: &mut Vec<u32>,
-) {
+/// continues into the band and the texture's seam is the rim.
+pub(super) fn band(mesh: &mut Mesh, j: &mut JunctionScratch, child_base: u32, repeats: f32) {
     stitch(j);
     let (no, ni) = (j.outer.len(), j.inner.len());
     if no == 0 || ni == 0 {
@@ -585,7 +622,7 @@ pub(super) fn band(
         Corner::Inner(i) => first + (no + 1 + i) as u32,
     };
     for t in &j.tris {
-        out.extend(t.iter().map(|&c| index(c)));
+        mesh.indices.extend(t.iter().map(|&c| index(c)));
     }
 }
 

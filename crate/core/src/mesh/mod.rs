@@ -102,7 +102,7 @@ pub struct Joints {
     /// Children left as a closed tube sunk into their parent (see the junction docs for
     /// when).
     pub capped: u32,
-    /// The junctions' bands: a range of [`Mesh::indices`] at the end of the bark part.
+    /// The junctions' bands: a range of [`Mesh::indices`] at the start of the bark part.
     pub bands: Range<u32>,
 }
 
@@ -286,6 +286,7 @@ pub fn mesh_skeleton_painted_into(
     let mut rings = vec![0u32; n];
     let mut trims: Vec<Option<Trim>> = vec![None; n];
     let mut feet: Vec<(f32, f32)> = Vec::new();
+    let mut tables: Vec<Vec<[f32; 2]>> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
         if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
             return Err(MeshError::NonFinite { branch: bi });
@@ -298,7 +299,7 @@ pub fn mesh_skeleton_painted_into(
         }
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
-        ring_table(&mut s, ring);
+        ring_table(&mut s, &mut tables, ring);
         rings[bi] = ring as u32;
         if let Some(p) = b.parent.filter(|&p| p < bi && curves.has(p)) {
             trims[bi] = junction::trim(&curves.get(p), &s, &mut js, &mut feet);
@@ -321,7 +322,6 @@ pub fn mesh_skeleton_painted_into(
     let mut head = vec![u32::MAX; n];
     let mut taken: Vec<Claim> = Vec::new();
     let mut welded = vec![false; n];
-    let mut bands: Vec<u32> = Vec::new();
     let mut next_insert = 0usize;
     let mut at: Vec<f32> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
@@ -330,7 +330,7 @@ pub fn mesh_skeleton_painted_into(
         }
         curves.load(bi, &mut s);
         let ring = rings[bi] as usize;
-        ring_table(&mut s, ring);
+        ring_table(&mut s, &mut tables, ring);
         let base = mesh.positions.len() as u32;
         let parent = b.parent.and_then(|p| Some((p, tubes.get(p).copied().flatten()?)));
         if let (Some(trim), Some((p, parent_tube))) = (&trims[bi], parent) {
@@ -373,13 +373,15 @@ pub fn mesh_skeleton_painted_into(
         let repeats = bark_repeats(r0) as f32;
         tubes[bi] = Some(tube_vertices(&mut mesh, &s, ring, repeats));
         if welded[bi] {
-            junction::band(&mut mesh, &mut js, base, repeats, &mut bands);
+            // The bands' indices go first; the tubes' faces follow once every claim is known.
+            junction::band(&mut mesh, &mut js, base, repeats);
         }
         built.push(bi, &s);
     }
 
+    let bands_end = mesh.indices.len() as u32;
     // 4. Faces: each tube's side but for the cells its children took, its caps where
-    //    no child took them, then the bands.
+    //    no child took them (after the bands).
     let mut removed: Vec<bool> = Vec::new();
     for (bi, tube) in tubes.iter().enumerate() {
         let Some(tube) = tube else { continue };
@@ -396,23 +398,17 @@ pub fn mesh_skeleton_painted_into(
         }
         tube_faces(&mut mesh, tube, &removed);
         if !tip_taken {
-            tube_cap(&mut mesh, tube, true);
+            tube_cap(&mut mesh, tube, table(&mut tables, tube.ring as usize), true);
         }
         if !welded[bi] {
-            tube_cap(&mut mesh, tube, false);
+            tube_cap(&mut mesh, tube, table(&mut tables, tube.ring as usize), false);
         }
     }
-    let bands_from = mesh.indices.len() as u32;
-    mesh.indices.extend_from_slice(&bands);
     let children =
         skeleton.branches.iter().enumerate().filter(|(i, b)| b.parent.is_some() && tubes[*i].is_some());
     let children = children.count() as u32;
     let welded_count = welded.iter().filter(|&&w| w).count() as u32;
-    mesh.joints = Joints {
-        welded: welded_count,
-        capped: children - welded_count,
-        bands: bands_from..mesh.indices.len() as u32,
-    };
+    mesh.joints = Joints { welded: welded_count, capped: children - welded_count, bands: 0..bands_end };
     let bark_end = mesh.indices.len() as u32;
     let bark_vertices = mesh.positions.len() as u32;
     if bark_end > 0 {
@@ -440,13 +436,24 @@ pub fn mesh_skeleton_painted_into(
     Ok(())
 }
 
-/// Fills the scratch ring table: the cosine and sine of each of `ring` columns.
-fn ring_table(s: &mut Scratch, ring: usize) {
+/// The cosine and sine of each of `ring` columns, computed once per ring count.
+fn table(tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) -> &[[f32; 2]] {
+    if tables.len() <= ring {
+        tables.resize(ring + 1, Vec::new());
+    }
+    if tables[ring].is_empty() {
+        tables[ring].extend((0..ring).map(|j| {
+            let a = TAU * j as f32 / ring as f32;
+            [libm::cosf(a), libm::sinf(a)]
+        }));
+    }
+    &tables[ring]
+}
+
+/// Fills the scratch ring table for `ring` columns (see [`table`]).
+fn ring_table(s: &mut Scratch, tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) {
     s.ring.clear();
-    s.ring.extend((0..ring).map(|j| {
-        let a = TAU * j as f32 / ring as f32;
-        [libm::cosf(a), libm::sinf(a)]
-    }));
+    s.ring.extend_from_slice(table(tables, ring));
 }
 
 /// Where to add rings to each parent (`(parent, arc length)`, sorted) so that children
@@ -514,7 +521,7 @@ fn separating_rings(
 /// Reserves the output arrays once, before meshing, from a bound on what meshing writes:
 /// per branch, the rings `resample` can make at most (every segment split every
 /// `RING_SPACING / detail` metres, at most `MAX_SUBDIVISIONS` pieces, the attachment
-/// segment included) and, with leaves on, the leaves of its leafy zone (beyond the
+/// segment included), for a child about what its junction adds, and, with leaves on, the leaves of its leafy zone (beyond the
 /// larger of the bare fraction and where [`leaf_starts`] lets leaves begin) at the set
 /// density and leaves per node, plus a tenth for the spline being longer than the
 /// polyline. Reserving touches no memory, but a tight
@@ -545,6 +552,18 @@ fn reserve_estimate(
         let rings = 1 + attach + collar + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
         verts += rings * (ring + 1) + 2 * (ring + 1);
         tris += rings.saturating_sub(1) * ring * 2 + 2 * ring;
+        // A welded child: two rings added to its parent, and its band (copies of a rim
+        // of about half the parent's ring and of its own ring, one triangle a vertex).
+        if let Some(p) = b.parent.and_then(|p| skeleton.branches.get(p)) {
+            let rp = ring_segments(
+                p.radii.first().copied().unwrap_or(0.01).max(1e-5),
+                max_r,
+                settings.radial_segments,
+                detail,
+            );
+            verts += 2 * (rp + 1) + rp / 2 + ring + 10;
+            tris += 4 * rp + rp / 2 + ring + 8;
+        }
         if let Some(&Some(from)) = starts.get(bi) {
             let bare = if b.order >= 1 { BARE_FRACTION } else { BARE_FRACTION_TRUNK };
             let zone = crate::skeleton::polyline_length(&b.points) * (1.0 - bare.max(from).clamp(0.0, 1.0));

@@ -435,8 +435,9 @@ pub(super) fn tube_faces(mesh: &mut Mesh, tube: &Tube, removed: &[bool]) {
 }
 
 /// Appends a flat cap closing the tube's tip (`tip`) or base: a copy of the end ring
-/// with the axis direction as normal, fanned to a centre.
-pub(super) fn tube_cap(mesh: &mut Mesh, tube: &Tube, tip: bool) {
+/// with the axis direction as normal, fanned to a centre (`table` holds the ring's
+/// cosines and sines, for the cap's UVs).
+pub(super) fn tube_cap(mesh: &mut Mesh, tube: &Tube, table: &[[f32; 2]], tip: bool) {
     let (ri, sign) = if tip { (tube.rings - 1, 1.0f32) } else { (0, -1.0f32) };
     let (centre_point, tangent, rv) = tube.ends[usize::from(tip)];
     let ring = tube.ring;
@@ -452,8 +453,7 @@ pub(super) fn tube_cap(mesh: &mut Mesh, tube: &Tube, tip: bool) {
     let src = tube.vertex(ri, 0) as usize;
     for j in 0..ring as usize {
         let p = mesh.positions[src + j];
-        let a = TAU * j as f32 / ring as f32;
-        let (cos, sin) = (libm::cosf(a), libm::sinf(a));
+        let [cos, sin] = table.get(j).copied().unwrap_or([1.0, 0.0]);
         mesh.positions.push(p);
         mesh.normals.push(normal);
         mesh.uvs.push([0.5 + 0.5 * cos, 0.5 + 0.5 * sin]);
