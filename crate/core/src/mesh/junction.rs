@@ -45,9 +45,9 @@ use glam::{Vec2, Vec3};
 use super::Mesh;
 use super::tube::{Scratch, Tube};
 
-/// Most bisection steps for the ring just outside the parent (it is found within a
-/// quarter of the child's radius of the parent's surface, or 1/256 of a curve segment).
-const MAX_BISECTIONS: u32 = 8;
+/// Most bisection steps for the ring just outside the parent (it is found within half
+/// the child's radius of the parent's surface, or 1/64 of a curve segment).
+const MAX_BISECTIONS: u32 = 6;
 
 /// A meshed branch's curve, as its tube was built.
 #[derive(Clone, Copy)]
@@ -240,7 +240,35 @@ fn angle_at(parent: &Curve, k: usize, f: f32, q: Vec3) -> f32 {
     let rv = (n - t * n.dot(t)).normalize_or(parent.normals[k]);
     let bv = t.cross(rv);
     let d = q - a.lerp(b, f);
-    libm::atan2f(d.dot(bv), d.dot(rv))
+    atan2(d.dot(bv), d.dot(rv))
+}
+
+/// `atan2(y, x)` in `(−π, π]` within 1e-5 radians: the arctangent's polynomial on
+/// `[0, 1]` of Abramowitz & Stegun 1964 ("Handbook of mathematical functions", 4.4.49),
+/// folded by octant. Plain arithmetic, so the same bits on every platform, and several times
+/// cheaper than `libm::atan2f`; the junctions only sort and bin by it.
+fn atan2(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let a = lo / hi;
+    let s = a * a;
+    let mut r = a
+        * (0.999_999_33
+            + s * (-0.333_298_56
+                + s * (0.199_465_36
+                    + s * (-0.139_085_34
+                        + s * (0.096_420_04
+                            + s * (-0.055_909_886 + s * (0.021_861_23 - s * 0.004_054_058)))))));
+    if ay > ax {
+        r = std::f32::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 { -r } else { r }
 }
 
 /// `a` wrapped into `(−π, π]`.
@@ -253,7 +281,7 @@ fn wrap(a: f32) -> f32 {
 /// gains 2π going round, each step taken the short way).
 fn winds_once(points: &[(u32, Vec2)]) -> bool {
     let n = points.len();
-    let polar = |p: Vec2| libm::atan2f(p.y, p.x);
+    let polar = |p: Vec2| atan2(p.y, p.x);
     let turn: f32 = (0..n).map(|i| wrap(polar(points[(i + 1) % n].1) - polar(points[i].1))).sum();
     turn > PI
 }
@@ -366,9 +394,9 @@ pub(super) fn trim(
         (Ring::at(s, 0), 0.0, 1.0)
     } else {
         let (mut lo, mut hi) = (0.0f32, 1.0f32);
-        // Halve until the step is under a quarter of the child's radius.
+        // Halve until the step is under half the child's radius.
         let len = s.arc[k] - s.arc[k - 1];
-        let steps = libm::ceilf(libm::log2f((4.0 * len / s.curve_r[k].max(1e-6)).max(1.0))) as u32;
+        let steps = libm::ceilf(libm::log2f((2.0 * len / s.curve_r[k].max(1e-6)).max(1.0))) as u32;
         for _ in 0..steps.clamp(2, MAX_BISECTIONS) {
             let mid = 0.5 * (lo + hi);
             if outside(&Ring::between(s, k, mid), &mut j.ring, &j.near) {
@@ -554,7 +582,7 @@ enum Corner {
 /// `j.outer_angle`, `j.inner_angle`).
 fn stitch(j: &mut JunctionScratch) {
     fn angles(points: &mut [(u32, Vec2)], angle: &mut Vec<f32>) {
-        let polar = |p: Vec2| libm::atan2f(p.y, p.x);
+        let polar = |p: Vec2| atan2(p.y, p.x);
         let start =
             (0..points.len()).min_by(|&a, &b| polar(points[a].1).total_cmp(&polar(points[b].1))).unwrap_or(0);
         points.rotate_left(start);
@@ -629,6 +657,24 @@ pub(super) fn band(mesh: &mut Mesh, j: &mut JunctionScratch, child_base: u32, re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn atan2_matches_libm() {
+        let mut worst = 0.0f32;
+        for i in 0..3600 {
+            let a = TAU * i as f32 / 3600.0;
+            for r in [1e-3f32, 1.0, 250.0] {
+                let (y, x) = (r * libm::sinf(a), r * libm::cosf(a));
+                worst = worst.max(
+                    (atan2(y, x) - libm::atan2f(y, x))
+                        .abs()
+                        .min(TAU - (atan2(y, x) - libm::atan2f(y, x)).abs()),
+                );
+            }
+        }
+        assert!(worst < 1e-5, "worst error {worst}");
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+    }
 
     #[test]
     fn wrap_stays_in_range() {
