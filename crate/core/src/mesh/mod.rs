@@ -13,8 +13,8 @@
 
 pub mod check;
 pub mod junction;
-mod leaves;
-mod tube;
+pub mod leaves;
+pub mod tube;
 
 pub use leaves::{
     LEAF_BRUSH_RADIUS_PX, LEAF_TRIANGLES, LEAF_VARIANTS, LEAF_VERTICES, LeafPaint, LeafPlacement,
