@@ -228,6 +228,11 @@ fn overlap(a: &Node, b: &Node) -> bool {
 /// Counts the pairs of `triangles` (over `positions`, welded by `welded`) that cross:
 /// they intersect and share no welded vertex.
 pub fn crossings(positions: &[[f32; 3]], welded: &Welded, triangles: &[u32]) -> usize {
+    crossing_pairs(positions, welded, triangles).len()
+}
+
+/// The pairs [`crossings`] counts, as triangle numbers (`a < b`), in no set order.
+pub fn crossing_pairs(positions: &[[f32; 3]], welded: &Welded, triangles: &[u32]) -> Vec<[u32; 2]> {
     let tri = |t: usize| -> [DVec3; 3] {
         [0, 1, 2].map(|k| {
             let p = positions[triangles[3 * t + k] as usize];
@@ -236,7 +241,7 @@ pub fn crossings(positions: &[[f32; 3]], welded: &Welded, triangles: &[u32]) -> 
     };
     let n = triangles.len() / 3;
     if n < 2 || triangles.iter().any(|&v| v as usize >= positions.len()) {
-        return 0;
+        return Vec::new();
     }
     let boxes: Vec<(DVec3, DVec3)> = (0..n)
         .map(|t| {
@@ -292,12 +297,12 @@ pub fn crossings(positions: &[[f32; 3]], welded: &Welded, triangles: &[u32]) -> 
         let ia = [0, 1, 2].map(|k| welded.ids[triangles[3 * a + k] as usize]);
         (0..3).any(|k| ia.contains(&welded.ids[triangles[3 * b + k] as usize]))
     };
-    let mut count = 0usize;
+    let mut found = Vec::new();
     let mut test = |a: usize, b: usize| {
         if boxes[a].0.le_all(boxes[b].1) && boxes[b].0.le_all(boxes[a].1) && !shares(a, b) {
             let (ta, tb) = (tri(a), tri(b));
             if triangles_intersect(&ta, &tb) {
-                count += 1;
+                found.push([a.min(b) as u32, a.max(b) as u32]);
             }
         }
     };
@@ -344,7 +349,7 @@ pub fn crossings(positions: &[[f32; 3]], welded: &Welded, triangles: &[u32]) -> 
             }
         }
     }
-    count
+    found
 }
 
 /// Signed distances of `p`'s corners to the plane of `q`, with values within rounding

@@ -197,6 +197,30 @@ impl Segment {
     }
 }
 
+/// Whether a ring is wholly outside the parent's tube, when its centre alone tells: every
+/// vertex is within the ring's radius of its centre, so a centre farther than that from
+/// every segment's cylinder and joint sphere (`Some(true)`), or deep enough in one
+/// cylinder that the whole ring is in it (`Some(false)`), decides without the vertices.
+fn ring_against(near: &[Segment], ring: &Ring) -> Option<bool> {
+    let (c, r) = (ring.centre, ring.radius);
+    let mut clear = true;
+    for s in near {
+        let w = c - s.a;
+        let f = (w.dot(s.d) * s.inv_len2).clamp(0.0, 1.0);
+        let dist = (w - s.d * f).length();
+        let rad = s.r0.max(s.r1) * 1.001;
+        if dist < rad + r {
+            clear = false;
+        }
+        let inner = s.r0 + (s.r1 - s.r0) * f;
+        let raw = w.dot(s.d) * s.inv_len2;
+        if (0.0..=1.0).contains(&raw) && dist + r < inner {
+            return Some(false);
+        }
+    }
+    clear.then_some(true)
+}
+
 /// Whether `q` lies inside the parent's tube, as far as the segments `near` tell: in a
 /// segment's cylinder (radius interpolated along it) or in the sphere of an inner joint.
 fn inside(near: &[Segment], q: Vec3) -> bool {
@@ -383,9 +407,12 @@ pub(super) fn trim(
         return None;
     }
     let table = &s.ring;
-    let outside = |r: &Ring, buf: &mut Vec<Vec3>, near: &[Segment]| {
-        r.vertices(table, buf);
-        buf.iter().all(|&q| !inside(near, q))
+    let outside = |r: &Ring, buf: &mut Vec<Vec3>, near: &[Segment]| match ring_against(near, r) {
+        Some(verdict) => verdict,
+        None => {
+            r.vertices(table, buf);
+            buf.iter().all(|&q| !inside(near, q))
+        }
     };
     let k = (0..n)
         .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
