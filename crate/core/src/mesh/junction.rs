@@ -31,9 +31,15 @@
 //! child's collar ([`super::tube`]) has already swollen the tube near the surface, so
 //! the band is short and the joint reads as grown.
 //!
-//! Thin for now: two children whose openings would touch on the same parent (their
-//! rectangles share a vertex), a second child at a tip that is already taken, a ring
-//! that wraps the parent's whole circumference, and a child that never leaves its
+//! Where two children leave their parent from one spot (two limbs drawn from the same
+//! point), their openings would touch: the later one is then trimmed clear of both the
+//! parent and the earlier sibling and welded onto the sibling's tube instead
+//! (`trim`'s `also`).
+//!
+//! Thin for now: a child whose opening touches another's on both its parent and its
+//! siblings, a second child at a tip that is already taken (an L-system fork), a ring
+//! that wraps the parent's whole circumference, a ring that faces into the parent (its
+//! layout on the parent's surface turns clockwise), and a child that never leaves its
 //! parent are not welded; they keep the sunk, capped tube every child had before. The
 //! mesh counts them ([`super::Joints`]). A child's tube may still cross a sibling's or
 //! another limb's: only parent and child are resolved here.
@@ -113,6 +119,7 @@ pub(super) struct JunctionScratch {
     /// and every segment's distance from it.
     segments: Vec<u32>,
     near: Vec<Segment>,
+    also: Vec<Segment>,
     distances: Vec<f32>,
     /// The child's first ring, world space.
     ring: Vec<Vec3>,
@@ -375,6 +382,7 @@ impl Trim {
 /// the parent's base, or wraps most of its circumference.
 pub(super) fn trim(
     parent: &Curve,
+    also: Option<&Curve>,
     s: &Scratch,
     j: &mut JunctionScratch,
     feet: &mut Vec<(f32, f32)>,
@@ -406,13 +414,26 @@ pub(super) fn trim(
     if j.segments.is_empty() {
         return None;
     }
+    // The other tube the ring must clear as well (the grandparent, for a child welded
+    // onto a sibling), its segments within the same reach.
+    j.also.clear();
+    if let Some(other) = also {
+        j.also.extend((0..other.points.len().saturating_sub(1)).filter_map(|k| {
+            let d = crate::geom::point_segment_distance_3d(base, other.points[k], other.points[k + 1]);
+            (d <= reach + other.radii[k].max(other.radii[k + 1])).then(|| Segment::new(other, k))
+        }));
+    }
     let table = &s.ring;
-    let outside = |r: &Ring, buf: &mut Vec<Vec3>, near: &[Segment]| match ring_against(near, r) {
-        Some(verdict) => verdict,
-        None => {
-            r.vertices(table, buf);
-            buf.iter().all(|&q| !inside(near, q))
-        }
+    let also_near = std::mem::take(&mut j.also);
+    let outside = |r: &Ring, buf: &mut Vec<Vec3>, near: &[Segment]| {
+        let clear_of = |near: &[Segment], buf: &mut Vec<Vec3>| match ring_against(near, r) {
+            Some(verdict) => verdict,
+            None => {
+                r.vertices(table, buf);
+                buf.iter().all(|&q| !inside(near, q))
+            }
+        };
+        clear_of(near, buf) && (also_near.is_empty() || clear_of(&also_near, buf))
     };
     let k = (0..n)
         .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
@@ -434,6 +455,7 @@ pub(super) fn trim(
         }
         (Ring::between(s, k, hi), s.arc[k - 1] + hi * (s.arc[k] - s.arc[k - 1]), hi)
     };
+    j.also = also_near;
     // The trimmed curve must keep a sample beyond the ring.
     if k == n - 1 && (u > 0.999 || s.arc[n - 1] - at < 1e-4 * (1.0 + s.arc[n - 1])) {
         return None;
@@ -583,8 +605,14 @@ pub(super) fn weld(
             feet.iter().enumerate().map(|(v, &(s, rel))| (v as u32, Vec2::new(rel * radius, s - sc))),
         );
     }
-    // Both loops must turn once, counter-clockwise, around the ring's centre, or the
-    // band would fold over itself.
+    // Stitch around the centroid of the ring's layout (where the ring is tilted far
+    // from the parent's surface its centre's projection can lie off its own outline).
+    // Both loops must turn once, counter-clockwise, around it, or the band would fold
+    // over itself.
+    let centroid = j.inner.iter().map(|p| p.1).sum::<Vec2>() / j.inner.len().max(1) as f32;
+    for p in j.inner.iter_mut().chain(j.outer.iter_mut()) {
+        p.1 -= centroid;
+    }
     if signed_area(&j.outer) <= 0.0
         || signed_area(&j.inner) <= 0.0
         || !winds_once(&j.outer)

@@ -97,8 +97,11 @@ pub struct Mesh {
 /// How the children's tubes of a mesh meet their parents' (see [`junction`]).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Joints {
-    /// Children welded into their parent's surface.
+    /// Children welded into their parent's surface (or, see `on_sibling`, a sibling's).
     pub welded: u32,
+    /// Of those, children welded onto a sibling's tube: their opening on the parent would
+    /// have touched the sibling's, as where two limbs are drawn from one spot.
+    pub on_sibling: u32,
     /// Children left as a closed tube sunk into their parent (see the junction docs for
     /// when).
     pub capped: u32,
@@ -302,7 +305,7 @@ pub fn mesh_skeleton_painted_into(
         ring_table(&mut s, &mut tables, ring);
         rings[bi] = ring as u32;
         if let Some(p) = b.parent.filter(|&p| p < bi && curves.has(p)) {
-            trims[bi] = junction::trim(&curves.get(p), &s, &mut js, &mut feet);
+            trims[bi] = junction::trim(&curves.get(p), None, &s, &mut js, &mut feet);
         }
         curves.push(bi, &s);
     }
@@ -324,6 +327,23 @@ pub fn mesh_skeleton_painted_into(
     let mut welded = vec![false; n];
     let mut next_insert = 0usize;
     let mut at: Vec<f32> = Vec::new();
+    // Children by parent, in branch order: `siblings[first_child[p] ..]` while the
+    // parent matches.
+    let mut siblings: Vec<(u32, u32)> = skeleton
+        .branches
+        .iter()
+        .enumerate()
+        .filter_map(|(c, b)| Some((b.parent? as u32, c as u32)))
+        .collect();
+    siblings.sort_unstable();
+    let mut first_child = vec![0u32; n];
+    for (i, &(p, _)) in siblings.iter().enumerate().rev() {
+        if let Some(f) = first_child.get_mut(p as usize) {
+            *f = i as u32;
+        }
+    }
+    let mut feet_alt: Vec<(f32, f32)> = Vec::new();
+    let mut on_sibling = 0u32;
     for (bi, b) in skeleton.branches.iter().enumerate() {
         if !curves.has(bi) {
             continue;
@@ -353,6 +373,57 @@ pub fn mesh_skeleton_painted_into(
                 welded[bi] = true;
                 trim.apply(&mut s);
                 offsets[bi] = trim.at;
+            }
+        }
+        // A child whose opening on its parent would touch a sibling's (two limbs drawn
+        // from one spot) is welded onto that sibling instead, its ring clear of both.
+        if let (false, Some((p, _)), Some(_)) = (welded[bi], parent, &trims[bi]) {
+            let first = s.curve[0];
+            let reach = 3.0 * (s.curve_r[0] + built_radius(&built, p)) + built_radius(&built, p);
+            let mut tried = 0;
+            for &(_, c) in siblings
+                .iter()
+                .skip(first_child[p] as usize)
+                .take_while(|&&(q, c)| q as usize == p && (c as usize) < bi)
+            {
+                let c = c as usize;
+                let Some(sib_tube) = tubes[c] else { continue };
+                let sib = built.get(c);
+                if sib.points.len() < 2
+                    || crate::geom::point_segment_distance_3d(first, sib.points[0], sib.points[1]) > reach
+                {
+                    continue;
+                }
+                tried += 1;
+                feet_alt.clear();
+                let Some(alt) = junction::trim(&sib, Some(&built.get(p)), &s, &mut js, &mut feet_alt) else {
+                    continue;
+                };
+                taken.clear();
+                let mut k = head[c];
+                while let Some(&claim) = claims.get(k as usize) {
+                    taken.push(claim);
+                    k = link[k as usize];
+                }
+                let on = junction::Built {
+                    arc: sib.arc,
+                    offset: 0.0,
+                    tube: &sib_tube,
+                    positions: &mesh.positions,
+                };
+                if let Some(claim) = junction::weld(&on, &alt, &feet_alt, &s.ring, &taken, &mut js) {
+                    link.push(head[c]);
+                    head[c] = claims.len() as u32;
+                    claims.push(claim);
+                    welded[bi] = true;
+                    alt.apply(&mut s);
+                    offsets[bi] = alt.at;
+                    on_sibling += 1;
+                    break;
+                }
+                if tried >= 3 {
+                    break;
+                }
             }
         }
         at.clear();
@@ -408,7 +479,8 @@ pub fn mesh_skeleton_painted_into(
         skeleton.branches.iter().enumerate().filter(|(i, b)| b.parent.is_some() && tubes[*i].is_some());
     let children = children.count() as u32;
     let welded_count = welded.iter().filter(|&&w| w).count() as u32;
-    mesh.joints = Joints { welded: welded_count, capped: children - welded_count, bands: 0..bands_end };
+    mesh.joints =
+        Joints { welded: welded_count, on_sibling, capped: children - welded_count, bands: 0..bands_end };
     let bark_end = mesh.indices.len() as u32;
     let bark_vertices = mesh.positions.len() as u32;
     if bark_end > 0 {
@@ -448,6 +520,11 @@ fn table(tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) -> &[[f32; 2]] {
         }));
     }
     &tables[ring]
+}
+
+/// The base radius of a built branch's tube (0 when it has none).
+fn built_radius(built: &Curves, branch: usize) -> f32 {
+    built.get(branch).radii.first().copied().unwrap_or(0.0)
 }
 
 /// Fills the scratch ring table for `ring` columns (see [`table`]).
