@@ -878,9 +878,12 @@ impl TreesketchApp {
         doc.strokes.push(stroke);
         let Ok(l) = lifter else { return };
         // The tree shown is replaced only by a successful build; its mesh buffers are
-        // refilled by the one after.
+        // refilled by the one after. The preview's branches are not welded (half the
+        // meshing time); the build when the stroke is committed welds them.
         let spare = std::mem::take(&mut self.cache.spare);
-        if let Ok(b) = treesketch_core::pipeline::build_lifted_into(&doc, &l, &mut self.cache.grower, spare) {
+        if let Ok(b) =
+            treesketch_core::pipeline::build_lifted_preview_into(&doc, &l, &mut self.cache.grower, spare)
+        {
             if let Some(old) = self.built.replace(b) {
                 self.cache.recycle(old);
             }

@@ -4,11 +4,13 @@
 //! - `interactive/brush_pointer_move`: one pointer move while a brush stroke is drawn, to
 //!   the new mesh: the lift before the stroke cloned, the partial stroke lifted on top,
 //!   growth from the cached derivation, twigs, radii, and meshing into the previous
-//!   mesh's buffers (the app's live brush preview, GPU upload not included). Target
-//!   ≤ 16 ms.
+//!   mesh's buffers, the branches not welded (the app's live brush preview, GPU upload
+//!   not included). Target ≤ 16 ms.
+//! - `interactive/brush_pointer_move_welded`: the same with the branches welded into one
+//!   surface, as every build but the preview meshes them (the general path).
 //! - `interactive/commit_stroke`: committing a drawn branch stroke onto that tree: the
-//!   incremental lift of the new stroke, growth (cached), twigs, radii and mesh (the
-//!   app's rebuild after a stroke). Target ≤ 50 ms.
+//!   incremental lift of the new stroke, growth (cached), twigs, radii and the welded
+//!   mesh (the app's rebuild after a stroke). Target ≤ 50 ms.
 //! - `interactive/export_click`: the built mesh to .glb bytes with the textures made once
 //!   (the app's Export). Target ≤ 100 ms.
 //!
@@ -23,7 +25,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use treesketch_core::export;
-use treesketch_core::pipeline::{BuildCache, build_incremental, build_lifted_into};
+use treesketch_core::pipeline::{
+    BuildCache, build_incremental, build_lifted_into, build_lifted_preview_into,
+};
 use treesketch_core::texture::Textures;
 
 fn interactive(c: &mut Criterion) {
@@ -52,7 +56,19 @@ fn interactive(c: &mut Criterion) {
     g.sample_size(20);
     let mut grower = cache.grower.clone();
     let mut spare = std::mem::take(&mut cache.spare);
+    // What the app does on a pointer move: the preview, its branches not welded.
     g.bench_function("brush_pointer_move", |b| {
+        b.iter(|| {
+            let mut l = base.clone();
+            l.push_stroke(black_box(&brush), camera).unwrap();
+            let mut d = doc.clone();
+            d.strokes.push(brush.clone());
+            let built = build_lifted_preview_into(&d, &l, &mut grower, std::mem::take(&mut spare)).unwrap();
+            spare = built.mesh;
+        })
+    });
+    // The same with the branches welded, as every other build meshes them.
+    g.bench_function("brush_pointer_move_welded", |b| {
         b.iter(|| {
             let mut l = base.clone();
             l.push_stroke(black_box(&brush), camera).unwrap();

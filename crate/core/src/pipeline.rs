@@ -111,6 +111,7 @@ pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
             cluster: settings.leaf_cluster,
             seed,
         },
+        weld: true,
     }
 }
 
@@ -187,12 +188,36 @@ pub fn build_lifted_into(
     doc: &Document,
     lifter: &Lifter,
     grower: &mut Grower,
+    mesh: Mesh,
+) -> Result<Built, Error> {
+    build_lifted_with(doc, lifter, grower, mesh, true)
+}
+
+/// [`build_lifted_into`] for a preview that is rebuilt on every pointer move: the same
+/// tree, but its branches not welded into one another ([`MeshSettings::weld`] off), so
+/// it meshes in about half the time. The build that follows the pointer's release
+/// welds them.
+pub fn build_lifted_preview_into(
+    doc: &Document,
+    lifter: &Lifter,
+    grower: &mut Grower,
+    mesh: Mesh,
+) -> Result<Built, Error> {
+    build_lifted_with(doc, lifter, grower, mesh, false)
+}
+
+fn build_lifted_with(
+    doc: &Document,
+    lifter: &Lifter,
+    grower: &mut Grower,
     mut mesh: Mesh,
+    weld: bool,
 ) -> Result<Built, Error> {
     let lifted = lifter.branches().to_vec();
     let report = lifter.report();
     let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(lifter.hull()), grower)?;
-    mesh_document_into(&skeleton, doc, &mut mesh)?;
+    let settings = MeshSettings { weld, ..mesh_settings_seeded(&doc.settings, doc.seed) };
+    mesh_skeleton_painted_into(&skeleton, settings, &LeafPaint::from_document(doc), &mut mesh)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 

@@ -212,11 +212,15 @@ pub struct MeshSettings {
     pub detail: f32,
     /// Leaves.
     pub leaves: LeafSettings,
+    /// Whether children are welded into their parents (see [`junction`]); off, every
+    /// branch is its own closed tube sunk into its parent, about twice as fast to mesh.
+    /// The app turns it off only for the preview while a brush stroke is being drawn.
+    pub weld: bool,
 }
 
 impl Default for MeshSettings {
     fn default() -> Self {
-        Self { radial_segments: 16, detail: 1.0, leaves: LeafSettings::default() }
+        Self { radial_segments: 16, detail: 1.0, leaves: LeafSettings::default(), weld: true }
     }
 }
 
@@ -304,7 +308,7 @@ pub fn mesh_skeleton_painted_into(
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
         ring_table(&mut s, &mut tables, ring);
         rings[bi] = ring as u32;
-        if let Some(p) = b.parent.filter(|&p| p < bi && curves.has(p)) {
+        if let Some(p) = b.parent.filter(|&p| settings.weld && p < bi && curves.has(p)) {
             trims[bi] = junction::trim(&curves.get(p), None, &s, &mut js, &mut feet);
         }
         curves.push(bi, &s);
@@ -375,9 +379,12 @@ pub fn mesh_skeleton_painted_into(
                 offsets[bi] = trim.at;
             }
         }
-        // A child whose opening on its parent would touch a sibling's (two limbs drawn
-        // from one spot) is welded onto that sibling instead, its ring clear of both.
-        if let (false, Some((p, _)), Some(_)) = (welded[bi], parent, &trims[bi]) {
+        // A child whose opening on its parent's side would touch a sibling's (two limbs
+        // drawn from one spot) is welded onto that sibling instead, its ring clear of
+        // both. (Not a second child at a tip: an L-system fork's siblings there leave in
+        // other directions, and trying them only costs time.)
+        let lateral = trims[bi].as_ref().is_some_and(|t| !t.end);
+        if let (false, Some((p, _)), true) = (welded[bi], parent, lateral) {
             let first = s.curve[0];
             let reach = 3.0 * (s.curve_r[0] + built_radius(&built, p)) + built_radius(&built, p);
             let mut tried = 0;
