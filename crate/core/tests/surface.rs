@@ -81,3 +81,69 @@ fn welded_bark_has_few_crossing_triangles() {
         assert!(per_thousand <= 12.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
     }
 }
+
+/// Smallest gap between two branches' tubes along their axes (axis distance less the
+/// two radii there), sampling each segment of `a` at 17 points against `b`'s segments.
+fn gap(a: &treesketch_core::skeleton::Branch, b: &treesketch_core::skeleton::Branch) -> f32 {
+    let mut best = f32::MAX;
+    for (i, w) in a.points.windows(2).enumerate() {
+        let ra = a.radii[i].max(a.radii[i + 1]);
+        for k in 0..=16 {
+            let p = w[0].lerp(w[1], k as f32 / 16.0);
+            for (j, v) in b.points.windows(2).enumerate() {
+                let rb = b.radii[j].max(b.radii[j + 1]);
+                let d = treesketch_core::geom::point_segment_distance_3d(p, v[0], v[1]);
+                best = best.min(d - ra - rb);
+            }
+        }
+    }
+    best
+}
+
+#[test]
+fn limbs_drawn_crossing_on_screen_stay_apart_in_depth() {
+    use treesketch_core::skeleton::Source;
+    // A trunk and four limbs, two pairs of which cross on screen like an X: the lift
+    // spreads them in depth (its distance field), so their tubes stay apart.
+    let doc = Document::from_json(
+        r#"{"strokes":[
+          {"points":[[400,560],[401,450],[400,300],[399,150]]},
+          {"points":[[400,420],[450,380],[500,330],[560,270],[620,210]]},
+          {"points":[[400,330],[470,340],[530,345],[600,350],[660,355]]},
+          {"points":[[400,250],[360,300],[330,360],[300,420]]},
+          {"points":[[400,430],[360,380],[320,330],[290,290]]}
+        ]}"#,
+    )
+    .unwrap();
+    let s = treesketch_core::build(&doc).unwrap().skeleton;
+    let limb =
+        |k: usize| s.branches.iter().find(|b| b.stroke == Some(k) && b.source == Source::Drawn).unwrap();
+    for (a, b) in [(1, 2), (3, 4)] {
+        let g = gap(limb(a), limb(b));
+        assert!(g > 0.0, "limbs {a} and {b} cross on screen and touch in 3D (gap {g})");
+    }
+    // Over the examples and sketches, drawn branches that are not parent and child (nor
+    // siblings leaving from one spot) almost never touch: measured none on the bundled
+    // examples, 1 of 369 pairs on the 29-stroke sketch and 8 of 5,228 on the 105-stroke
+    // one. Not enforced by the lift: this bounds it at 0.3 %.
+    for (name, _, doc) in documents() {
+        let s = treesketch_core::build(&doc).unwrap().skeleton;
+        let drawn: Vec<usize> =
+            (0..s.branches.len()).filter(|&i| s.branches[i].source == Source::Drawn).collect();
+        let (mut pairs, mut touching) = (0usize, 0usize);
+        for (i, &a) in drawn.iter().enumerate() {
+            for &b in &drawn[i + 1..] {
+                let (ba, bb) = (&s.branches[a], &s.branches[b]);
+                let family = ba.parent == Some(b) || bb.parent == Some(a);
+                let one_spot = ba.parent == bb.parent && ba.points[0].distance(bb.points[0]) < 0.3;
+                if family || one_spot {
+                    continue;
+                }
+                pairs += 1;
+                touching += usize::from(gap(ba, bb) < 0.0);
+            }
+        }
+        eprintln!("{name}: {touching} of {pairs} drawn pairs touch");
+        assert!(touching as f32 <= 0.003 * pairs as f32, "{name}: {touching} of {pairs} drawn pairs touch");
+    }
+}
