@@ -632,20 +632,25 @@ enum Corner {
 }
 
 /// Triangulates the band between the rim `j.outer` and the ring `j.inner` (both
-/// counter-clockwise seen from outside, centred on the ring's centre) into `j.tris` by
-/// merging them by polar angle, each loop started at its smallest angle (kept in
-/// `j.outer_angle`, `j.inner_angle`).
+/// counter-clockwise seen from outside, laid out around a common centre) into `j.tris`
+/// by merging them by polar angle. Angles are measured from the ring's first vertex
+/// (its column 0) and kept in `j.outer_angle`, `j.inner_angle` in `[0, 2π)`: the ring's
+/// loop starts at column 0, in its own order, and the rim's at its vertex of smallest
+/// angle.
 fn stitch(j: &mut JunctionScratch) {
-    fn angles(points: &mut [(u32, Vec2)], angle: &mut Vec<f32>) {
-        let polar = |p: Vec2| atan2(p.y, p.x);
-        let start =
-            (0..points.len()).min_by(|&a, &b| polar(points[a].1).total_cmp(&polar(points[b].1))).unwrap_or(0);
-        points.rotate_left(start);
-        angle.clear();
-        angle.extend(points.iter().map(|p| polar(p.1)));
+    let polar = |p: Vec2| atan2(p.y, p.x);
+    let origin = j.inner.first().map_or(0.0, |p| polar(p.1));
+    let from_origin = |p: Vec2| (polar(p) - origin).rem_euclid(TAU);
+    j.inner_angle.clear();
+    j.inner_angle.extend(j.inner.iter().map(|p| from_origin(p.1)));
+    if let Some(a) = j.inner_angle.first_mut() {
+        *a = 0.0;
     }
-    angles(&mut j.outer, &mut j.outer_angle);
-    angles(&mut j.inner, &mut j.inner_angle);
+    let start =
+        (0..j.outer.len()).min_by(|&a, &b| from_origin(j.outer[a].1).total_cmp(&from_origin(j.outer[b].1)));
+    j.outer.rotate_left(start.unwrap_or(0));
+    j.outer_angle.clear();
+    j.outer_angle.extend(j.outer.iter().map(|p| from_origin(p.1)));
     let (no, ni) = (j.outer.len(), j.inner.len());
     let next = |angle: &[f32], i: usize| if i + 1 < angle.len() { angle[i + 1] } else { angle[0] + TAU };
     let (mut a, mut b) = (0usize, 0usize);
@@ -664,12 +669,13 @@ fn stitch(j: &mut JunctionScratch) {
 }
 
 /// Appends the band of the junction [`weld`] laid out, once the child's tube is built
-/// (its first ring from vertex `child_base`, the bark wrapping `repeats` times around
-/// it): its own copies of the rim's and the ring's vertices, with their positions,
-/// normals and tangents, so the surface and its shading are continuous, and UVs of
-/// their own: `u` runs `repeats` times around with the polar angle and `v` falls from
-/// 0 at the ring towards the rim at the child's texel size, so the child's bark
-/// continues into the band and the texture's seam is the rim.
+/// (its first ring from vertex `child_base`, one vertex per column and the repeated
+/// seam column after them, the bark wrapping `repeats` times around). The ring's
+/// vertices are the child's own, so the child's bark, UVs and shading run on into the
+/// band with no seam; the rim gets copies of the parent's vertices (positions, normals,
+/// tangents) with UVs in the child's wrap: `u` at the column its polar angle falls on
+/// between the ring's vertices, `v` falling from 0 at the ring towards the rim at the
+/// child's texel size. The texture's seam is the rim.
 pub(super) fn band(mesh: &mut Mesh, j: &mut JunctionScratch, child_base: u32, repeats: f32) {
     stitch(j);
     let (no, ni) = (j.outer.len(), j.inner.len());
@@ -678,31 +684,31 @@ pub(super) fn band(mesh: &mut Mesh, j: &mut JunctionScratch, child_base: u32, re
     }
     let rho = j.inner.iter().map(|p| p.1.length()).sum::<f32>() / ni as f32;
     let texel = (TAU * rho / repeats).max(1e-9);
-    let start = j.outer_angle[0].min(j.inner_angle[0]);
+    // The column (in [0, ni]) a polar angle from the ring's column 0 falls on.
+    let column = |alpha: f32| {
+        let i = j.inner_angle.partition_point(|&a| a <= alpha).saturating_sub(1).min(ni - 1);
+        let (a0, a1) = (j.inner_angle[i], if i + 1 < ni { j.inner_angle[i + 1] } else { TAU });
+        i as f32 + ((alpha - a0) / (a1 - a0).max(1e-6)).clamp(0.0, 1.0)
+    };
     let first = mesh.positions.len() as u32;
-    for inner in [false, true] {
-        let (points, angle) = if inner { (&j.inner, &j.inner_angle) } else { (&j.outer, &j.outer_angle) };
-        let len = points.len();
-        for i in 0..=len {
-            let (src, p) = points[i % len];
-            let src = if inner { child_base + src } else { src } as usize;
-            let theta = if i < len { angle[i] } else { angle[0] + TAU };
-            let u = repeats * (theta - start) / TAU;
-            let v = if inner { 0.0 } else { -(p.length() - rho).max(0.0) / texel };
-            let (Some(&pos), Some(&nrm), Some(&tan)) =
-                (mesh.positions.get(src), mesh.normals.get(src), mesh.tangents.get(src))
-            else {
-                continue;
-            };
-            mesh.positions.push(pos);
-            mesh.normals.push(nrm);
-            mesh.tangents.push(tan);
-            mesh.uvs.push([u, v]);
-        }
+    for i in 0..=no {
+        let (src, p) = j.outer[i % no];
+        let turn = if i < no { 0.0 } else { ni as f32 };
+        let u = repeats * (column(j.outer_angle[i % no]) + turn) / ni as f32;
+        let v = -(p.length() - rho).max(0.0) / texel;
+        let src = src as usize;
+        let pos = mesh.positions.get(src).copied().unwrap_or_default();
+        let nrm = mesh.normals.get(src).copied().unwrap_or([0.0, 1.0, 0.0]);
+        let tan = mesh.tangents.get(src).copied().unwrap_or([1.0, 0.0, 0.0, -1.0]);
+        mesh.positions.push(pos);
+        mesh.normals.push(nrm);
+        mesh.tangents.push(tan);
+        mesh.uvs.push([u, v]);
     }
     let index = |c: Corner| match c {
         Corner::Outer(i) => first + i as u32,
-        Corner::Inner(i) => first + (no + 1 + i) as u32,
+        // Column `ni` is the tube's repeated seam column.
+        Corner::Inner(i) => child_base + if i < ni { j.inner[i].0 } else { ni as u32 },
     };
     for t in &j.tris {
         mesh.indices.extend(t.iter().map(|&c| index(c)));
