@@ -25,11 +25,12 @@
 //!    order, so every rim edge and every ring edge gets exactly one band triangle on the
 //!    side it lacked: the result is 2-manifold whatever the geometry.
 //!
-//! The rim's vertices are the parent's own and the ring's are the child's, so the band
-//! shares both tubes' normals and UVs: shading is continuous across the saddle, and
-//! the bark texture changes from the parent's wrap to the child's within the band. The
-//! child's collar ([`super::tube`]) has already swollen the tube near the surface, so
-//! the band is short and the joint reads as grown.
+//! The band uses the child's first ring itself and copies of the rim's vertices with
+//! the parent's positions, normals and tangents but UVs in the child's wrap (`band`):
+//! shading is continuous across the saddle, the child's bark runs on into the band, and
+//! the texture's seam is the rim. The child's collar ([`super::tube`]) has already
+//! swollen the tube near the surface, so the band is short and the joint reads as
+//! grown.
 //!
 //! Where two children leave their parent from one spot (two limbs drawn from the same
 //! point), their openings would touch: the later one is then trimmed clear of both the
