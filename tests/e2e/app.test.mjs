@@ -189,8 +189,10 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.equal((await until(page, (x) => x.strokes === 4)).strokes, 4, "Ctrl+Shift+Z redoes");
 
       log(`undo/redo (${backend})`);
-      // Export through the button: a real download, validated.
-      const downloading = page.waitForEvent("download");
+      // Export through the button: a real download, validated. The click is seen on
+      // the next frame, and a frame of this tree on software WebGL2 takes seconds (more
+      // on a loaded machine), so the download gets more than playwright's default 30 s.
+      const downloading = page.waitForEvent("download", { timeout: 120_000 });
       await click(page, "Export .glb");
       const download = await downloading;
       assert.equal(download.suggestedFilename(), "treesketch.glb");

@@ -661,11 +661,22 @@ fn reserve_estimate(
     tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
     let verts = verts.min(MAX_VERTICES);
     let tris = tris.min(2 * MAX_VERTICES);
-    mesh.positions.reserve(verts);
-    mesh.normals.reserve(verts);
-    mesh.tangents.reserve(verts);
-    mesh.uvs.reserve(verts);
-    mesh.indices.reserve(tris * 3);
+    reserve_empty(&mut mesh.positions, verts);
+    reserve_empty(&mut mesh.normals, verts);
+    reserve_empty(&mut mesh.tangents, verts);
+    reserve_empty(&mut mesh.uvs, verts);
+    reserve_empty(&mut mesh.indices, tris * 3);
+}
+
+/// Reserves room for `n` elements in an array that was just cleared: when its capacity
+/// is short, a fresh allocation instead of `reserve`, whose `realloc` would copy the
+/// old (cleared) contents across.
+fn reserve_empty<T>(v: &mut Vec<T>, n: usize) {
+    if v.is_empty() && v.capacity() < n {
+        *v = Vec::with_capacity(n);
+    } else {
+        v.reserve(n);
+    }
 }
 
 #[cfg(test)]
