@@ -18,8 +18,13 @@
 //!    a topological disk whose rim is one simple loop. A ring that projects past the
 //!    parent's tip opens the tip instead (its cap and the rows up to the ring), and the
 //!    rim is the parent's ring below.
-//! 3. **Stitch.** The band between the rim and the child's ring is triangulated by
-//!    merging the two loops by polar angle around the ring's centre (the greedy contour
+//! 3. **Part.** Two children of one parent whose openings could share a vertex get a
+//!    ring added to the parent just below and just above each one's footprint, on the
+//!    polyline the tube is built around (so its shape does not change): a row of cells
+//!    then parts them (see `separating_rings` in [`super`]).
+//! 4. **Stitch.** The band between the rim and the child's ring is triangulated by
+//!    merging the two loops by polar angle around the centroid of the ring's layout,
+//!    from the ring's column 0 (the greedy contour
 //!    merge of Christiansen & Sederberg 1978, "Conversion of complex contour line
 //!    definitions into polygonal element mosaics"). Each loop is walked once in its own
 //!    order, so every rim edge and every ring edge gets exactly one band triangle on the
