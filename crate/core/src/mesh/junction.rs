@@ -522,9 +522,9 @@ pub(super) struct Built<'a> {
 }
 
 /// Opens the parent's surface for a child trimmed by `trim` (step 2 of the module
-/// docs): the claim on the parent's cells, unless it would touch one of `claims`. The
-/// rim and the child's ring (cosines and sines in `table`) are left laid out in `j` for
-/// [`band`].
+/// docs): the claim on the parent's cells, unless it would touch one of `claims`, or
+/// the band would fold or pinch. The rim and the child's ring (cosines and sines in
+/// `table`) are left laid out and stitched in `j` for [`band`].
 pub(super) fn weld(
     parent: &Built,
     trim: &Trim,
@@ -626,6 +626,9 @@ pub(super) fn weld(
     {
         return None;
     }
+    if !stitch(j) {
+        return None;
+    }
     Some(claim)
 }
 
@@ -642,8 +645,10 @@ enum Corner {
 /// by merging them by polar angle. Angles are measured from the ring's first vertex
 /// (its column 0) and kept in `j.outer_angle`, `j.inner_angle` in `[0, 2π)`: the ring's
 /// loop starts at column 0, in its own order, and the rim's at its vertex of smallest
-/// angle.
-fn stitch(j: &mut JunctionScratch) {
+/// angle. `false` when the band would be degenerate: a triangle spanning more than
+/// half the ring's columns, or a pinch (a vertex of one loop joined to both ends of the
+/// other).
+fn stitch(j: &mut JunctionScratch) -> bool {
     let polar = |p: Vec2| atan2(p.y, p.x);
     let origin = j.inner.first().map_or(0.0, |p| polar(p.1));
     let from_origin = |p: Vec2| (polar(p) - origin).rem_euclid(TAU);
@@ -672,9 +677,62 @@ fn stitch(j: &mut JunctionScratch) {
             b += 1;
         }
     }
+    // Each loop's first vertex is also its last (one turn on). A vertex of the other
+    // loop joined to both would join the same two points twice: a pinch, where four
+    // triangles share an edge.
+    let joins = |first: Corner, last: Corner, other_is_outer: bool| {
+        let (mut to_first, mut to_last) = (u64::MAX, u64::MAX);
+        let mut pinch = false;
+        for t in &j.tris {
+            for &c in t {
+                let k = match (c, other_is_outer) {
+                    (Corner::Outer(k), true) if k != 0 && k != no => k as u64,
+                    (Corner::Inner(k), false) if k != 0 && k != ni => k as u64,
+                    _ => continue,
+                };
+                if t.contains(&first) {
+                    pinch |= to_last == k;
+                    to_first = k;
+                }
+                if t.contains(&last) {
+                    pinch |= to_first == k;
+                    to_last = k;
+                }
+            }
+        }
+        pinch
+    };
+    // A triangle spanning more than half a turn of the ring's columns (where [`band`]
+    // puts its `u`) is a fan from one vertex over much of the other loop: a degenerate
+    // band, and a smeared texture.
+    let col = |c: Corner| match c {
+        Corner::Outer(k) => {
+            column(&j.inner_angle, j.outer_angle[k % no]) + if k >= no { ni as f32 } else { 0.0 }
+        }
+        Corner::Inner(k) => k as f32,
+    };
+    let fan = j.tris.iter().any(|t| {
+        let c = t.map(col);
+        c.iter().fold(f32::MIN, |m, &x| m.max(x)) - c.iter().fold(f32::MAX, |m, &x| m.min(x))
+            > 0.5 * ni as f32
+    });
+    !fan && !joins(Corner::Inner(0), Corner::Inner(ni), true)
+        && !joins(Corner::Outer(0), Corner::Outer(no), false)
 }
 
-/// Appends the band of the junction [`weld`] laid out, once the child's tube is built
+/// The column (in `[0, n]`, `n` the ring's vertices) that a polar angle from the
+/// ring's column 0 falls on, between the ring's vertices at `inner_angle`.
+fn column(inner_angle: &[f32], alpha: f32) -> f32 {
+    let n = inner_angle.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let i = inner_angle.partition_point(|&a| a <= alpha).saturating_sub(1).min(n - 1);
+    let (a0, a1) = (inner_angle[i], if i + 1 < n { inner_angle[i + 1] } else { TAU });
+    i as f32 + ((alpha - a0) / (a1 - a0).max(1e-6)).clamp(0.0, 1.0)
+}
+
+/// Appends the band [`weld`] laid out and stitched, once the child's tube is built
 /// (its first ring from vertex `child_base`, one vertex per column and the repeated
 /// seam column after them, the bark wrapping `repeats` times around). The ring's
 /// vertices are the child's own, so the child's bark, UVs and shading run on into the
@@ -683,24 +741,17 @@ fn stitch(j: &mut JunctionScratch) {
 /// between the ring's vertices, `v` falling from 0 at the ring towards the rim at the
 /// child's texel size. The texture's seam is the rim.
 pub(super) fn band(mesh: &mut Mesh, j: &mut JunctionScratch, child_base: u32, repeats: f32) {
-    stitch(j);
     let (no, ni) = (j.outer.len(), j.inner.len());
     if no == 0 || ni == 0 {
         return;
     }
     let rho = j.inner.iter().map(|p| p.1.length()).sum::<f32>() / ni as f32;
     let texel = (TAU * rho / repeats).max(1e-9);
-    // The column (in [0, ni]) a polar angle from the ring's column 0 falls on.
-    let column = |alpha: f32| {
-        let i = j.inner_angle.partition_point(|&a| a <= alpha).saturating_sub(1).min(ni - 1);
-        let (a0, a1) = (j.inner_angle[i], if i + 1 < ni { j.inner_angle[i + 1] } else { TAU });
-        i as f32 + ((alpha - a0) / (a1 - a0).max(1e-6)).clamp(0.0, 1.0)
-    };
     let first = mesh.positions.len() as u32;
     for i in 0..=no {
         let (src, p) = j.outer[i % no];
         let turn = if i < no { 0.0 } else { ni as f32 };
-        let u = repeats * (column(j.outer_angle[i % no]) + turn) / ni as f32;
+        let u = repeats * (column(&j.inner_angle, j.outer_angle[i % no]) + turn) / ni as f32;
         let v = -(p.length() - rho).max(0.0) / texel;
         let src = src as usize;
         let pos = mesh.positions.get(src).copied().unwrap_or_default();
@@ -777,7 +828,7 @@ mod tests {
                 (v, Vec2::new(0.4 * libm::cosf(a), 0.4 * libm::sinf(a)))
             })
             .collect();
-        stitch(&mut j);
+        assert!(stitch(&mut j));
         let (no, ni) = (j.outer.len(), j.inner.len());
         let id = |c: Corner| match c {
             Corner::Outer(i) => j.outer[i % no].0,
