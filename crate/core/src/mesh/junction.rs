@@ -45,8 +45,9 @@
 //! Thin for now: a child whose opening touches another's on both its parent and its
 //! siblings, a second child at a tip that is already taken (an L-system fork), a ring
 //! that wraps the parent's whole circumference, a ring that faces into the parent (its
-//! layout on the parent's surface turns clockwise), and a child that never leaves its
-//! parent are not welded; they keep the sunk, capped tube every child had before. The
+//! layout on the parent's surface turns clockwise), a band that would fold, pinch or
+//! fan over half the ring (a child leaving at a very shallow angle), and a child that
+//! never leaves its parent are not welded; they keep the sunk, capped tube every child had before. The
 //! mesh counts them ([`super::Joints`]). A child's tube may still cross a sibling's or
 //! another limb's: only parent and child are resolved here.
 
