@@ -24,11 +24,15 @@ mod grow_cases;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use treesketch_core::export;
+use treesketch_core::error::Error;
+use treesketch_core::grow::Grower;
+use treesketch_core::lift::Lifter;
+use treesketch_core::mesh::Mesh;
 use treesketch_core::pipeline::{
-    BuildCache, build_incremental, build_lifted_into, build_lifted_preview_into,
+    BuildCache, Built, build_incremental, build_lifted_into, build_lifted_preview_into,
 };
 use treesketch_core::texture::Textures;
+use treesketch_core::{Document, export};
 
 fn interactive(c: &mut Criterion) {
     let (doc, brush, limb) = grow_cases::interactive_case();
@@ -56,28 +60,23 @@ fn interactive(c: &mut Criterion) {
     g.sample_size(20);
     let mut grower = cache.grower.clone();
     let mut spare = std::mem::take(&mut cache.spare);
-    // What the app does on a pointer move: the preview, its branches not welded.
-    g.bench_function("brush_pointer_move", |b| {
-        b.iter(|| {
-            let mut l = base.clone();
-            l.push_stroke(black_box(&brush), camera).unwrap();
-            let mut d = doc.clone();
-            d.strokes.push(brush.clone());
-            let built = build_lifted_preview_into(&d, &l, &mut grower, std::mem::take(&mut spare)).unwrap();
-            spare = built.mesh;
-        })
-    });
-    // The same with the branches welded, as every other build meshes them.
-    g.bench_function("brush_pointer_move_welded", |b| {
-        b.iter(|| {
-            let mut l = base.clone();
-            l.push_stroke(black_box(&brush), camera).unwrap();
-            let mut d = doc.clone();
-            d.strokes.push(brush.clone());
-            let built = build_lifted_into(&d, &l, &mut grower, std::mem::take(&mut spare)).unwrap();
-            spare = built.mesh;
-        })
-    });
+    // What the app does on a pointer move (the preview, its branches not welded), and
+    // the same with the branches welded, as every other build meshes them.
+    type Build = fn(&Document, &Lifter, &mut Grower, Mesh) -> Result<Built, Error>;
+    let moves: [(&str, Build); 2] =
+        [("brush_pointer_move", build_lifted_preview_into), ("brush_pointer_move_welded", build_lifted_into)];
+    for (name, build) in moves {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut l = base.clone();
+                l.push_stroke(black_box(&brush), camera).unwrap();
+                let mut d = doc.clone();
+                d.strokes.push(brush.clone());
+                let built = build(&d, &l, &mut grower, std::mem::take(&mut spare)).unwrap();
+                spare = built.mesh;
+            })
+        });
+    }
 
     let mut committed = with_brush.clone();
     committed.strokes.push(limb.clone());

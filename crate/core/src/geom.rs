@@ -1,5 +1,5 @@
-//! Small geometric helpers shared by the stages: nearest points on segments and seed
-//! mixing.
+//! Small geometric helpers shared by the stages: nearest points on segments, seed
+//! mixing, and a vector in `f64`.
 
 use glam::{Vec2, Vec3};
 
@@ -48,5 +48,140 @@ mod tests {
         let d3 = point_segment_distance_3d(Vec3::new(0.5, 2.0, 0.0), Vec3::ZERO, Vec3::X);
         assert!((d3 - 2.0).abs() < 1e-6);
         assert!(mix_seed(1, 2, 3) != mix_seed(1, 3, 2));
+    }
+}
+
+/// A 3-vector in `f64` (glam's f64 types are not enabled in this workspace): the
+/// L-system turtle keeps its state in it, and the mesh checks test triangles with it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DVec3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+impl DVec3 {
+    /// All zeros.
+    pub const ZERO: Self = Self::new(0.0, 0.0, 0.0);
+    /// All `+∞`.
+    pub const INFINITY: Self = Self::splat(f64::INFINITY);
+    /// All `−∞`.
+    pub const NEG_INFINITY: Self = Self::splat(f64::NEG_INFINITY);
+    /// The unit x axis.
+    pub const X: Self = Self::new(1.0, 0.0, 0.0);
+    /// The unit y axis.
+    pub const Y: Self = Self::new(0.0, 1.0, 0.0);
+    /// The unit z axis.
+    pub const Z: Self = Self::new(0.0, 0.0, 1.0);
+    /// A vector from its coordinates.
+    pub const fn new(x: f64, y: f64, z: f64) -> Self {
+        Self { x, y, z }
+    }
+    /// A vector from an array.
+    pub fn from(a: [f64; 3]) -> Self {
+        Self::new(a[0], a[1], a[2])
+    }
+    /// All three coordinates `v`.
+    pub const fn splat(v: f64) -> Self {
+        Self::new(v, v, v)
+    }
+    /// Dot product.
+    pub fn dot(self, o: Self) -> f64 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Cross product.
+    pub fn cross(self, o: Self) -> Self {
+        Self::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
+    }
+    /// Squared length.
+    pub fn length_squared(self) -> f64 {
+        self.dot(self)
+    }
+    /// Length.
+    pub fn length(self) -> f64 {
+        self.dot(self).sqrt()
+    }
+    /// This vector scaled to unit length.
+    pub fn normalize(self) -> Self {
+        self * (1.0 / self.length())
+    }
+    /// Squared distance to `o`.
+    pub fn distance_squared(self, o: Self) -> f64 {
+        (self - o).length_squared()
+    }
+    /// Whether every coordinate is finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+    /// Per-coordinate minimum.
+    pub fn min(self, o: Self) -> Self {
+        Self::new(self.x.min(o.x), self.y.min(o.y), self.z.min(o.z))
+    }
+    /// Per-coordinate maximum.
+    pub fn max(self, o: Self) -> Self {
+        Self::new(self.x.max(o.x), self.y.max(o.y), self.z.max(o.z))
+    }
+    /// The largest coordinate.
+    pub fn max_element(self) -> f64 {
+        self.x.max(self.y).max(self.z)
+    }
+    /// As an `f32` vector.
+    pub fn as_vec3(self) -> Vec3 {
+        Vec3::new(self.x as f32, self.y as f32, self.z as f32)
+    }
+    /// Per-coordinate absolute value.
+    pub fn abs(self) -> Self {
+        Self::new(self.x.abs(), self.y.abs(), self.z.abs())
+    }
+    /// Whether every coordinate is at most `o`'s.
+    pub fn le_all(self, o: Self) -> bool {
+        self.x <= o.x && self.y <= o.y && self.z <= o.z
+    }
+    /// Rodrigues' rotation of `self` about the unit `axis` by `angle` radians.
+    pub fn rotate(self, axis: Self, angle: f64) -> Self {
+        let (s, c) = (libm::sin(angle), libm::cos(angle));
+        self * c + axis.cross(self) * s + axis * (axis.dot(self) * (1.0 - c))
+    }
+}
+
+impl std::ops::Add for DVec3 {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl std::ops::Sub for DVec3 {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl std::ops::Mul<f64> for DVec3 {
+    type Output = Self;
+    fn mul(self, k: f64) -> Self {
+        Self::new(self.x * k, self.y * k, self.z * k)
+    }
+}
+
+impl std::ops::Index<usize> for DVec3 {
+    type Output = f64;
+    /// Coordinate `i` (0 x, 1 y, anything else z).
+    fn index(&self, i: usize) -> &f64 {
+        match i {
+            0 => &self.x,
+            1 => &self.y,
+            _ => &self.z,
+        }
+    }
+}
+
+impl std::fmt::Display for DVec3 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "({}, {}, {})", self.x, self.y, self.z)
     }
 }

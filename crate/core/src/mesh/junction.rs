@@ -122,9 +122,7 @@ impl Claim {
 /// Buffers reused from junction to junction.
 #[derive(Default)]
 pub(super) struct JunctionScratch {
-    /// Parent segments near the child's base (by index, and ready for [`inside`]),
-    /// and every segment's distance from it.
-    segments: Vec<u32>,
+    /// Parent segments near the child's base, and every segment's distance from it.
     near: Vec<Segment>,
     also: Vec<Segment>,
     distances: Vec<f32>,
@@ -183,10 +181,12 @@ impl Ring {
     }
 }
 
-/// One parent segment, ready for [`inside`]: start, direction, `1 / |d|²`, radii, and
-/// whether each end is an inner joint (whose sphere also counts).
+/// One parent segment, ready for [`inside`]: its index on the parent's curve, start,
+/// direction, `1 / |d|²`, radii, and whether each end is an inner joint (whose sphere
+/// also counts).
 #[derive(Clone, Copy, Debug)]
 struct Segment {
+    k: usize,
     a: Vec3,
     d: Vec3,
     inv_len2: f32,
@@ -201,6 +201,7 @@ impl Segment {
         let (a, b) = (parent.points[k], parent.points[k + 1]);
         let d = b - a;
         Segment {
+            k,
             a,
             d,
             inv_len2: 1.0 / d.length_squared().max(1e-18),
@@ -220,14 +221,14 @@ fn ring_against(near: &[Segment], ring: &Ring) -> Option<bool> {
     let mut clear = true;
     for s in near {
         let w = c - s.a;
-        let f = (w.dot(s.d) * s.inv_len2).clamp(0.0, 1.0);
+        let raw = w.dot(s.d) * s.inv_len2;
+        let f = raw.clamp(0.0, 1.0);
         let dist = (w - s.d * f).length();
         let rad = s.r0.max(s.r1) * 1.001;
         if dist < rad + r {
             clear = false;
         }
         let inner = s.r0 + (s.r1 - s.r0) * f;
-        let raw = w.dot(s.d) * s.inv_len2;
         if (0.0..=1.0).contains(&raw) && dist + r < inner {
             return Some(false);
         }
@@ -253,17 +254,14 @@ fn inside(near: &[Segment], q: Vec3) -> bool {
 
 /// Where `q` projects on the parent: segment, clamped fraction along it, and the raw
 /// fraction (below 0 before the base, above 1 past the tip).
-fn project(parent: &Curve, near: &[u32], q: Vec3) -> (usize, f32, f32) {
+fn project(near: &[Segment], q: Vec3) -> (usize, f32, f32) {
     let mut best = (0usize, 0.0f32, 0.0f32, f32::INFINITY);
-    for &k in near {
-        let k = k as usize;
-        let (a, b) = (parent.points[k], parent.points[k + 1]);
-        let d = b - a;
-        let raw = (q - a).dot(d) / d.length_squared().max(1e-18);
+    for s in near {
+        let raw = (q - s.a).dot(s.d) / s.d.length_squared().max(1e-18);
         let f = raw.clamp(0.0, 1.0);
-        let dist = q.distance_squared(a + d * f);
+        let dist = q.distance_squared(s.a + s.d * f);
         if dist < best.3 {
-            best = (k, f, raw, dist);
+            best = (s.k, f, raw, dist);
         }
     }
     (best.0, best.1, best.2)
@@ -414,11 +412,9 @@ pub(super) fn trim(
     let r_local = parent.radii[nearest].max(parent.radii[nearest + 1]);
     let walk = (0.6 * s.arc[n - 1]).min(12.0 * (r_local + r_child));
     let reach = walk + r_child + 1.5 * r_local;
-    j.segments.clear();
-    j.segments.extend((0..np as u32 - 1).filter(|&k| j.distances[k as usize] <= reach));
     j.near.clear();
-    j.near.extend(j.segments.iter().map(|&k| Segment::new(parent, k as usize)));
-    if j.segments.is_empty() {
+    j.near.extend((0..np - 1).filter(|&k| j.distances[k] <= reach).map(|k| Segment::new(parent, k)));
+    if j.near.is_empty() {
         return None;
     }
     // The other tube the ring must clear as well (the grandparent, for a child welded
@@ -431,8 +427,8 @@ pub(super) fn trim(
         }));
     }
     let table = &s.ring;
-    let also_near = std::mem::take(&mut j.also);
-    let outside = |r: &Ring, buf: &mut Vec<Vec3>, near: &[Segment]| {
+    let (near, also_near) = (&j.near, &j.also);
+    let outside = |r: &Ring, buf: &mut Vec<Vec3>| {
         let clear_of = |near: &[Segment], buf: &mut Vec<Vec3>| match ring_against(near, r) {
             Some(verdict) => verdict,
             None => {
@@ -440,11 +436,11 @@ pub(super) fn trim(
                 buf.iter().all(|&q| !inside(near, q))
             }
         };
-        clear_of(near, buf) && (also_near.is_empty() || clear_of(&also_near, buf))
+        clear_of(near, buf) && (also_near.is_empty() || clear_of(also_near, buf))
     };
     let k = (0..n)
         .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
-        .find(|&k| outside(&Ring::at(s, k), &mut j.ring, &j.near))?;
+        .find(|&k| outside(&Ring::at(s, k), &mut j.ring))?;
     let (first, at, u) = if k == 0 {
         (Ring::at(s, 0), 0.0, 1.0)
     } else {
@@ -454,7 +450,7 @@ pub(super) fn trim(
         let steps = libm::ceilf(libm::log2f((2.0 * len / s.curve_r[k].max(1e-6)).max(1.0))) as u32;
         for _ in 0..steps.clamp(2, MAX_BISECTIONS) {
             let mid = 0.5 * (lo + hi);
-            if outside(&Ring::between(s, k, mid), &mut j.ring, &j.near) {
+            if outside(&Ring::between(s, k, mid), &mut j.ring) {
                 hi = mid;
             } else {
                 lo = mid;
@@ -462,13 +458,12 @@ pub(super) fn trim(
         }
         (Ring::between(s, k, hi), s.arc[k - 1] + hi * (s.arc[k] - s.arc[k - 1]), hi)
     };
-    j.also = also_near;
     // The trimmed curve must keep a sample beyond the ring.
     if k == n - 1 && (u > 0.999 || s.arc[n - 1] - at < 1e-4 * (1.0 + s.arc[n - 1])) {
         return None;
     }
     first.vertices(table, &mut j.ring);
-    let (kc, fc, _) = project(parent, &j.segments, first.centre);
+    let (kc, fc, _) = project(&j.near, first.centre);
     let phi_centre = angle_at(parent, kc, fc, first.centre);
     let radius = parent.radii[kc] + (parent.radii[kc + 1] - parent.radii[kc]) * fc;
     let s_centre = parent.arc[kc] + fc * (parent.arc[kc + 1] - parent.arc[kc]);
@@ -476,7 +471,7 @@ pub(super) fn trim(
     let (mut s_lo, mut s_hi, mut phi_lo, mut phi_hi) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
     let mut end = false;
     for &q in &j.ring {
-        let (k, f, raw) = project(parent, &j.segments, q);
+        let (k, f, raw) = project(&j.near, q);
         if k == 0 && raw < 0.0 {
             feet.truncate(from);
             return None;

@@ -109,6 +109,54 @@ pub struct Joints {
     pub bands: Range<u32>,
 }
 
+/// The junctions' claims, one list per tube that children were welded into: `head[b]`
+/// is tube `b`'s latest claim, `link[c]` the claim before claim `c` on the same tube.
+struct ClaimLists {
+    claims: Vec<Claim>,
+    link: Vec<u32>,
+    head: Vec<u32>,
+}
+
+impl ClaimLists {
+    fn new(branches: usize) -> Self {
+        Self { claims: Vec::new(), link: Vec::new(), head: vec![u32::MAX; branches] }
+    }
+
+    /// The claims on tube `owner`, latest first.
+    fn on(&self, owner: usize) -> impl Iterator<Item = &Claim> {
+        let mut c = self.head.get(owner).copied().unwrap_or(u32::MAX);
+        std::iter::from_fn(move || {
+            let claim = self.claims.get(c as usize)?;
+            c = self.link[c as usize];
+            Some(claim)
+        })
+    }
+
+    /// Welds the child in `s`, trimmed by `trim`, into tube `owner` (built as `on`),
+    /// unless its opening would touch one already there ([`junction::weld`]); on
+    /// success the claim is kept and the child's curve trimmed.
+    #[allow(clippy::too_many_arguments)]
+    fn weld(
+        &mut self,
+        owner: usize,
+        on: &junction::Built,
+        trim: &Trim,
+        feet: &[(f32, f32)],
+        s: &mut Scratch,
+        js: &mut JunctionScratch,
+        taken: &mut Vec<Claim>,
+    ) -> bool {
+        taken.clear();
+        taken.extend(self.on(owner).copied());
+        let Some(claim) = junction::weld(on, trim, feet, &s.ring, taken, js) else { return false };
+        self.link.push(self.head[owner]);
+        self.head[owner] = self.claims.len() as u32;
+        self.claims.push(claim);
+        trim.apply(s);
+        true
+    }
+}
+
 /// Every meshed branch's curve, flat, as its tube was built.
 #[derive(Default)]
 struct Curves {
@@ -323,10 +371,7 @@ pub fn mesh_skeleton_painted_into(
     let mut built = Curves::default();
     let mut offsets = vec![0.0f32; n];
     let mut tubes: Vec<Option<Tube>> = vec![None; n];
-    // Claims form one list per parent: `head[p]` is its latest, `link[c]` the one before.
-    let mut claims: Vec<Claim> = Vec::new();
-    let mut link: Vec<u32> = Vec::new();
-    let mut head = vec![u32::MAX; n];
+    let mut claims = ClaimLists::new(n);
     let mut taken: Vec<Claim> = Vec::new();
     let mut welded = vec![false; n];
     let mut next_insert = 0usize;
@@ -358,24 +403,14 @@ pub fn mesh_skeleton_painted_into(
         let base = mesh.positions.len() as u32;
         let parent = b.parent.and_then(|p| Some((p, tubes.get(p).copied().flatten()?)));
         if let (Some(trim), Some((p, parent_tube))) = (&trims[bi], parent) {
-            taken.clear();
-            let mut c = head[p];
-            while let Some(&claim) = claims.get(c as usize) {
-                taken.push(claim);
-                c = link[c as usize];
-            }
             let on = junction::Built {
                 arc: built.get(p).arc,
                 offset: offsets[p],
                 tube: &parent_tube,
                 positions: &mesh.positions,
             };
-            if let Some(claim) = junction::weld(&on, trim, &feet, &s.ring, &taken, &mut js) {
-                link.push(head[p]);
-                head[p] = claims.len() as u32;
-                claims.push(claim);
+            if claims.weld(p, &on, trim, &feet, &mut s, &mut js, &mut taken) {
                 welded[bi] = true;
-                trim.apply(&mut s);
                 offsets[bi] = trim.at;
             }
         }
@@ -406,24 +441,14 @@ pub fn mesh_skeleton_painted_into(
                 let Some(alt) = junction::trim(&sib, Some(&built.get(p)), &s, &mut js, &mut feet_alt) else {
                     continue;
                 };
-                taken.clear();
-                let mut k = head[c];
-                while let Some(&claim) = claims.get(k as usize) {
-                    taken.push(claim);
-                    k = link[k as usize];
-                }
                 let on = junction::Built {
                     arc: sib.arc,
                     offset: 0.0,
                     tube: &sib_tube,
                     positions: &mesh.positions,
                 };
-                if let Some(claim) = junction::weld(&on, &alt, &feet_alt, &s.ring, &taken, &mut js) {
-                    link.push(head[c]);
-                    head[c] = claims.len() as u32;
-                    claims.push(claim);
+                if claims.weld(c, &on, &alt, &feet_alt, &mut s, &mut js, &mut taken) {
                     welded[bi] = true;
-                    alt.apply(&mut s);
                     offsets[bi] = alt.at;
                     on_sibling += 1;
                     break;
@@ -465,14 +490,12 @@ pub fn mesh_skeleton_painted_into(
         let Some(tube) = tube else { continue };
         removed.clear();
         let mut tip_taken = false;
-        let mut c = head[bi];
-        while let Some(claim) = claims.get(c as usize) {
+        for claim in claims.on(bi) {
             if removed.is_empty() {
                 removed.resize((tube.rings.saturating_sub(1) * tube.ring) as usize, false);
             }
             claim.mark(tube, &mut removed);
             tip_taken |= claim.end;
-            c = link[c as usize];
         }
         tube_faces(&mut mesh, tube, &removed);
         if !tip_taken {
