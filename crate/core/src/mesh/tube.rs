@@ -451,20 +451,17 @@ pub(super) fn tube_cap(mesh: &mut Mesh, tube: &Tube, table: &[[f32; 2]], tip: bo
     mesh.tangents.push(cap_tangent);
     let first = mesh.positions.len() as u32;
     let src = tube.vertex(ri, 0) as usize;
-    for j in 0..ring as usize {
-        let p = mesh.positions[src + j];
+    let n = ring as usize;
+    // Exact-size extends: each writes its buffer in one go.
+    mesh.positions.extend_from_within(src..src + n);
+    mesh.normals.extend(std::iter::repeat_n(normal, n));
+    mesh.uvs.extend((0..n).map(|j| {
         let [cos, sin] = table.get(j).copied().unwrap_or([1.0, 0.0]);
-        mesh.positions.push(p);
-        mesh.normals.push(normal);
-        mesh.uvs.push([0.5 + 0.5 * cos, 0.5 + 0.5 * sin]);
-        mesh.tangents.push(cap_tangent);
-    }
-    for j in 0..ring {
-        let (p, q) = (first + j, first + (j + 1) % ring);
-        if tip {
-            mesh.indices.extend_from_slice(&[p, q, centre]);
-        } else {
-            mesh.indices.extend_from_slice(&[q, p, centre]);
-        }
-    }
+        [0.5 + 0.5 * cos, 0.5 + 0.5 * sin]
+    }));
+    mesh.tangents.extend(std::iter::repeat_n(cap_tangent, n));
+    mesh.indices.extend((0..ring).flat_map(|j| {
+        let (p, q) = (first + j, if j + 1 == ring { first } else { first + j + 1 });
+        if tip { [p, q, centre] } else { [q, p, centre] }
+    }));
 }
