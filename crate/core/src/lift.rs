@@ -53,6 +53,15 @@
 //! and the stroke is appended; otherwise (or when an earlier stroke, the canvas, the
 //! document camera or the snap radius changed) the lift starts over.
 //!
+//! **Preview.** While a stroke is being drawn it is lifted again on every pointer move.
+//! [`Lifter::preview_stroke`] places it on top of the lift without changing the lifter:
+//! when appending would be exact (the rule above) the preview equals what
+//! [`Lifter::push_stroke`] gives; when it would not, the earlier branches are held where
+//! they are (the new stroke is still placed in the grown hull) and the preview says so
+//! ([`LiftPreview::held`]). So the rest of the tree does not shift under the pen, and no
+//! pointer move pays for copying the field or lifting every stroke again; the stroke's
+//! commit lifts as above.
+//!
 //! All trigonometry, the search's and the camera's, uses `libm` (the same code on native
 //! and wasm, as the L-system engine does).
 //!
@@ -261,13 +270,38 @@ impl Lifter {
     /// The report: skipped and unfitted strokes and every metric (computed now, not kept:
     /// linear in the points plus an x-sorted nearest-tip sweep; 0.8 ms at 500 strokes).
     pub fn report(&self) -> LiftReport {
-        let metrics = metrics::measure(&self.branches, &self.hull);
-        LiftReport {
-            skipped: self.skipped.clone(),
-            max_reprojection_px: metrics.max_reprojection_px,
-            unfitted: self.branches.iter().filter(|b| !b.profile.fitted).map(|b| b.stroke).collect(),
-            metrics,
+        report_of(&self.branches, &self.hull, self.skipped.clone())
+    }
+
+    /// Lifts `stroke`, drawn under `camera`, on top of the branches placed so far without
+    /// changing the lifter (see the module docs, **Preview**). With no trunk yet, or a
+    /// stroke of fewer than two distinct points, it is [`Lifter::push_stroke`] on a copy.
+    pub fn preview_stroke(&self, stroke: &Stroke, camera: Camera) -> Result<LiftPreview, LiftError> {
+        let si = self.strokes.len();
+        if !camera.is_valid() {
+            return Err(LiftError::InvalidCamera { stroke: si });
         }
+        let pts = branch_points(stroke);
+        let Some(frame) = self.frame.filter(|_| pts.len() >= 2) else {
+            let mut l = self.clone();
+            l.push_stroke(stroke, camera)?;
+            return Ok(l.into_preview());
+        };
+        let grown = self.hull.with_points(&profile_points(&self.hull, &camera, &pts));
+        let safe = self.hull.max_change(&grown) * 1.001 + 1e-5 * frame.scale;
+        let exact = grown == self.hull || (self.placements.iter().all(|p| p.robust) && safe < self.min_slack);
+        let placed = self.placement(si, camera, &pts, &grown)?;
+        let mut branches = Vec::with_capacity(self.branches.len() + 1);
+        branches.extend_from_slice(&self.branches);
+        branches.push(placed.branch);
+        let report = report_of(&branches, &grown, self.skipped.clone());
+        Ok(LiftPreview { branches, hull: grown, report, held: !exact })
+    }
+
+    /// The lift as a [`LiftPreview`] (nothing held).
+    pub fn into_preview(self) -> LiftPreview {
+        let report = self.report();
+        LiftPreview { branches: self.branches, hull: self.hull, report, held: false }
     }
 
     /// Consumes the lifter, giving the branches and the report.
@@ -407,9 +441,26 @@ impl Lifter {
 
     /// Attaches, searches and places stroke `si` on top of the branches placed so far.
     fn place(&mut self, si: usize) -> Result<(), LiftError> {
+        let placed = self.placement(si, self.cameras[si], &self.cleaned[si], &self.hull)?;
+        let Placed { branch, placement, ground } = placed;
+        self.field.add_polyline(&ground);
+        self.bounds.push(bounding_sphere(&branch.points));
+        self.placements.push(placement);
+        self.min_slack = self.min_slack.min(placement.slack);
+        self.branches.push(branch);
+        Ok(())
+    }
+
+    /// Where stroke `si` (cleaned points `pts` under `camera`) goes on top of the
+    /// branches placed so far, in `hull`; nothing is changed.
+    fn placement(
+        &self,
+        si: usize,
+        camera: Camera,
+        pts: &[Vec2],
+        hull: &hull::Hull,
+    ) -> Result<Placed, LiftError> {
         let frame = self.frame.ok_or(LiftError::Unprojectable { stroke: si })?;
-        let camera = self.cameras[si];
-        let pts = &self.cleaned[si];
         let attach = attach_with_bounds(&self.branches, &self.bounds, &camera, pts[0], self.snap_px);
         // |excess| of the hull test below, part of this placement's slack
         let mut base_slack = f32::INFINITY;
@@ -424,7 +475,7 @@ impl Lifter {
                 // down meets the ground far behind the tree), it starts on the plane
                 // through the axis facing the camera instead.
                 let mut d = trunk_base_depth(&camera, pts[0]);
-                let e = self.hull.excess(camera.point_at_depth(pts[0], d));
+                let e = hull.excess(camera.point_at_depth(pts[0], d));
                 base_slack = e.abs();
                 if e > 0.0 {
                     let axis = Vec3::new(frame.axis.x, camera.target[1], frame.axis.y);
@@ -440,7 +491,7 @@ impl Lifter {
             return Err(LiftError::Unprojectable { stroke: si });
         }
         let search = Search::new(&camera, pts, d0, frame.scale);
-        let (best, slack, robust) = search.run(&self.hull, &self.field);
+        let (best, slack, robust) = search.run(hull, &self.field);
         let slack = slack.min(base_slack);
         let depths = search.depths_all(best.a, best.b);
         let points: Vec<Vec3> = pts.iter().zip(&depths).map(|(p, d)| camera.point_at_depth(*p, *d)).collect();
@@ -451,16 +502,12 @@ impl Lifter {
             .into_iter()
             .map(|i| Vec2::new(points[i].x, points[i].z))
             .collect();
-        self.field.add_polyline(&ground);
-        self.bounds.push(bounding_sphere(&points));
-        self.placements.push(Placement { slack, robust });
-        self.min_slack = self.min_slack.min(slack);
-        self.branches.push(LiftedBranch {
+        let branch = LiftedBranch {
             stroke: si,
             parent,
             attach: Attachment { t, point: anchor },
             points,
-            points_2d: pts.clone(),
+            points_2d: pts.to_vec(),
             camera,
             profile: DepthProfile {
                 base_depth: d0,
@@ -468,9 +515,42 @@ impl Lifter {
                 bend: best.b,
                 fitted: best.feasible,
             },
-        });
-        Ok(())
+        };
+        Ok(Placed { branch, placement: Placement { slack, robust }, ground })
     }
+}
+
+/// One stroke's placement, before it is added to the lifter.
+struct Placed {
+    branch: LiftedBranch,
+    placement: Placement,
+    /// The branch's ground polyline, for the field.
+    ground: Vec<Vec2>,
+}
+
+/// The report of `branches` lifted in `hull`.
+fn report_of(branches: &[LiftedBranch], hull: &hull::Hull, skipped: Vec<usize>) -> LiftReport {
+    let metrics = metrics::measure(branches, hull);
+    LiftReport {
+        skipped,
+        max_reprojection_px: metrics.max_reprojection_px,
+        unfitted: branches.iter().filter(|b| !b.profile.fitted).map(|b| b.stroke).collect(),
+        metrics,
+    }
+}
+
+/// A stroke lifted on top of a [`Lifter`] without changing it ([`Lifter::preview_stroke`]).
+#[derive(Clone, Debug)]
+pub struct LiftPreview {
+    /// The lifter's branches, then the new stroke's (when it has one).
+    pub branches: Vec<LiftedBranch>,
+    /// The hull grown by the new stroke.
+    pub hull: hull::Hull,
+    /// The report of these branches in that hull.
+    pub report: LiftReport,
+    /// Whether the earlier branches were held where they were although a full lift with
+    /// the new stroke could move them (committing the stroke lifts them again).
+    pub held: bool,
 }
 
 /// Profile points `(h, r)` of a cleaned stroke for the hull.

@@ -144,6 +144,52 @@ fn incremental_lifter_equals_full_lift() {
     assert_eq!(lifter.sync(&edited).unwrap(), SyncKind::Unchanged);
 }
 
+/// The live preview of a stroke being drawn: exactly the pushed lift when appending is
+/// exact, the earlier branches held (and the new one still on its stroke, in the grown
+/// hull) when the push lifts everything again; both cases are met.
+#[test]
+fn preview_equals_push_or_holds_the_earlier_branches() {
+    let (mut exact, mut held) = (0, 0);
+    for seed in [31, 32, 33] {
+        let full = synth::document(seed, 40);
+        let mut part = full.clone();
+        part.strokes.truncate(1);
+        let mut lifter = Lifter::from_document(&part).unwrap();
+        for (si, s) in full.strokes.iter().enumerate().skip(1) {
+            let camera = full.camera_for(s);
+            let preview = lifter.preview_stroke(s, camera).unwrap();
+            let before = lifter.clone();
+            lifter.push_stroke(s, camera).unwrap();
+            let appended = lifter.full_lifts() == before.full_lifts();
+            assert_eq!(preview.held, !appended, "seed {seed}");
+            let n = before.branches().len();
+            if appended {
+                exact += 1;
+                assert_eq!(preview.branches, lifter.branches());
+                assert_eq!(preview.report, lifter.report());
+                assert_eq!(&preview.hull, lifter.hull());
+            } else {
+                held += 1;
+                assert_eq!(&preview.branches[..n], before.branches());
+                assert_eq!(&preview.hull, lifter.hull(), "the grown hull is the same");
+            }
+            let b = &preview.branches[n];
+            assert_eq!(b.stroke, si);
+            assert!(fraction_on_strokes(&full, std::slice::from_ref(b), 2.0) > 0.99, "seed {seed}");
+            for p in &b.points {
+                assert!(preview.hull.excess(*p) <= 0.0, "seed {seed}, stroke {si}: {p} outside");
+            }
+        }
+    }
+    eprintln!("previews: {exact} exact, {held} held");
+    assert!(exact > 0 && held > 0, "{exact} exact, {held} held: a case was never met");
+    // a preview under an unusable camera is an error, and the lifter is untouched
+    let l = Lifter::from_document(&synth::document(31, 3)).unwrap();
+    let bad = Camera { distance: f32::NAN, ..Camera::default() };
+    let s = Stroke { points: vec![[400.0, 380.0], [500.0, 300.0]], ..Stroke::default() };
+    assert!(matches!(l.preview_stroke(&s, bad), Err(LiftError::InvalidCamera { .. })));
+}
+
 /// The same equality over more trees, with every third stroke under a rotated camera
 /// and a dot now and then, pushed one stroke at a time.
 #[test]
