@@ -216,9 +216,9 @@ pub struct TreesketchApp {
     /// The export textures, generated and encoded on the first export and reused by
     /// every later one (they depend on nothing the person edits).
     textures: std::sync::OnceLock<treesketch_core::texture::Textures>,
-    /// While a brush stroke is drawn: the lift before it (the preview lifts the partial
-    /// stroke on top) and the point count last previewed.
-    preview: Option<(Option<treesketch_core::lift::Lifter>, usize)>,
+    /// While a brush stroke is drawn: the point count last previewed (the preview lifts
+    /// the partial stroke on top of the kept lift, which it leaves as it is).
+    preview: Option<usize>,
 }
 
 impl TreesketchApp {
@@ -367,7 +367,18 @@ impl TreesketchApp {
         let built = self.built.as_ref().ok_or_else(|| {
             self.build_error.clone().unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned())
         })?;
-        export::to_glb_with_options(&built.mesh, self.textures()?, kind.options()).map_err(|e| e.to_string())
+        // A live preview lists its leaves without their triangles (the renderer places
+        // them); a file needs them written out.
+        let written;
+        let mesh = if built.mesh.leaves_unwritten() {
+            let mut m = built.mesh.clone();
+            m.write_leaves().map_err(|e| e.to_string())?;
+            written = m;
+            &written
+        } else {
+            &built.mesh
+        };
+        export::to_glb_with_options(mesh, self.textures()?, kind.options()).map_err(|e| e.to_string())
     }
 
     /// The export textures, generated on first use.
@@ -653,7 +664,7 @@ impl TreesketchApp {
                     "{} strokes · {} branches\n{} triangles",
                     self.doc.strokes.len(),
                     b.skeleton.branches.len(),
-                    b.mesh.triangle_count()
+                    b.mesh.drawn_triangle_count()
                 ));
             }
             None => {
@@ -857,32 +868,28 @@ impl TreesketchApp {
         if points.len() < 2 {
             return;
         }
-        let (base, last_len) = self.preview.get_or_insert_with(|| (self.cache.lifter.clone(), 0));
+        let last_len = self.preview.get_or_insert(0);
         if *last_len == points.len() {
             return;
         }
         *last_len = points.len();
         let stroke = self.brush.stroke(points, camera);
-        let lifter = match base {
-            Some(l) => {
-                let mut l = l.clone();
-                l.push_stroke(&stroke, camera).map(|_| l)
-            }
-            None => {
-                let mut doc = self.doc.clone();
-                doc.strokes.push(stroke.clone());
-                treesketch_core::lift::Lifter::from_document(&doc)
-            }
-        };
         let mut doc = self.doc.clone();
-        doc.strokes.push(stroke);
-        let Ok(l) = lifter else { return };
+        doc.strokes.push(stroke.clone());
+        // The stroke goes on top of the lift as it stands, the earlier branches held
+        // still while the pen moves (no copy of the lift per move); with no lift yet the
+        // document is lifted whole.
+        let lifted = match &self.cache.lifter {
+            Some(l) => l.preview_stroke(&stroke, camera),
+            None => treesketch_core::lift::Lifter::from_document(&doc).map(|l| l.into_preview()),
+        };
+        let Ok(preview) = lifted else { return };
         // The tree shown is replaced only by a successful build; its mesh buffers are
         // refilled by the one after. The preview's branches are not welded (half the
         // meshing time); the build when the stroke is committed welds them.
         let spare = std::mem::take(&mut self.cache.spare);
         if let Ok(b) =
-            treesketch_core::pipeline::build_lifted_preview_into(&doc, &l, &mut self.cache.grower, spare)
+            treesketch_core::pipeline::build_preview_into(&doc, preview, &mut self.cache.grower, spare)
         {
             if let Some(old) = self.built.replace(b) {
                 self.cache.recycle(old);

@@ -2,12 +2,15 @@
 //! with twigs and leaves ([`grow_cases::interactive_case`]):
 //!
 //! - `interactive/brush_pointer_move`: one pointer move while a brush stroke is drawn, to
-//!   the new mesh: the lift before the stroke cloned, the partial stroke lifted on top,
-//!   growth from the cached derivation, twigs, radii, and meshing into the previous
-//!   mesh's buffers, the branches not welded (the app's live brush preview, GPU upload
-//!   not included). Target ≤ 16 ms.
-//! - `interactive/brush_pointer_move_welded`: the same with the branches welded into one
-//!   surface, as every build but the preview meshes them (the general path).
+//!   the new mesh: the partial stroke lifted on top of the lift before it
+//!   (`Lifter::preview_stroke`, the earlier branches held), growth from the cached
+//!   derivation, twigs, radii, and meshing into the previous mesh's buffers, the branches
+//!   not welded (the app's live brush preview, GPU upload not included). Target ≤ 16 ms.
+//! - `interactive/brush_pointer_move_pushed`: the same with the stroke pushed onto a copy
+//!   of the lift, which lifts every stroke again here (the brush grows the hull more
+//!   than appending allows): the general path.
+//! - `interactive/brush_pointer_move_welded`: that, with the branches welded into one
+//!   surface, as every build but the preview meshes them.
 //! - `interactive/commit_stroke`: committing a drawn branch stroke onto that tree: the
 //!   incremental lift of the new stroke, growth (cached), twigs, radii and the welded
 //!   mesh (the app's rebuild after a stroke). Target ≤ 50 ms.
@@ -29,7 +32,7 @@ use treesketch_core::grow::Grower;
 use treesketch_core::lift::Lifter;
 use treesketch_core::mesh::Mesh;
 use treesketch_core::pipeline::{
-    BuildCache, Built, build_incremental, build_lifted_into, build_lifted_preview_into,
+    BuildCache, Built, build_incremental, build_lifted_into, build_preview_into,
 };
 use treesketch_core::texture::Textures;
 use treesketch_core::{Document, export};
@@ -60,11 +63,27 @@ fn interactive(c: &mut Criterion) {
     g.sample_size(20);
     let mut grower = cache.grower.clone();
     let mut spare = std::mem::take(&mut cache.spare);
-    // What the app does on a pointer move (the preview, its branches not welded), and
-    // the same with the branches welded, as every other build meshes them.
-    type Build = fn(&Document, &Lifter, &mut Grower, Mesh) -> Result<Built, Error>;
-    let moves: [(&str, Build); 2] =
-        [("brush_pointer_move", build_lifted_preview_into), ("brush_pointer_move_welded", build_lifted_into)];
+    // What the app does on a pointer move: the stroke lifted on top of the lift before
+    // it (the earlier branches held where they are), the branches not welded.
+    let held = base.preview_stroke(&brush, camera).unwrap().held;
+    println!("pointer move: earlier branches held: {held}");
+    g.bench_function("brush_pointer_move", |b| {
+        b.iter(|| {
+            let preview = base.preview_stroke(black_box(&brush), camera).unwrap();
+            let mut d = doc.clone();
+            d.strokes.push(brush.clone());
+            let built = build_preview_into(&d, preview, &mut grower, std::mem::take(&mut spare)).unwrap();
+            spare = built.mesh;
+        })
+    });
+    // The general paths: the stroke pushed onto a copy of the lift (which lifts every
+    // stroke again when the hull grew too much to append exactly), meshed unwelded as
+    // the preview does, and welded as every other build does.
+    type Build = fn(&Document, Lifter, &mut Grower, Mesh) -> Result<Built, Error>;
+    let moves: [(&str, Build); 2] = [
+        ("brush_pointer_move_pushed", |d, l, g, m| build_preview_into(d, l.into_preview(), g, m)),
+        ("brush_pointer_move_welded", |d, l, g, m| build_lifted_into(d, &l, g, m)),
+    ];
     for (name, build) in moves {
         g.bench_function(name, |b| {
             b.iter(|| {
@@ -72,7 +91,7 @@ fn interactive(c: &mut Criterion) {
                 l.push_stroke(black_box(&brush), camera).unwrap();
                 let mut d = doc.clone();
                 d.strokes.push(brush.clone());
-                let built = build(&d, &l, &mut grower, std::mem::take(&mut spare)).unwrap();
+                let built = build(&d, l, &mut grower, std::mem::take(&mut spare)).unwrap();
                 spare = built.mesh;
             })
         });

@@ -13,7 +13,7 @@ use crate::document::{Document, Settings};
 use crate::error::{Error, GrowError, MeshError};
 use crate::grow::{GrowReport, Grower};
 use crate::lift::hull::Hull;
-use crate::lift::{LiftReport, LiftedBranch, Lifter};
+use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
     LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted, mesh_skeleton_painted_into,
 };
@@ -112,6 +112,7 @@ pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
             seed,
         },
         weld: true,
+        leaf_vertices: true,
     }
 }
 
@@ -190,33 +191,40 @@ pub fn build_lifted_into(
     grower: &mut Grower,
     mesh: Mesh,
 ) -> Result<Built, Error> {
-    build_lifted_with(doc, lifter, grower, mesh, true)
+    build_from(doc, lifter.branches().to_vec(), lifter.report(), lifter.hull(), grower, mesh, true)
 }
 
-/// [`build_lifted_into`] for a preview that is rebuilt on every pointer move: the same
-/// tree, but its branches not welded into one another ([`MeshSettings::weld`] off), so
-/// it meshes in about half the time. The build that follows the pointer's release
-/// welds them.
-pub fn build_lifted_preview_into(
+/// The build of a preview that is rebuilt on every pointer move while a stroke is drawn:
+/// `preview` is the stroke lifted on top of the lift ([`Lifter::preview_stroke`]) and
+/// `doc` the document with the stroke. The same stages as [`build_lifted_into`], but
+/// the branches are not welded into one another ([`MeshSettings::weld`] off) and the
+/// leaves are only listed, not written out as triangles ([`MeshSettings::leaf_vertices`]
+/// off: the app's renderer draws them as instances), so it meshes in about a third of
+/// the time. The build that follows the pointer's release welds the branches, writes
+/// the leaves and lifts held branches again.
+pub fn build_preview_into(
     doc: &Document,
-    lifter: &Lifter,
+    preview: LiftPreview,
     grower: &mut Grower,
     mesh: Mesh,
 ) -> Result<Built, Error> {
-    build_lifted_with(doc, lifter, grower, mesh, false)
+    let LiftPreview { branches, hull, report, .. } = preview;
+    build_from(doc, branches, report, &hull, grower, mesh, false)
 }
 
-fn build_lifted_with(
+fn build_from(
     doc: &Document,
-    lifter: &Lifter,
+    lifted: Vec<LiftedBranch>,
+    report: LiftReport,
+    hull: &Hull,
     grower: &mut Grower,
     mut mesh: Mesh,
     weld: bool,
 ) -> Result<Built, Error> {
-    let lifted = lifter.branches().to_vec();
-    let report = lifter.report();
-    let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(lifter.hull()), grower)?;
-    let settings = MeshSettings { weld, ..mesh_settings_seeded(&doc.settings, doc.seed) };
+    let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(hull), grower)?;
+    // The preview is drawn by the app, which places leaves as instances itself.
+    let settings =
+        MeshSettings { weld, leaf_vertices: weld, ..mesh_settings_seeded(&doc.settings, doc.seed) };
     mesh_skeleton_painted_into(&skeleton, settings, &LeafPaint::from_document(doc), &mut mesh)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }

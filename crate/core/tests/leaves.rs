@@ -286,6 +286,41 @@ fn mesh_leaves_are_the_placements() {
     assert_ne!(leaf_placements(&s, &other, &LeafPaint::default()), placed);
 }
 
+/// The leaf vertices' normals are the template's turned into each leaf's frame (unit),
+/// their tangents run across the blade (unit, perpendicular to the normal); a mesh built
+/// with the leaves only listed is the same mesh once they are written out.
+#[test]
+fn leaf_frames_and_unwritten_leaves() {
+    let s = three_orders();
+    let m = mesh_skeleton(&s, MeshSettings::default()).unwrap();
+    let part = m.part(Material::Leaf).unwrap().clone();
+    let tpl = treesketch_core::mesh::leaf_template();
+    for (i, l) in m.leaf_instances.iter().enumerate() {
+        for k in 0..LEAF_VERTICES {
+            let v = part.vertices.start as usize + i * LEAF_VERTICES + k;
+            let n = Vec3::from(m.normals[v]);
+            let [nx, ny, nz] = tpl.normals[k];
+            let want = l.width() * nx + l.direction * ny + l.normal * nz;
+            assert!((n.length() - 1.0).abs() < 1e-5 && n.distance(want) < 1e-5, "{n} vs {want}");
+            let t = Vec3::from_slice(&m.tangents[v][..3]);
+            assert!((t.length() - 1.0).abs() < 1e-5 && t.dot(n).abs() < 1e-5, "tangent {t} normal {n}");
+            assert!(t.dot(l.width()) > 0.5, "the tangent runs across the blade");
+        }
+    }
+    let listed = MeshSettings { leaf_vertices: false, ..MeshSettings::default() };
+    let mut only = mesh_skeleton(&s, listed).unwrap();
+    assert!(only.leaves_unwritten() && only.part(Material::Leaf).is_none());
+    assert_eq!(only.leaf_instances, m.leaf_instances);
+    assert_eq!(only.drawn_triangle_count(), m.triangle_count());
+    assert!(only.triangle_count() < m.triangle_count());
+    only.write_leaves().unwrap();
+    assert!(!only.leaves_unwritten());
+    assert_eq!(only, m);
+    // written once: a second call changes nothing
+    only.write_leaves().unwrap();
+    assert_eq!(only, m);
+}
+
 /// Distance in pixels from `q` to a polyline.
 fn px_distance(q: Vec2, pts: &[[f32; 2]]) -> f32 {
     pts.windows(2)

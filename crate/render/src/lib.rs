@@ -7,9 +7,17 @@
 //! comparison sampler (`DownlevelFlags::COMPARISON_SAMPLERS`, which wgpu's GL backend
 //! has), the rasteriser's depth bias (GL's polygon offset; no bias clamp, which GL lacks),
 //! no storage buffers and no compute. Bark is drawn with a procedural groove pattern; the
-//! leaf part of the mesh ([`Material::Leaf`]) with a second pipeline that samples the
-//! same RGBA leaf texture the exporter embeds (`treesketch_core::texture::leaf_rgba`),
-//! alpha-tested at 0.5 like glTF's MASK mode, double-sided without culling.
+//! leaves with a second pipeline that samples the same RGBA leaf texture the exporter
+//! embeds (`treesketch_core::texture::leaf_rgba`), alpha-tested at 0.5 like glTF's MASK
+//! mode, double-sided without culling.
+//!
+//! The leaves of a mesh that lists them ([`Mesh::leaf_instances`]) are drawn as
+//! instances of the shared leaf template: one 48-byte placement per leaf instead of nine
+//! vertices and 24 indices (a sixth of the bytes to upload), placed by the vertex shader
+//! as the mesher places them. So the mesh's leaf vertices, if it has any, are not
+//! uploaded, and a mesh built without them ([`treesketch_core::mesh::MeshSettings`]'s
+//! `leaf_vertices` off, the live preview's) draws the same. A mesh with a leaf part
+//! ([`Material::Leaf`]) and no placements has that part's triangles drawn as they are.
 //!
 //! # Lighting
 //!
@@ -74,8 +82,10 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 use treesketch_core::camera::look_at_rh;
-use treesketch_core::mesh::Material;
-use treesketch_core::texture::{LEAF_HEIGHT, LEAF_WIDTH, leaf_rgba};
+use treesketch_core::mesh::{
+    LEAF_TRIANGLES, LEAF_VARIANTS, LEAF_VERTICES, LeafPlacement, Material, leaf_template,
+};
+use treesketch_core::texture::{LEAF_HEIGHT, LEAF_WIDTH, leaf_atlas_uv, leaf_rgba};
 use treesketch_core::{Camera, Mesh};
 use wgpu::util::DeviceExt as _;
 
@@ -182,6 +192,50 @@ struct Vertex {
     uv: [f32; 2],
 }
 
+/// One leaf for the instanced leaf pipelines (`LeafIn` in the shader).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct LeafInstance {
+    base: [f32; 3],
+    size: f32,
+    direction: [f32; 3],
+    /// Atlas cell offset, `u`.
+    cell_u: f32,
+    normal: [f32; 3],
+    /// Atlas cell offset, `v`.
+    cell_v: f32,
+}
+
+impl LeafInstance {
+    fn of(a: &LeafPlacement) -> Self {
+        let [cell_u, cell_v] = leaf_atlas_uv(a.variant % LEAF_VARIANTS, [0.0, 0.0]);
+        Self {
+            base: a.base.to_array(),
+            size: a.size,
+            direction: a.direction.to_array(),
+            cell_u,
+            normal: a.normal.to_array(),
+            cell_v,
+        }
+    }
+}
+
+/// The leaf template's vertices for instancing: positions and normals in leaf space, the
+/// texture coordinates scaled to one atlas cell (each instance adds its cell's offset;
+/// the mapping [`leaf_atlas_uv`] is the same affine map in every cell).
+fn leaf_template_vertices() -> Vec<Vertex> {
+    let tpl = leaf_template();
+    let [u0, v0] = leaf_atlas_uv(0, [0.0, 0.0]);
+    let [u1, v1] = leaf_atlas_uv(0, [1.0, 1.0]);
+    (0..LEAF_VERTICES)
+        .map(|k| Vertex {
+            position: tpl.positions[k],
+            normal: tpl.normals[k],
+            uv: [tpl.uvs[k][0] * (u1 - u0), tpl.uvs[k][1] * (v1 - v0)],
+        })
+        .collect()
+}
+
 /// The crown as the ambient occlusion sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Crown {
@@ -201,19 +255,10 @@ impl Crown {
     /// (a quarter of its area, Cauchy's mean projection of a convex body) inside the
     /// crown per unit of its volume, and `r` its mean radius. `None` for an empty mesh.
     pub fn of(mesh: &Mesh) -> Option<Crown> {
-        let (lo, hi) = mesh.bounds()?;
-        let (lo, hi) = (Vec3::from(lo), Vec3::from(hi));
-        let leaf_bounds = mesh
-            .parts
-            .iter()
-            .filter(|p| p.material == Material::Leaf)
-            .flat_map(|p| {
-                mesh.positions.get(p.vertices.start as usize..p.vertices.end as usize).unwrap_or(&[])
-            })
-            .fold(None, |acc: Option<(Vec3, Vec3)>, p| {
-                let p = Vec3::from(*p);
-                Some(acc.map_or((p, p), |(a, b)| (a.min(p), b.max(p))))
-            });
+        let instanced = !mesh.leaf_instances.is_empty();
+        let tpl = leaf_template();
+        let (lo, hi) = scene_bounds(mesh)?;
+        let leaf_bounds = leaf_bounds(mesh);
         let (clo, chi) = leaf_bounds.unwrap_or((Vec3::new(lo.x, lo.y + (hi.y - lo.y) / 3.0, lo.z), hi));
         let centre = (clo + chi) * 0.5;
         let half = (chi - clo) * 0.5;
@@ -226,17 +271,28 @@ impl Crown {
             .filter(|p| p.material == Material::Leaf)
             .map(|p| p.indices.start as usize..p.indices.end as usize)
             .collect();
+        let inside =
+            |a: Vec3, b: Vec3, c: Vec3| (((a + b + c) / 3.0 - centre) / radii).length_squared() <= 1.0;
+        let area = |a: Vec3, b: Vec3, c: Vec3| (b - a).cross(c - a).length() * 0.5;
         let mut projected = 0.0f32;
         for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
             let vertex = |k: usize| mesh.positions.get(tri[k] as usize).copied().map(Vec3::from);
             let (Some(a), Some(b), Some(c)) = (vertex(0), vertex(1), vertex(2)) else { continue };
-            let inside = (((a + b + c) / 3.0 - centre) / radii).length_squared() <= 1.0;
-            if !inside {
+            let leaf = leaf_ranges.iter().any(|r| r.contains(&(t * 3)));
+            // Placed leaves are counted from their placements below.
+            if (leaf && instanced) || !inside(a, b, c) {
                 continue;
             }
-            let area = (b - a).cross(c - a).length() * 0.5;
-            let leaf = leaf_ranges.iter().any(|r| r.contains(&(t * 3)));
-            projected += if leaf { area * 0.5 } else { area * 0.25 };
+            projected += area(a, b, c) * if leaf { 0.5 } else { 0.25 };
+        }
+        for l in &mesh.leaf_instances {
+            let p = tpl.positions.map(|p| l.transform(p));
+            for t in tpl.indices.chunks_exact(3) {
+                let [a, b, c] = [0, 1, 2].map(|k| p[t[k] as usize]);
+                if inside(a, b, c) {
+                    projected += area(a, b, c) * 0.5;
+                }
+            }
         }
         let volume = 4.0 / 3.0 * std::f32::consts::PI * radii.x * radii.y * radii.z;
         let mean_radius = (radii.x + radii.y + radii.z) / 3.0;
@@ -246,11 +302,47 @@ impl Crown {
     }
 }
 
+/// The smaller and larger corner of a point set's bounds, grown by `p`.
+fn grow(acc: Option<(Vec3, Vec3)>, p: Vec3) -> Option<(Vec3, Vec3)> {
+    Some(acc.map_or((p, p), |(a, b)| (a.min(p), b.max(p))))
+}
+
+/// Bounds of a mesh's leaves: its placements' template points (the vertices the mesher
+/// writes for them), else its leaf parts' vertices.
+fn leaf_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
+    if mesh.leaf_instances.is_empty() {
+        mesh.parts
+            .iter()
+            .filter(|p| p.material == Material::Leaf)
+            .flat_map(|p| {
+                mesh.positions.get(p.vertices.start as usize..p.vertices.end as usize).unwrap_or(&[])
+            })
+            .map(|p| Vec3::from(*p))
+            .fold(None, grow)
+    } else {
+        let tpl = leaf_template();
+        mesh.leaf_instances.iter().flat_map(|a| tpl.positions.map(|p| a.transform(p))).fold(None, grow)
+    }
+}
+
+/// Bounds of everything a mesh draws: its vertices and its placed leaves (which a mesh
+/// built without leaf vertices has no vertices for).
+fn scene_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
+    let vertices = mesh.bounds().map(|(lo, hi)| (Vec3::from(lo), Vec3::from(hi)));
+    match (vertices, leaf_bounds(mesh).filter(|_| !mesh.leaf_instances.is_empty())) {
+        (Some((a, b)), Some((c, d))) => Some((a.min(c), b.max(d))),
+        (v, l) => v.or(l),
+    }
+}
+
 struct GpuMesh {
-    vertices: wgpu::Buffer,
-    indices: wgpu::Buffer,
-    /// Index ranges and their materials, in drawing order.
+    /// The uploaded vertices and indices (`None` when every triangle is a placed leaf's).
+    triangles: Option<(wgpu::Buffer, wgpu::Buffer)>,
+    /// Index ranges and their materials, in drawing order (without the leaf parts of a
+    /// mesh whose leaves are drawn as instances).
     parts: Vec<(Material, std::ops::Range<u32>)>,
+    /// The placed leaves, one [`LeafInstance`] each, and their count.
+    leaves: Option<(wgpu::Buffer, u32)>,
     /// Bounds of every vertex.
     bounds: (Vec3, Vec3),
     crown: Crown,
@@ -315,6 +407,10 @@ struct ScenePipeline<'a> {
 pub struct SceneRenderer {
     tree: wgpu::RenderPipeline,
     leaf: wgpu::RenderPipeline,
+    leaf_instanced: wgpu::RenderPipeline,
+    shadow_leaf_instanced: wgpu::RenderPipeline,
+    /// The leaf template's vertices and indices, for the instanced leaf pipelines.
+    template: (wgpu::Buffer, wgpu::Buffer),
     ground: wgpu::RenderPipeline,
     shadow_bark: wgpu::RenderPipeline,
     shadow_leaf: wgpu::RenderPipeline,
@@ -498,6 +594,15 @@ impl SceneRenderer {
                 cache: None,
             })
         };
+        let leaf_attributes = wgpu::vertex_attr_array![3 => Float32x4, 4 => Float32x4, 5 => Float32x4];
+        let instanced_buffers = [
+            Some(vertex_layout.clone()),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<LeafInstance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &leaf_attributes,
+            }),
+        ];
         let mesh_buffers = [Some(vertex_layout)];
         let tree = pipeline(ScenePipeline {
             label: "treesketch tree",
@@ -517,6 +622,17 @@ impl SceneRenderer {
             vertex: "vs_tree",
             fragment: Some("fs_leaf"),
             buffers: &mesh_buffers,
+            cull: None,
+            depth_write: true,
+            blend: None,
+            shadow: false,
+        });
+        let leaf_instanced = pipeline(ScenePipeline {
+            label: "treesketch leaf instanced",
+            layout: &layout,
+            vertex: "vs_leaf",
+            fragment: Some("fs_leaf"),
+            buffers: &instanced_buffers,
             cull: None,
             depth_write: true,
             blend: None,
@@ -557,9 +673,35 @@ impl SceneRenderer {
             blend: None,
             shadow: true,
         });
+        let shadow_leaf_instanced = pipeline(ScenePipeline {
+            label: "treesketch shadow leaf instanced",
+            layout: &shadow_pipeline_layout,
+            vertex: "vs_shadow_leaf",
+            fragment: Some("fs_shadow_leaf"),
+            buffers: &instanced_buffers,
+            cull: None,
+            depth_write: true,
+            blend: None,
+            shadow: true,
+        });
+        let template = (
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("treesketch leaf template vertices"),
+                contents: bytemuck::cast_slice(&leaf_template_vertices()),
+                usage: wgpu::BufferUsages::VERTEX,
+            }),
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("treesketch leaf template indices"),
+                contents: bytemuck::cast_slice(&leaf_template().indices),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+        );
         Self {
             tree,
             leaf,
+            leaf_instanced,
+            shadow_leaf_instanced,
+            template,
             ground,
             shadow_bark,
             shadow_leaf,
@@ -580,38 +722,66 @@ impl SceneRenderer {
     /// The shadow map is fitted to it and drawn again on the next render.
     pub fn set_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) {
         self.shadow.dirty = true;
-        let (Some((lo, hi)), Some(crown)) = (mesh.bounds(), Crown::of(mesh)) else {
-            self.mesh = None;
+        self.mesh = None;
+        let (Some((lo, hi)), Some(crown)) = (scene_bounds(mesh), Crown::of(mesh)) else {
             return;
         };
-        if mesh.indices.is_empty() {
-            self.mesh = None;
-            return;
-        }
-        let vertices: Vec<Vertex> = mesh
-            .positions
-            .iter()
-            .zip(&mesh.normals)
-            .zip(&mesh.uvs)
-            .map(|((p, n), uv)| Vertex { position: *p, normal: *n, uv: *uv })
-            .collect();
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("treesketch vertices"),
-            contents: bytemuck::cast_slice(&vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("treesketch indices"),
-            contents: bytemuck::cast_slice(&mesh.indices),
-            usage: wgpu::BufferUsages::INDEX,
-        });
-        let parts = if mesh.parts.is_empty() {
+        let instanced = !mesh.leaf_instances.is_empty();
+        let parts: Vec<(Material, std::ops::Range<u32>)> = if mesh.parts.is_empty() {
             vec![(Material::Bark, 0..mesh.indices.len() as u32)]
         } else {
             mesh.parts.iter().map(|p| (p.material, p.indices.clone())).collect()
         };
-        let bounds = (Vec3::from(lo), Vec3::from(hi));
-        self.mesh = Some(GpuMesh { vertices, indices, parts, bounds, crown });
+        // Leaves drawn as instances need neither their triangles nor, when they trail the
+        // other parts (as the mesher writes them), their vertices.
+        let parts: Vec<_> =
+            parts.into_iter().filter(|(m, r)| !(r.is_empty() || instanced && *m == Material::Leaf)).collect();
+        let used_vertices = if instanced {
+            let kept = mesh.parts.iter().filter(|p| p.material != Material::Leaf);
+            let end = kept.map(|p| p.vertices.end as usize).max().unwrap_or(0);
+            let leaves_trail = mesh
+                .parts
+                .iter()
+                .filter(|p| p.material == Material::Leaf)
+                .all(|p| p.vertices.start as usize >= end);
+            if leaves_trail && !mesh.parts.is_empty() { end } else { mesh.positions.len() }
+        } else {
+            mesh.positions.len()
+        };
+        let triangles = (!parts.is_empty() && used_vertices > 0).then(|| {
+            let vertices: Vec<Vertex> = mesh.positions[..used_vertices]
+                .iter()
+                .zip(&mesh.normals)
+                .zip(&mesh.uvs)
+                .map(|((p, n), uv)| Vertex { position: *p, normal: *n, uv: *uv })
+                .collect();
+            let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("treesketch vertices"),
+                contents: bytemuck::cast_slice(&vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            let end = parts.iter().map(|(_, r)| r.end as usize).max().unwrap_or(0).min(mesh.indices.len());
+            let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("treesketch indices"),
+                contents: bytemuck::cast_slice(&mesh.indices[..end]),
+                usage: wgpu::BufferUsages::INDEX,
+            });
+            (vertices, indices)
+        });
+        let leaves = instanced.then(|| {
+            let instances: Vec<LeafInstance> = mesh.leaf_instances.iter().map(LeafInstance::of).collect();
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("treesketch leaf instances"),
+                contents: bytemuck::cast_slice(&instances),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            (buffer, instances.len() as u32)
+        });
+        if triangles.is_none() && leaves.is_none() {
+            return;
+        }
+        let parts = if triangles.is_some() { parts } else { Vec::new() };
+        self.mesh = Some(GpuMesh { triangles, parts, leaves, bounds: (lo, hi), crown });
     }
 
     /// Changes the lighting; a new sun direction redraws the shadow map on the next
@@ -744,15 +914,7 @@ impl SceneRenderer {
         pass.set_bind_group(1, &self.leaf_bind_group, &[]);
         pass.set_bind_group(2, &self.shadow.bind_group, &[]);
         if let Some(mesh) = &self.mesh {
-            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            for (material, range) in &mesh.parts {
-                pass.set_pipeline(match material {
-                    Material::Bark => &self.tree,
-                    Material::Leaf => &self.leaf,
-                });
-                pass.draw_indexed(range.clone(), 0, 0..1);
-            }
+            self.draw_mesh(&mut pass, mesh, [&self.tree, &self.leaf, &self.leaf_instanced]);
         }
         if self.lighting.ground {
             pass.set_pipeline(&self.ground);
@@ -782,14 +944,35 @@ impl SceneRenderer {
         let Some(mesh) = &self.mesh else { return };
         pass.set_bind_group(0, &self.bind_group, &[]);
         pass.set_bind_group(1, &self.leaf_bind_group, &[]);
-        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-        for (material, range) in &mesh.parts {
-            pass.set_pipeline(match material {
-                Material::Bark => &self.shadow_bark,
-                Material::Leaf => &self.shadow_leaf,
-            });
-            pass.draw_indexed(range.clone(), 0, 0..1);
+        self.draw_mesh(&mut pass, mesh, [&self.shadow_bark, &self.shadow_leaf, &self.shadow_leaf_instanced]);
+    }
+
+    /// Draws the mesh's parts and its placed leaves with `[bark, leaf triangles, leaf
+    /// instances]`.
+    fn draw_mesh(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        mesh: &GpuMesh,
+        pipelines: [&wgpu::RenderPipeline; 3],
+    ) {
+        let [bark, leaf, instanced] = pipelines;
+        if let Some((vertices, indices)) = &mesh.triangles {
+            pass.set_vertex_buffer(0, vertices.slice(..));
+            pass.set_index_buffer(indices.slice(..), wgpu::IndexFormat::Uint32);
+            for (material, range) in &mesh.parts {
+                pass.set_pipeline(match material {
+                    Material::Bark => bark,
+                    Material::Leaf => leaf,
+                });
+                pass.draw_indexed(range.clone(), 0, 0..1);
+            }
+        }
+        if let Some((instances, count)) = &mesh.leaves {
+            pass.set_pipeline(instanced);
+            pass.set_vertex_buffer(0, self.template.0.slice(..));
+            pass.set_vertex_buffer(1, instances.slice(..));
+            pass.set_index_buffer(self.template.1.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..(LEAF_TRIANGLES * 3) as u32, 0, 0..*count);
         }
     }
 

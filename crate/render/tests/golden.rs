@@ -64,3 +64,41 @@ fn oak_matches_golden() {
         far_fraction * 100.0
     );
 }
+
+/// The leaves drawn as instances of the template (the path every built mesh takes) look
+/// like the same leaves drawn as the mesh's own triangles, and a mesh built with its
+/// leaves only listed (the live preview's) draws exactly what the full mesh draws.
+#[test]
+fn instanced_leaves_draw_the_mesh_leaves() {
+    let text = std::fs::read_to_string(repo().join("static/examples/oak.json")).unwrap();
+    let doc = Document::from_json(&text).unwrap();
+    let built = build(&doc).expect("example builds");
+    assert!(!built.mesh.leaf_instances.is_empty());
+    let camera = Camera::default();
+    let instanced = common::render(&built.mesh, &camera, Lighting::default(), WIDTH, HEIGHT);
+    let mut triangles = built.mesh.clone();
+    triangles.leaf_instances.clear();
+    let drawn = common::render(&triangles, &camera, Lighting::default(), WIDTH, HEIGHT);
+    write_png(&out_dir().join("oak-leaf-triangles.png"), &drawn);
+    let (mut total, mut far) = (0u64, 0usize);
+    for (a, b) in instanced.rgba.chunks(4).zip(drawn.rgba.chunks(4)) {
+        let d = (0..3).map(|k| (a[k] as i32 - b[k] as i32).unsigned_abs()).max().unwrap_or(0);
+        total += u64::from(d);
+        far += usize::from(d > 40);
+    }
+    let pixels = f64::from(WIDTH * HEIGHT);
+    let (mean, far) = (total as f64 / pixels, far as f64 / pixels);
+    assert!(mean < 0.5 && far < 0.001, "instanced and triangle leaves differ: mean {mean:.3}, far {far:.4}");
+
+    let mut settings = treesketch_core::pipeline::mesh_settings_seeded(&doc.settings, doc.seed);
+    settings.leaf_vertices = false;
+    let listed = treesketch_core::mesh::mesh_skeleton_painted(
+        &built.skeleton,
+        settings,
+        &treesketch_core::mesh::LeafPaint::from_document(&doc),
+    )
+    .unwrap();
+    assert!(listed.leaves_unwritten());
+    let preview = common::render(&listed, &camera, Lighting::default(), WIDTH, HEIGHT);
+    assert!(preview.rgba == instanced.rgba, "a mesh without leaf vertices draws differently");
+}

@@ -152,7 +152,7 @@ impl Handle {
                     b.skeleton.branches.iter().filter(|x| x.source == treesketch_core::skeleton::Source::Twig).count()
                 }),
                 "trunks": a.built().map_or(0, |b| b.skeleton.branches.iter().filter(|x| x.parent.is_none()).count()),
-                "triangles": a.built().map_or(0, |b| b.mesh.triangle_count()),
+                "triangles": a.built().map_or(0, |b| b.mesh.drawn_triangle_count()),
                 "backend": a.backend(),
                 "frames": a.frames(),
                 "cameras": cameras.len(),

@@ -462,7 +462,8 @@ fn orient_leaf(
     (branch, node, leaf): (usize, u32, u32),
     seed: u64,
 ) -> LeafPlacement {
-    let radial = nr * libm::cosf(azimuth) + bv * libm::sinf(azimuth);
+    let (sin_a, cos_a) = libm::sincosf(azimuth);
+    let radial = nr * cos_a + bv * sin_a;
     let direction = (t * cos_p + radial * sin_p).normalize_or(radial);
     let up = Vec3::Y - direction * direction.y;
     let normal = if up.length_squared() > 1e-6 {
@@ -471,7 +472,8 @@ fn orient_leaf(
         (radial - direction * radial.dot(direction)).normalize_or(direction.any_orthonormal_vector())
     };
     let roll = (u_roll - 0.5) * 0.7;
-    let normal = normal * libm::cosf(roll) + direction.cross(normal) * libm::sinf(roll);
+    let (sin_r, cos_r) = libm::sincosf(roll);
+    let normal = normal * cos_r + direction.cross(normal) * sin_r;
     LeafPlacement {
         branch,
         node,
@@ -551,33 +553,50 @@ pub fn leaf_template() -> LeafTemplate {
 
 /// Appends every leaf of `mesh.leaf_instances` as a transformed copy of the template,
 /// its texture coordinates in the atlas cell of its variant.
+///
+/// A leaf's frame (`width`, `direction`, `normal`) is orthonormal, so it maps the
+/// template's unit normals to unit normals and its tangents (the blade's `x` with the
+/// normal's share taken out, computed once in leaf space) to the world tangents: each
+/// vertex costs three rotations and no square root.
 pub(super) fn emit_leaves(mesh: &mut Mesh) {
     let tpl = leaf_template();
     let atlas: [[[f32; 2]; LEAF_VERTICES]; LEAF_VARIANTS as usize] =
         std::array::from_fn(|v| tpl.uvs.map(|uv| crate::texture::leaf_atlas_uv(v as u32, uv)));
-    let count = mesh.leaf_instances.len();
-    let verts = count * LEAF_VERTICES;
-    mesh.positions.reserve(verts);
-    mesh.normals.reserve(verts);
-    mesh.uvs.reserve(verts);
-    mesh.tangents.reserve(verts);
-    mesh.indices.reserve(count * LEAF_TRIANGLES * 3);
-    for a in &mesh.leaf_instances {
-        let base = mesh.positions.len() as u32;
-        let width = a.width();
-        let uvs = &atlas[(a.variant % LEAF_VARIANTS) as usize];
-        for (k, &uv) in uvs.iter().enumerate() {
-            let [x, y, z] = tpl.positions[k];
-            let p = a.base + (width * x + a.direction * y + a.normal * z) * a.size;
-            let [nx, ny, nz] = tpl.normals[k];
-            let n = (width * nx + a.direction * ny + a.normal * nz).normalize_or(a.normal);
-            mesh.positions.push(p.to_array());
-            mesh.normals.push(n.to_array());
-            mesh.uvs.push(uv);
-            // u grows across the blade (width); normal × width points to the tip, up the image.
-            let t = (width - n * width.dot(n)).normalize_or(width);
-            mesh.tangents.push([t.x, t.y, t.z, 1.0]);
-        }
-        mesh.indices.extend(tpl.indices.iter().map(|&i| base + i));
-    }
+    // u grows across the blade (width); normal × width points to the tip, up the image.
+    let tangents: [Vec3; LEAF_VERTICES] = std::array::from_fn(|k| {
+        let n = Vec3::from(tpl.normals[k]);
+        (Vec3::X - n * n.x).normalize_or(Vec3::X)
+    });
+    let inst = &mesh.leaf_instances;
+    let verts = inst.len() * LEAF_VERTICES;
+    // One pass per attribute over (leaf, template vertex), each an exact-size iterator,
+    // so that `extend` writes straight into the buffers (no zero fill, no per-push
+    // capacity check).
+    let frame = |i: usize| {
+        let a = &inst[i / LEAF_VERTICES];
+        (a, i % LEAF_VERTICES, a.width())
+    };
+    mesh.positions.extend((0..verts).map(|i| {
+        let (a, k, w) = frame(i);
+        let [x, y, z] = tpl.positions[k];
+        (a.base + (w * x + a.direction * y + a.normal * z) * a.size).to_array()
+    }));
+    mesh.normals.extend((0..verts).map(|i| {
+        let (a, k, w) = frame(i);
+        let [x, y, z] = tpl.normals[k];
+        (w * x + a.direction * y + a.normal * z).to_array()
+    }));
+    mesh.tangents.extend((0..verts).map(|i| {
+        let (a, k, w) = frame(i);
+        let t = w * tangents[k].x + a.direction * tangents[k].y + a.normal * tangents[k].z;
+        [t.x, t.y, t.z, 1.0]
+    }));
+    mesh.uvs.extend(
+        (0..verts)
+            .map(|i| atlas[(inst[i / LEAF_VERTICES].variant % LEAF_VARIANTS) as usize][i % LEAF_VERTICES]),
+    );
+    let v0 = (mesh.positions.len() - verts) as u32;
+    let per = LEAF_TRIANGLES * 3;
+    mesh.indices
+        .extend((0..inst.len() * per).map(|j| v0 + (j / per * LEAF_VERTICES) as u32 + tpl.indices[j % per]));
 }

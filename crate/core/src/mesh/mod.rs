@@ -220,6 +220,41 @@ impl Mesh {
         self.indices.len() / 3
     }
 
+    /// Whether the mesh lists leaves it has not written out as triangles (built with
+    /// [`MeshSettings::leaf_vertices`] off).
+    pub fn leaves_unwritten(&self) -> bool {
+        !self.leaf_instances.is_empty() && self.part(Material::Leaf).is_none()
+    }
+
+    /// Number of triangles drawn: [`Mesh::triangle_count`] plus those of leaves listed but
+    /// not written out.
+    pub fn drawn_triangle_count(&self) -> usize {
+        let unwritten = if self.leaves_unwritten() { self.leaf_instances.len() * LEAF_TRIANGLES } else { 0 };
+        self.triangle_count() + unwritten
+    }
+
+    /// Writes out the listed leaves as vertices and triangles, in a `"leaves"` part after
+    /// the others, when they are not yet (as [`MeshSettings::leaf_vertices`] on would
+    /// have); otherwise does nothing.
+    pub fn write_leaves(&mut self) -> Result<(), MeshError> {
+        if !self.leaves_unwritten() {
+            return Ok(());
+        }
+        let needed = self.positions.len() + self.leaf_instances.len() * LEAF_VERTICES;
+        if needed > MAX_VERTICES {
+            return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
+        }
+        let (i0, v0) = (self.indices.len() as u32, self.positions.len() as u32);
+        emit_leaves(self);
+        self.parts.push(MeshPart {
+            name: "leaves".to_owned(),
+            material: Material::Leaf,
+            indices: i0..self.indices.len() as u32,
+            vertices: v0..self.positions.len() as u32,
+        });
+        Ok(())
+    }
+
     /// Empties every array and the parts, keeping the arrays' capacity.
     pub fn clear(&mut self) {
         self.positions.clear();
@@ -264,11 +299,22 @@ pub struct MeshSettings {
     /// branch is its own closed tube sunk into its parent, about twice as fast to mesh.
     /// The app turns it off only for the preview while a brush stroke is being drawn.
     pub weld: bool,
+    /// Whether the leaves are written out as vertices and triangles (the `"leaves"`
+    /// part). Off, they are only listed in [`Mesh::leaf_instances`], for a renderer that
+    /// draws them as instances of the [`leaf_template`] (the app's live preview: about a
+    /// third of its meshing time and most of its upload saved); a file needs them on.
+    pub leaf_vertices: bool,
 }
 
 impl Default for MeshSettings {
     fn default() -> Self {
-        Self { radial_segments: 16, detail: 1.0, leaves: LeafSettings::default(), weld: true }
+        Self {
+            radial_segments: 16,
+            detail: 1.0,
+            leaves: LeafSettings::default(),
+            weld: true,
+            leaf_vertices: true,
+        }
     }
 }
 
@@ -280,7 +326,8 @@ pub const MAX_VERTICES: usize = 1 << 26;
 /// [`mesh_skeleton_painted`]).
 ///
 /// The result has a part named `"branches"` ([`Material::Bark`]) and, when leaves are
-/// enabled and any were placed, a part `"leaves"` ([`Material::Leaf`]) after it.
+/// enabled and any were placed, a part `"leaves"` ([`Material::Leaf`]) after it (unless
+/// [`MeshSettings::leaf_vertices`] is off).
 /// Allocates a new [`Mesh`]; a caller that rebuilds often can keep one and use
 /// [`mesh_skeleton_into`] instead (same result).
 pub fn mesh_skeleton(skeleton: &Skeleton, settings: MeshSettings) -> Result<Mesh, MeshError> {
@@ -521,18 +568,8 @@ pub fn mesh_skeleton_painted_into(
             vertices: 0..bark_vertices,
         });
     }
-    if !mesh.leaf_instances.is_empty() {
-        let needed = mesh.positions.len() + mesh.leaf_instances.len() * LEAF_VERTICES;
-        if needed > MAX_VERTICES {
-            return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
-        }
-        emit_leaves(&mut mesh);
-        mesh.parts.push(MeshPart {
-            name: "leaves".to_owned(),
-            material: Material::Leaf,
-            indices: bark_end..mesh.indices.len() as u32,
-            vertices: bark_vertices..mesh.positions.len() as u32,
-        });
+    if settings.leaf_vertices {
+        mesh.write_leaves()?;
     }
     *out = mesh;
     Ok(())

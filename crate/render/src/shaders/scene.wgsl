@@ -50,12 +50,44 @@ struct VsOut {
 
 @vertex
 fn vs_tree(v: VsIn) -> VsOut {
+    return tree_vertex(v);
+}
+
+fn tree_vertex(v: VsIn) -> VsOut {
     var o: VsOut;
     o.clip = g.view_proj * vec4<f32>(v.position, 1.0);
     o.world = v.position;
     o.normal = v.normal;
     o.uv = v.uv;
     return o;
+}
+
+// A leaf drawn as an instance of the shared leaf template: the template vertex in leaf
+// space (x across the blade, y along it, z its normal; uv scaled to one atlas cell) and
+// the leaf's placement (the core's LeafPlacement: base, unit axis, unit blade normal,
+// length, and the offset of its look's atlas cell). The frame is orthonormal, so the
+// template's unit normal stays unit; this is the transform the mesher applies when it
+// writes the leaf's vertices out.
+struct LeafIn {
+    @location(3) base_size: vec4<f32>,
+    @location(4) direction_u: vec4<f32>,
+    @location(5) normal_v: vec4<f32>,
+};
+
+fn leaf_vertex(v: VsIn, l: LeafIn) -> VsIn {
+    let d = l.direction_u.xyz;
+    let n = l.normal_v.xyz;
+    let w = cross(d, n);
+    var o: VsIn;
+    o.position = l.base_size.xyz + (w * v.position.x + d * v.position.y + n * v.position.z) * l.base_size.w;
+    o.normal = w * v.normal.x + d * v.normal.y + n * v.normal.z;
+    o.uv = vec2<f32>(l.direction_u.w, l.normal_v.w) + v.uv;
+    return o;
+}
+
+@vertex
+fn vs_leaf(v: VsIn, l: LeafIn) -> VsOut {
+    return tree_vertex(leaf_vertex(v, l));
 }
 
 // ---- Shadow pass: depth from the sun (bark: depth only; leaves: alpha-tested) ----
@@ -67,10 +99,19 @@ struct ShadowOut {
 
 @vertex
 fn vs_shadow(v: VsIn) -> ShadowOut {
+    return shadow_vertex(v);
+}
+
+fn shadow_vertex(v: VsIn) -> ShadowOut {
     var o: ShadowOut;
     o.clip = g.sun_view_proj * vec4<f32>(v.position, 1.0);
     o.uv = v.uv;
     return o;
+}
+
+@vertex
+fn vs_shadow_leaf(v: VsIn, l: LeafIn) -> ShadowOut {
+    return shadow_vertex(leaf_vertex(v, l));
 }
 
 @fragment
