@@ -44,10 +44,13 @@ async function measure(page, png, previous) {
     };
     const a = await pixels(b64);
     let bark = 0;
+    let leaf = 0;
     for (let i = 0; i < a.length; i += 4) {
       const [r, g, b] = [a[i], a[i + 1], a[i + 2]];
       // brown: redder than blue, green between, not sky or grass
       if (r > b + 20 && g > b && g < r && r < 200) bark++;
+      // leaf green: clearly greener than both (the ground's grey-green is not)
+      if (g > 30 && g > r * 1.2 && g > b * 1.3) leaf++;
     }
     let changed = null;
     if (prev64) {
@@ -59,7 +62,7 @@ async function measure(page, png, previous) {
       }
       changed = n / (a.length / 4);
     }
-    return { bark, changed };
+    return { bark, leaf, changed };
   }, [png.toString("base64"), previous ? previous.toString("base64") : null]);
 }
 
@@ -140,6 +143,7 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       const view = await rect(page, "view");
       const example = await measure(page, await shoot(page, view, `example-${backend}.png`));
       assert.ok(example.bark > 2000, `the example tree is visible (${example.bark} bark pixels)`);
+      assert.ok(example.leaf > 5000, `the example tree's leaves are drawn (${example.leaf} leaf pixels)`);
 
       log(`example shown (${backend})`);
       await click(page, "New");
@@ -242,6 +246,9 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       await page.mouse.move(view.x + bx - 3, view.y + view.h * 0.25, { steps: 12 });
       const longer = await until(page, (x) => x.branches > growing.branches);
       assert.ok(longer.branches > growing.branches, `a longer stroke grows further: ${growing.branches} → ${longer.branches}`);
+      // The live preview lists its leaves and the renderer places them: they are drawn.
+      await page.waitForTimeout(300);
+      const preview = await measure(page, await shoot(page, view, `brush-preview-${backend}.png`));
       await page.mouse.up();
       s = await until(page, (x) => x.strokes === before.strokes + 1);
       assert.equal(s.strokes, before.strokes + 1);
@@ -249,6 +256,9 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       assert.ok(s.branches >= longer.branches, `the committed tree keeps its growth: ${JSON.stringify(s)}`);
       const grown = await measure(page, await shoot(page, view, `brush-${backend}.png`));
       assert.ok(grown.bark > drawnStats.bark, `the grown tree is visible (${grown.bark} bark pixels)`);
+      log(`leaf pixels (${backend}): preview ${preview.leaf}, committed ${grown.leaf}`);
+      assert.ok(grown.leaf > 1000, `the grown tree has leaves (${grown.leaf} leaf pixels)`);
+      assert.ok(preview.leaf > grown.leaf * 0.6, `the preview draws the leaves: ${preview.leaf} against ${grown.leaf} committed`);
       const doc = JSON.parse(await page.evaluate(() => window.treesketch.save()));
       assert.equal(doc.strokes.at(-1).tool, "lsystem");
       assert.equal(doc.strokes.at(-1).lsystem, "honda");
