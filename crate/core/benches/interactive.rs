@@ -13,7 +13,8 @@
 //!   surface, as every build but the preview meshes them.
 //! - `interactive/commit_stroke`: committing a drawn branch stroke onto that tree: the
 //!   incremental lift of the new stroke, growth (cached), twigs, radii and the welded
-//!   mesh (the app's rebuild after a stroke). Target ≤ 50 ms.
+//!   mesh (the app's rebuild after a stroke), into the buffers of the build before it
+//!   as the app does. Target ≤ 50 ms.
 //! - `interactive/export_click`: the built mesh to .glb bytes with the textures made once
 //!   (the app's Export). Target ≤ 100 ms.
 //!
@@ -99,14 +100,47 @@ fn interactive(c: &mut Criterion) {
 
     let mut committed = with_brush.clone();
     committed.strokes.push(limb.clone());
-    // The cache as it stands before the stroke: the lift and the derivations up to date.
+    // The cache as it stands before the stroke, as the app holds it after the sketch was
+    // built and then the brush stroke committed onto it: the lift and the derivations up
+    // to date, and the mesh buffers those builds left.
     let mut before = BuildCache::default();
-    let b0 = build_incremental(&with_brush, &mut before).unwrap();
-    before.recycle(b0);
+    for d in [&doc, &with_brush] {
+        let b0 = build_incremental(d, &mut before).unwrap();
+        before.recycle(b0);
+    }
+    // The app meshes a commit into the previous build's buffers, whose memory is already
+    // faulted in; a clone of the cache has arrays only as long as their contents, so the
+    // spare is given the previous build's room, written once (not timed).
+    let resident = |m: &Mesh| {
+        fn room<T: Clone + Default>(cap: usize) -> Vec<T> {
+            let mut v = Vec::with_capacity(cap);
+            v.resize(cap, T::default());
+            v.clear();
+            v
+        }
+        Mesh {
+            positions: room(m.positions.capacity()),
+            normals: room(m.normals.capacity()),
+            uvs: room(m.uvs.capacity()),
+            tangents: room(m.tangents.capacity()),
+            indices: room(m.indices.capacity()),
+            leaf_instances: Vec::with_capacity(m.leaf_instances.capacity()),
+            ..Mesh::default()
+        }
+    };
     g.bench_function("commit_stroke", |b| {
         b.iter_batched(
-            || before.clone(),
-            |mut c| build_incremental(black_box(&committed), &mut c).unwrap(),
+            || {
+                let mut c = before.clone();
+                c.spare = resident(&before.spare);
+                c
+            },
+            // The cache is handed back so that it is dropped outside the timing, as the
+            // app keeps it.
+            |mut c| {
+                let built = build_incremental(black_box(&committed), &mut c).unwrap();
+                (built, c)
+            },
             criterion::BatchSize::LargeInput,
         )
     });

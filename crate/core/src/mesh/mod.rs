@@ -717,8 +717,10 @@ fn reserve_estimate(
     }
     let leaves = if leaves.is_finite() { (leaves as usize).min(MAX_VERTICES / LEAF_VERTICES) } else { 0 };
     mesh.leaf_instances.reserve(leaves);
-    verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
-    tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
+    if settings.leaf_vertices {
+        verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
+        tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
+    }
     let verts = verts.min(MAX_VERTICES);
     let tris = tris.min(2 * MAX_VERTICES);
     reserve_empty(&mut mesh.positions, verts);
@@ -730,10 +732,14 @@ fn reserve_estimate(
 
 /// Reserves room for `n` elements in an array that was just cleared: when its capacity
 /// is short, a fresh allocation instead of `reserve`, whose `realloc` would copy the
-/// old (cleared) contents across.
+/// old (cleared) contents across. When a rebuild outgrew the array's memory, the fresh
+/// one has a quarter more room, so that the next rebuilds of a tree that grows by a
+/// stroke at a time still fit in the memory this one faulted in (a fresh block costs a
+/// page fault per 4 KiB written: a quarter of a commit's time on a 600k-triangle tree).
 fn reserve_empty<T>(v: &mut Vec<T>, n: usize) {
     if v.is_empty() && v.capacity() < n {
-        *v = Vec::with_capacity(n);
+        let room = if v.capacity() > 0 { n.saturating_add(n / 4) } else { n };
+        *v = Vec::with_capacity(room);
     } else {
         v.reserve(n);
     }
