@@ -10,7 +10,9 @@ rustup target list --installed | grep -qx wasm32-wasip1 || rustup target add was
 cargo build --locked --release -p treesketch-bench
 cargo build --locked --release -p treesketch-bench --target wasm32-wasip1
 native=$("$CARGO_TARGET_DIR/release/treesketch-bench")
-wasm=$(node --no-warnings scripts/run-wasi.mjs "$CARGO_TARGET_DIR/wasm32-wasip1/release/treesketch-bench.wasm")
+# --single-threaded: node 20 crashed (SIGSEGV) in a background thread at the end of 3 runs
+# in 4 once the workloads grew to a 600k-triangle tree; on the main thread alone it does not.
+wasm=$(node --no-warnings --single-threaded scripts/run-wasi.mjs "$CARGO_TARGET_DIR/wasm32-wasip1/release/treesketch-bench.wasm")
 node -e '
 const [n, w] = [JSON.parse(process.argv[1]), JSON.parse(process.argv[2])];
 console.log("workload".padEnd(26), "native ms".padStart(10), "wasm ms".padStart(10), "wasm/native".padStart(12), "  same output");

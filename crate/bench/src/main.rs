@@ -40,6 +40,48 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
+/// Median wall time of `runs` calls of `routine` on a fresh `setup()` each, milliseconds:
+/// neither the setup nor dropping what the routine returns is timed.
+fn median_ms_batched<I, O>(
+    runs: usize,
+    mut setup: impl FnMut() -> I,
+    mut routine: impl FnMut(I) -> O,
+) -> f64 {
+    drop(routine(setup())); // warm up
+    let mut t: Vec<f64> = (0..runs)
+        .map(|_| {
+            let input = setup();
+            let s = Instant::now();
+            let out = routine(input);
+            let ms = s.elapsed().as_secs_f64() * 1e3;
+            drop(black_box(out));
+            ms
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// An empty mesh with the room of `m`'s arrays, its memory written once (as the buffers
+/// of the build before are, which the app meshes the next build into).
+fn resident(m: &treesketch_core::Mesh) -> treesketch_core::Mesh {
+    fn room<T: Clone + Default>(cap: usize) -> Vec<T> {
+        let mut v = Vec::with_capacity(cap);
+        v.resize(cap, T::default());
+        v.clear();
+        v
+    }
+    treesketch_core::Mesh {
+        positions: room(m.positions.capacity()),
+        normals: room(m.normals.capacity()),
+        uvs: room(m.uvs.capacity()),
+        tangents: room(m.tangents.capacity()),
+        indices: room(m.indices.capacity()),
+        leaf_instances: Vec::with_capacity(m.leaf_instances.capacity()),
+        ..treesketch_core::Mesh::default()
+    }
+}
+
 fn main() {
     let mut out = Vec::new();
 
@@ -159,6 +201,38 @@ fn main() {
     cache.recycle(built);
     let mut grower = cache.grower.clone();
     let mut spare = std::mem::take(&mut cache.spare);
+    // The app's pointer move: the stroke lifted on top (earlier branches held), the
+    // branches not welded, the leaves listed.
+    let ms = median_ms(11, || {
+        let preview = base.preview_stroke(&ibrush, camera).unwrap();
+        let mut d = idoc.clone();
+        d.strokes.push(ibrush.clone());
+        let b = treesketch_core::pipeline::build_preview_into(
+            &d,
+            preview,
+            &mut grower,
+            std::mem::take(&mut spare),
+        )
+        .unwrap();
+        spare = b.mesh;
+    });
+    let preview_hash = fnv(spare
+        .positions
+        .iter()
+        .flatten()
+        .copied()
+        .chain(
+            spare
+                .leaf_instances
+                .iter()
+                .flat_map(|l| l.base.to_array().into_iter().chain(l.normal.to_array())),
+        )
+        .flat_map(f32::to_le_bytes));
+    out.push(format!(
+        "\"brush_pointer_move_{branches}\":{{\"ms\":{ms:.3},\"hash\":\"{preview_hash:016x}\"}}"
+    ));
+    // The general path: pushed onto a copy of the lift (which lifts everything again
+    // here) and welded.
     let ms = median_ms(11, || {
         let mut l = base.clone();
         l.push_stroke(&ibrush, camera).unwrap();
@@ -168,20 +242,24 @@ fn main() {
             .unwrap();
         spare = b.mesh;
     });
-    out.push(format!("\"brush_pointer_move_{branches}\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
+    out.push(format!("\"brush_move_welded\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
     let mut committed = with_brush.clone();
     committed.strokes.push(ilimb);
     let mut before = treesketch_core::pipeline::BuildCache::default();
-    let b0 = treesketch_core::pipeline::build_incremental(&with_brush, &mut before).unwrap();
-    before.recycle(b0);
-    let ms = median_ms(11, || {
-        let mut c = before.clone();
-        black_box(treesketch_core::pipeline::build_incremental(&committed, &mut c).unwrap());
-    });
-    let clone_ms = median_ms(11, || {
-        black_box(before.clone());
-    });
-    out.push(format!("\"commit_stroke\":{{\"ms\":{:.3}}}", (ms - clone_ms).max(0.0)));
+    for d in [&idoc, &with_brush] {
+        let b0 = treesketch_core::pipeline::build_incremental(d, &mut before).unwrap();
+        before.recycle(b0);
+    }
+    let ms = median_ms_batched(
+        11,
+        || {
+            let mut c = before.clone();
+            c.spare = resident(&before.spare);
+            c
+        },
+        |mut c| (treesketch_core::pipeline::build_incremental(&committed, &mut c).unwrap(), c),
+    );
+    out.push(format!("\"commit_stroke\":{{\"ms\":{ms:.3}}}"));
     let built = treesketch_core::pipeline::build_incremental(&with_brush, &mut before).unwrap();
     let textures = treesketch_core::texture::Textures::generate().unwrap();
     let ms = median_ms(11, || {
