@@ -125,6 +125,8 @@ pub(super) struct JunctionScratch {
     /// Parent segments near the child's base, and every segment's distance from it.
     near: Vec<Segment>,
     also: Vec<Segment>,
+    /// The segments a ring being tested can touch ([`ring_against`]).
+    reach: Vec<Segment>,
     distances: Vec<f32>,
     /// The child's first ring, world space.
     ring: Vec<Vec3>,
@@ -216,9 +218,13 @@ impl Segment {
 /// vertex is within the ring's radius of its centre, so a centre farther than that from
 /// every segment's cylinder and joint sphere (`Some(true)`), or deep enough in one
 /// cylinder that the whole ring is in it (`Some(false)`), decides without the vertices.
-fn ring_against(near: &[Segment], ring: &Ring) -> Option<bool> {
+/// Otherwise `reach` holds the segments the centre is not that far from: the only ones
+/// whose cylinder or joint spheres a vertex can be in (a vertex is within the ring's
+/// radius of the centre, so it is farther than any other segment's largest radius from
+/// it), for [`inside`] to test the vertices against.
+fn ring_against(near: &[Segment], ring: &Ring, reach: &mut Vec<Segment>) -> Option<bool> {
     let (c, r) = (ring.centre, ring.radius);
-    let mut clear = true;
+    reach.clear();
     for s in near {
         let w = c - s.a;
         let raw = w.dot(s.d) * s.inv_len2;
@@ -226,14 +232,14 @@ fn ring_against(near: &[Segment], ring: &Ring) -> Option<bool> {
         let dist = (w - s.d * f).length();
         let rad = s.r0.max(s.r1) * 1.001;
         if dist < rad + r {
-            clear = false;
+            reach.push(*s);
         }
         let inner = s.r0 + (s.r1 - s.r0) * f;
         if (0.0..=1.0).contains(&raw) && dist + r < inner {
             return Some(false);
         }
     }
-    clear.then_some(true)
+    reach.is_empty().then_some(true)
 }
 
 /// Whether `q` lies inside the parent's tube, as far as the segments `near` tell: in a
@@ -428,19 +434,19 @@ pub(super) fn trim(
     }
     let table = &s.ring;
     let (near, also_near) = (&j.near, &j.also);
-    let outside = |r: &Ring, buf: &mut Vec<Vec3>| {
-        let clear_of = |near: &[Segment], buf: &mut Vec<Vec3>| match ring_against(near, r) {
+    let outside = |r: &Ring, (buf, reach): (&mut Vec<Vec3>, &mut Vec<Segment>)| {
+        let mut clear_of = |near: &[Segment]| match ring_against(near, r, reach) {
             Some(verdict) => verdict,
             None => {
                 r.vertices(table, buf);
-                buf.iter().all(|&q| !inside(near, q))
+                buf.iter().all(|&q| !inside(reach, q))
             }
         };
-        clear_of(near, buf) && (also_near.is_empty() || clear_of(also_near, buf))
+        clear_of(near) && (also_near.is_empty() || clear_of(also_near))
     };
     let k = (0..n)
         .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
-        .find(|&k| outside(&Ring::at(s, k), &mut j.ring))?;
+        .find(|&k| outside(&Ring::at(s, k), (&mut j.ring, &mut j.reach)))?;
     let (first, at, u) = if k == 0 {
         (Ring::at(s, 0), 0.0, 1.0)
     } else {
@@ -450,7 +456,7 @@ pub(super) fn trim(
         let steps = libm::ceilf(libm::log2f((2.0 * len / s.curve_r[k].max(1e-6)).max(1.0))) as u32;
         for _ in 0..steps.clamp(2, MAX_BISECTIONS) {
             let mid = 0.5 * (lo + hi);
-            if outside(&Ring::between(s, k, mid), &mut j.ring) {
+            if outside(&Ring::between(s, k, mid), (&mut j.ring, &mut j.reach)) {
                 hi = mid;
             } else {
                 lo = mid;
