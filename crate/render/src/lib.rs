@@ -184,14 +184,6 @@ struct Globals {
     ground: [f32; 4],
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Vertex {
-    position: [f32; 3],
-    normal: [f32; 3],
-    uv: [f32; 2],
-}
-
 /// One leaf for the instanced leaf pipelines (`LeafIn` in the shader).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -220,20 +212,50 @@ impl LeafInstance {
     }
 }
 
-/// The leaf template's vertices for instancing: positions and normals in leaf space, the
-/// texture coordinates scaled to one atlas cell (each instance adds its cell's offset;
-/// the mapping [`leaf_atlas_uv`] is the same affine map in every cell).
-fn leaf_template_vertices() -> Vec<Vertex> {
+/// The leaf template's vertex attributes for instancing (positions, normals, texture
+/// coordinates): positions and normals in leaf space, the texture coordinates scaled to
+/// one atlas cell (each instance adds its cell's offset; the mapping [`leaf_atlas_uv`]
+/// is the same affine map in every cell).
+#[allow(clippy::type_complexity)]
+fn leaf_template_vertices()
+-> ([[f32; 3]; LEAF_VERTICES], [[f32; 3]; LEAF_VERTICES], [[f32; 2]; LEAF_VERTICES]) {
     let tpl = leaf_template();
     let [u0, v0] = leaf_atlas_uv(0, [0.0, 0.0]);
     let [u1, v1] = leaf_atlas_uv(0, [1.0, 1.0]);
-    (0..LEAF_VERTICES)
-        .map(|k| Vertex {
-            position: tpl.positions[k],
-            normal: tpl.normals[k],
-            uv: [tpl.uvs[k][0] * (u1 - u0), tpl.uvs[k][1] * (v1 - v0)],
-        })
-        .collect()
+    (tpl.positions, tpl.normals, tpl.uvs.map(|[u, v]| [u * (u1 - u0), v * (v1 - v0)]))
+}
+
+/// A GPU buffer holding one attribute (or the indices, or the leaf placements) of the
+/// uploaded mesh, copied straight from the core's array. Each upload creates it mapped
+/// (`mapped_at_creation`) and copies the bytes in: refilling a kept buffer with
+/// `Queue::write_buffer` instead stalled the page's main thread for seconds in Chromium
+/// on a software GPU (the write waits for the GPU process to take it), while a mapped
+/// buffer is written at once.
+struct Refill {
+    buffer: Option<wgpu::Buffer>,
+    usage: wgpu::BufferUsages,
+    label: &'static str,
+}
+
+impl Refill {
+    fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
+        Self { buffer: None, usage, label }
+    }
+
+    /// Replaces the buffer by one holding `bytes` (a multiple of 4 long).
+    fn write(&mut self, device: &wgpu::Device, bytes: &[u8]) {
+        self.buffer = (!bytes.is_empty()).then(|| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(self.label),
+                contents: bytes,
+                usage: self.usage,
+            })
+        });
+    }
+
+    fn slice(&self, bytes: u64) -> Option<wgpu::BufferSlice<'_>> {
+        self.buffer.as_ref().map(|b| b.slice(..bytes.max(4)))
+    }
 }
 
 /// The crown as the ambient occlusion sees it.
@@ -254,53 +276,73 @@ impl Crown {
     /// leaves (half their one-sided area, for leaves facing every way) and of the bark
     /// (a quarter of its area, Cauchy's mean projection of a convex body) inside the
     /// crown per unit of its volume, and `r` its mean radius. `None` for an empty mesh.
+    /// The areas are sampled: at most [`CROWN_SAMPLES`] triangles of a part (every n-th,
+    /// each standing for n), and a placed leaf is inside when the middle of its blade is.
     pub fn of(mesh: &Mesh) -> Option<Crown> {
+        let leaves = leaf_bounds(mesh);
+        Some(Self::with_bounds(mesh, scene_bounds_with(mesh, leaves)?, leaves))
+    }
+
+    /// [`Crown::of`] given the mesh's [`scene_bounds_with`] and [`leaf_bounds`].
+    fn with_bounds(mesh: &Mesh, (lo, hi): (Vec3, Vec3), leaf_bounds: Option<(Vec3, Vec3)>) -> Crown {
         let instanced = !mesh.leaf_instances.is_empty();
-        let tpl = leaf_template();
-        let (lo, hi) = scene_bounds(mesh)?;
-        let leaf_bounds = leaf_bounds(mesh);
         let (clo, chi) = leaf_bounds.unwrap_or((Vec3::new(lo.x, lo.y + (hi.y - lo.y) / 3.0, lo.z), hi));
         let centre = (clo + chi) * 0.5;
         let half = (chi - clo) * 0.5;
         // A flat crown (every branch in one plane) still occludes like a slab of foliage.
         let radii = half.max(Vec3::splat(half.max_element() * 0.25)).max(Vec3::splat(0.05));
-        // Parts are few; test each triangle against the leaf parts' index ranges.
-        let leaf_ranges: Vec<_> = mesh
-            .parts
-            .iter()
-            .filter(|p| p.material == Material::Leaf)
-            .map(|p| p.indices.start as usize..p.indices.end as usize)
-            .collect();
-        let inside =
-            |a: Vec3, b: Vec3, c: Vec3| (((a + b + c) / 3.0 - centre) / radii).length_squared() <= 1.0;
-        let area = |a: Vec3, b: Vec3, c: Vec3| (b - a).cross(c - a).length() * 0.5;
+        let inside = |c: Vec3| ((c - centre) / radii).length_squared() <= 1.0;
         let mut projected = 0.0f32;
-        for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
-            let vertex = |k: usize| mesh.positions.get(tri[k] as usize).copied().map(Vec3::from);
-            let (Some(a), Some(b), Some(c)) = (vertex(0), vertex(1), vertex(2)) else { continue };
-            let leaf = leaf_ranges.iter().any(|r| r.contains(&(t * 3)));
-            // Placed leaves are counted from their placements below.
-            if (leaf && instanced) || !inside(a, b, c) {
+        // Triangles by part (all bark when the mesh has none); the leaf parts of a mesh
+        // whose leaves are placed are counted from the placements below.
+        let whole = [(Material::Bark, 0..mesh.indices.len() as u32)];
+        let parts: Vec<(Material, std::ops::Range<u32>)> = if mesh.parts.is_empty() {
+            whole.to_vec()
+        } else {
+            mesh.parts.iter().map(|p| (p.material, p.indices.clone())).collect()
+        };
+        for (material, range) in parts {
+            let leaf = material == Material::Leaf;
+            if leaf && instanced {
                 continue;
             }
-            projected += area(a, b, c) * if leaf { 0.5 } else { 0.25 };
-        }
-        for l in &mesh.leaf_instances {
-            let p = tpl.positions.map(|p| l.transform(p));
-            for t in tpl.indices.chunks_exact(3) {
-                let [a, b, c] = [0, 1, 2].map(|k| p[t[k] as usize]);
-                if inside(a, b, c) {
-                    projected += area(a, b, c) * 0.5;
+            let tris = mesh.indices.get(range.start as usize..range.end as usize).unwrap_or(&[]);
+            // A sample of every `stride`-th triangle stands for the part (the strength is
+            // an estimate; a 600k-triangle preview is measured on every pointer move).
+            let stride = (tris.len() / 3 / CROWN_SAMPLES).max(1);
+            let weight = if leaf { 0.5 } else { 0.25 } * stride as f32;
+            for tri in tris.chunks_exact(3).step_by(stride) {
+                let vertex = |k: usize| mesh.positions.get(tri[k] as usize).copied().map(Vec3::from);
+                let (Some(a), Some(b), Some(c)) = (vertex(0), vertex(1), vertex(2)) else { continue };
+                if inside((a + b + c) / 3.0) {
+                    projected += (b - a).cross(c - a).length() * 0.5 * weight;
                 }
+            }
+        }
+        // A placed leaf is the template turned and scaled by its size: its area is the
+        // template's times size², counted when the middle of the placed blade is inside.
+        let tpl = leaf_template();
+        let (middle, area) = tpl.indices.chunks_exact(3).fold((Vec3::ZERO, 0.0f32), |(m, sum), t| {
+            let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(tpl.positions[t[k] as usize]));
+            let area = (b - a).cross(c - a).length() * 0.5;
+            (m + (a + b + c) / 3.0 * area, sum + area)
+        });
+        let middle = (middle / area.max(1e-12)).to_array();
+        for l in &mesh.leaf_instances {
+            if inside(l.transform(middle)) {
+                projected += area * l.size * l.size * 0.5;
             }
         }
         let volume = 4.0 / 3.0 * std::f32::consts::PI * radii.x * radii.y * radii.z;
         let mean_radius = (radii.x + radii.y + radii.z) / 3.0;
         let k = projected / volume;
         let strength = (1.0 - (-k * mean_radius).exp()).clamp(0.0, MAX_CROWN_OCCLUSION);
-        Some(Crown { centre, radii, strength })
+        Crown { centre, radii, strength }
     }
 }
+
+/// Most triangles of a part the crown's occlusion strength is measured on.
+pub const CROWN_SAMPLES: usize = 20_000;
 
 /// The smaller and larger corner of a point set's bounds, grown by `p`.
 fn grow(acc: Option<(Vec3, Vec3)>, p: Vec3) -> Option<(Vec3, Vec3)> {
@@ -325,27 +367,39 @@ fn leaf_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
     }
 }
 
-/// Bounds of everything a mesh draws: its vertices and its placed leaves (which a mesh
-/// built without leaf vertices has no vertices for).
-fn scene_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
+/// Bounds of everything a mesh draws, given its [`leaf_bounds`]: its vertices and its
+/// placed leaves (which a mesh built without leaf vertices has no vertices for).
+fn scene_bounds_with(mesh: &Mesh, leaves: Option<(Vec3, Vec3)>) -> Option<(Vec3, Vec3)> {
     let vertices = mesh.bounds().map(|(lo, hi)| (Vec3::from(lo), Vec3::from(hi)));
-    match (vertices, leaf_bounds(mesh).filter(|_| !mesh.leaf_instances.is_empty())) {
+    match (vertices, leaves.filter(|_| !mesh.leaf_instances.is_empty())) {
         (Some((a, b)), Some((c, d))) => Some((a.min(c), b.max(d))),
         (v, l) => v.or(l),
     }
 }
 
+/// What [`SceneRenderer::set_mesh`] uploaded into the renderer's [`MeshBuffers`].
 struct GpuMesh {
-    /// The uploaded vertices and indices (`None` when every triangle is a placed leaf's).
-    triangles: Option<(wgpu::Buffer, wgpu::Buffer)>,
+    /// Vertices and indices uploaded (0 when every triangle is a placed leaf's).
+    vertices: u32,
+    indices: u32,
     /// Index ranges and their materials, in drawing order (without the leaf parts of a
     /// mesh whose leaves are drawn as instances).
     parts: Vec<(Material, std::ops::Range<u32>)>,
-    /// The placed leaves, one [`LeafInstance`] each, and their count.
-    leaves: Option<(wgpu::Buffer, u32)>,
+    /// Placed leaves uploaded, one [`LeafInstance`] each.
+    leaves: u32,
     /// Bounds of every vertex.
     bounds: (Vec3, Vec3),
     crown: Crown,
+}
+
+/// The mesh's vertex attributes, indices and leaf placements on the GPU, one buffer
+/// each (so each is copied straight from the core's arrays), kept across uploads.
+struct MeshBuffers {
+    positions: Refill,
+    normals: Refill,
+    uvs: Refill,
+    indices: Refill,
+    leaves: Refill,
 }
 
 struct Target {
@@ -409,8 +463,12 @@ pub struct SceneRenderer {
     leaf: wgpu::RenderPipeline,
     leaf_instanced: wgpu::RenderPipeline,
     shadow_leaf_instanced: wgpu::RenderPipeline,
-    /// The leaf template's vertices and indices, for the instanced leaf pipelines.
-    template: (wgpu::Buffer, wgpu::Buffer),
+    /// The leaf template's positions, normals, texture coordinates and indices, for the
+    /// instanced leaf pipelines.
+    template: [wgpu::Buffer; 4],
+    buffers: MeshBuffers,
+    /// Scratch for the leaf placements as the GPU reads them.
+    instances: Vec<LeafInstance>,
     ground: wgpu::RenderPipeline,
     shadow_bark: wgpu::RenderPipeline,
     shadow_leaf: wgpu::RenderPipeline,
@@ -537,12 +595,21 @@ impl SceneRenderer {
             bind_group_layouts: &[Some(&bgl), Some(&leaf_layout)],
             immediate_size: 0,
         });
-        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
-        let vertex_layout = wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<Vertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &attributes,
+        // One buffer per attribute: positions, normals, texture coordinates.
+        let attribute = |location: u32, format: wgpu::VertexFormat| {
+            [wgpu::VertexAttribute { format, offset: 0, shader_location: location }]
         };
+        let (position, normal, uv) = (
+            attribute(0, wgpu::VertexFormat::Float32x3),
+            attribute(1, wgpu::VertexFormat::Float32x3),
+            attribute(2, wgpu::VertexFormat::Float32x2),
+        );
+        let per_vertex = |stride: u64, attributes| wgpu::VertexBufferLayout {
+            array_stride: stride,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes,
+        };
+        let vertex_layouts = [per_vertex(12, &position), per_vertex(12, &normal), per_vertex(8, &uv)];
         let colour_target = [Some(wgpu::ColorTargetState {
             format: SCENE_FORMAT,
             blend: None,
@@ -596,14 +663,16 @@ impl SceneRenderer {
         };
         let leaf_attributes = wgpu::vertex_attr_array![3 => Float32x4, 4 => Float32x4, 5 => Float32x4];
         let instanced_buffers = [
-            Some(vertex_layout.clone()),
+            Some(vertex_layouts[0].clone()),
+            Some(vertex_layouts[1].clone()),
+            Some(vertex_layouts[2].clone()),
             Some(wgpu::VertexBufferLayout {
                 array_stride: std::mem::size_of::<LeafInstance>() as u64,
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &leaf_attributes,
             }),
         ];
-        let mesh_buffers = [Some(vertex_layout)];
+        let mesh_buffers = vertex_layouts.map(Some);
         let tree = pipeline(ScenePipeline {
             label: "treesketch tree",
             layout: &layout,
@@ -684,24 +753,48 @@ impl SceneRenderer {
             blend: None,
             shadow: true,
         });
-        let template = (
+        let (tpl_positions, tpl_normals, tpl_uvs) = leaf_template_vertices();
+        let init = |label: &'static str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("treesketch leaf template vertices"),
-                contents: bytemuck::cast_slice(&leaf_template_vertices()),
-                usage: wgpu::BufferUsages::VERTEX,
-            }),
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("treesketch leaf template indices"),
-                contents: bytemuck::cast_slice(&leaf_template().indices),
-                usage: wgpu::BufferUsages::INDEX,
-            }),
-        );
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        let template = [
+            init(
+                "treesketch leaf template positions",
+                bytemuck::cast_slice(&tpl_positions),
+                wgpu::BufferUsages::VERTEX,
+            ),
+            init(
+                "treesketch leaf template normals",
+                bytemuck::cast_slice(&tpl_normals),
+                wgpu::BufferUsages::VERTEX,
+            ),
+            init("treesketch leaf template uvs", bytemuck::cast_slice(&tpl_uvs), wgpu::BufferUsages::VERTEX),
+            init(
+                "treesketch leaf template indices",
+                bytemuck::cast_slice(&leaf_template().indices),
+                wgpu::BufferUsages::INDEX,
+            ),
+        ];
+        let vertex = wgpu::BufferUsages::VERTEX;
+        let buffers = MeshBuffers {
+            positions: Refill::new("treesketch positions", vertex),
+            normals: Refill::new("treesketch normals", vertex),
+            uvs: Refill::new("treesketch uvs", vertex),
+            indices: Refill::new("treesketch indices", wgpu::BufferUsages::INDEX),
+            leaves: Refill::new("treesketch leaf instances", vertex),
+        };
         Self {
             tree,
             leaf,
             leaf_instanced,
             shadow_leaf_instanced,
             template,
+            buffers,
+            instances: Vec::new(),
             ground,
             shadow_bark,
             shadow_leaf,
@@ -723,9 +816,11 @@ impl SceneRenderer {
     pub fn set_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) {
         self.shadow.dirty = true;
         self.mesh = None;
-        let (Some((lo, hi)), Some(crown)) = (scene_bounds(mesh), Crown::of(mesh)) else {
+        let leaves = leaf_bounds(mesh);
+        let Some((lo, hi)) = scene_bounds_with(mesh, leaves) else {
             return;
         };
+        let crown = Crown::with_bounds(mesh, (lo, hi), leaves);
         let instanced = !mesh.leaf_instances.is_empty();
         let parts: Vec<(Material, std::ops::Range<u32>)> = if mesh.parts.is_empty() {
             vec![(Material::Bark, 0..mesh.indices.len() as u32)]
@@ -748,40 +843,32 @@ impl SceneRenderer {
         } else {
             mesh.positions.len()
         };
-        let triangles = (!parts.is_empty() && used_vertices > 0).then(|| {
-            let vertices: Vec<Vertex> = mesh.positions[..used_vertices]
-                .iter()
-                .zip(&mesh.normals)
-                .zip(&mesh.uvs)
-                .map(|((p, n), uv)| Vertex { position: *p, normal: *n, uv: *uv })
-                .collect();
-            let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("treesketch vertices"),
-                contents: bytemuck::cast_slice(&vertices),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            let end = parts.iter().map(|(_, r)| r.end as usize).max().unwrap_or(0).min(mesh.indices.len());
-            let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("treesketch indices"),
-                contents: bytemuck::cast_slice(&mesh.indices[..end]),
-                usage: wgpu::BufferUsages::INDEX,
-            });
-            (vertices, indices)
-        });
-        let leaves = instanced.then(|| {
-            let instances: Vec<LeafInstance> = mesh.leaf_instances.iter().map(LeafInstance::of).collect();
-            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("treesketch leaf instances"),
-                contents: bytemuck::cast_slice(&instances),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            (buffer, instances.len() as u32)
-        });
-        if triangles.is_none() && leaves.is_none() {
+        let b = &mut self.buffers;
+        let used_vertices = used_vertices.min(mesh.normals.len()).min(mesh.uvs.len());
+        let index_end = parts.iter().map(|(_, r)| r.end as usize).max().unwrap_or(0).min(mesh.indices.len());
+        let triangles = !parts.is_empty() && used_vertices > 0;
+        if triangles {
+            b.positions.write(device, bytemuck::cast_slice(&mesh.positions[..used_vertices]));
+            b.normals.write(device, bytemuck::cast_slice(&mesh.normals[..used_vertices]));
+            b.uvs.write(device, bytemuck::cast_slice(&mesh.uvs[..used_vertices]));
+            b.indices.write(device, bytemuck::cast_slice(&mesh.indices[..index_end]));
+        }
+        if instanced {
+            self.instances.clear();
+            self.instances.extend(mesh.leaf_instances.iter().map(LeafInstance::of));
+            b.leaves.write(device, bytemuck::cast_slice(&self.instances));
+        }
+        if !triangles && !instanced {
             return;
         }
-        let parts = if triangles.is_some() { parts } else { Vec::new() };
-        self.mesh = Some(GpuMesh { triangles, parts, leaves, bounds: (lo, hi), crown });
+        self.mesh = Some(GpuMesh {
+            vertices: if triangles { used_vertices as u32 } else { 0 },
+            indices: if triangles { index_end as u32 } else { 0 },
+            parts: if triangles { parts } else { Vec::new() },
+            leaves: if instanced { mesh.leaf_instances.len() as u32 } else { 0 },
+            bounds: (lo, hi),
+            crown,
+        });
     }
 
     /// Changes the lighting; a new sun direction redraws the shadow map on the next
@@ -956,9 +1043,19 @@ impl SceneRenderer {
         pipelines: [&wgpu::RenderPipeline; 3],
     ) {
         let [bark, leaf, instanced] = pipelines;
-        if let Some((vertices, indices)) = &mesh.triangles {
-            pass.set_vertex_buffer(0, vertices.slice(..));
-            pass.set_index_buffer(indices.slice(..), wgpu::IndexFormat::Uint32);
+        let b = &self.buffers;
+        let v = u64::from(mesh.vertices);
+        if let (Some(p), Some(n), Some(uv), Some(ix)) = (
+            b.positions.slice(v * 12),
+            b.normals.slice(v * 12),
+            b.uvs.slice(v * 8),
+            b.indices.slice(u64::from(mesh.indices) * 4),
+        ) && mesh.vertices > 0
+        {
+            pass.set_vertex_buffer(0, p);
+            pass.set_vertex_buffer(1, n);
+            pass.set_vertex_buffer(2, uv);
+            pass.set_index_buffer(ix, wgpu::IndexFormat::Uint32);
             for (material, range) in &mesh.parts {
                 pass.set_pipeline(match material {
                     Material::Bark => bark,
@@ -967,12 +1064,17 @@ impl SceneRenderer {
                 pass.draw_indexed(range.clone(), 0, 0..1);
             }
         }
-        if let Some((instances, count)) = &mesh.leaves {
+        let size = std::mem::size_of::<LeafInstance>() as u64;
+        if let Some(instances) = b.leaves.slice(u64::from(mesh.leaves) * size)
+            && mesh.leaves > 0
+        {
             pass.set_pipeline(instanced);
-            pass.set_vertex_buffer(0, self.template.0.slice(..));
-            pass.set_vertex_buffer(1, instances.slice(..));
-            pass.set_index_buffer(self.template.1.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..(LEAF_TRIANGLES * 3) as u32, 0, 0..*count);
+            for (slot, buffer) in self.template[..3].iter().enumerate() {
+                pass.set_vertex_buffer(slot as u32, buffer.slice(..));
+            }
+            pass.set_vertex_buffer(3, instances);
+            pass.set_index_buffer(self.template[3].slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..(LEAF_TRIANGLES * 3) as u32, 0, 0..mesh.leaves);
         }
     }
 
