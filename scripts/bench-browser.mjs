@@ -9,7 +9,8 @@
 // the slowest task after the release (the commit's rebuild), and the frames of the same
 // moves orbiting the view (drawing only: the baseline). Not part of the tests:
 // timings belong in benchmarks. usage: node scripts/bench-browser.mjs [WebGPU|WebGL2]
-// (after scripts/build-web.sh)
+// (after scripts/build-web.sh). PROFILE=1 adds V8's sampled CPU profile of the page (the
+// functions with the most self time); TRACE_NAMES=1 the trace's heaviest event names.
 import { readFileSync } from "node:fs";
 import { join, resolve } from "node:path";
 import { chromium } from "playwright-core";
