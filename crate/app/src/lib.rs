@@ -885,8 +885,9 @@ impl TreesketchApp {
         };
         let Ok(preview) = lifted else { return };
         // The tree shown is replaced only by a successful build; its mesh buffers are
-        // refilled by the one after. The preview's branches are not welded (half the
-        // meshing time); the build when the stroke is committed welds them.
+        // refilled by the one after. The preview's branches are not welded and its leaves
+        // are only listed (the renderer places them); the build when the stroke is
+        // committed welds the branches and writes the leaves out.
         let spare = std::mem::take(&mut self.cache.spare);
         if let Ok(b) =
             treesketch_core::pipeline::build_preview_into(&doc, preview, &mut self.cache.grower, spare)
