@@ -231,13 +231,13 @@ fn leaf_template_vertices()
 /// `Queue::write_buffer` instead stalled the page's main thread for seconds in Chromium
 /// on a software GPU (the write waits for the GPU process to take it), while a mapped
 /// buffer is written at once.
-struct Refill {
+struct AttributeBuffer {
     buffer: Option<wgpu::Buffer>,
     usage: wgpu::BufferUsages,
     label: &'static str,
 }
 
-impl Refill {
+impl AttributeBuffer {
     fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
         Self { buffer: None, usage, label }
     }
@@ -393,13 +393,13 @@ struct GpuMesh {
 }
 
 /// The mesh's vertex attributes, indices and leaf placements on the GPU, one buffer
-/// each (so each is copied straight from the core's arrays), kept across uploads.
+/// each (so each is copied straight from the core's arrays), replaced on each upload.
 struct MeshBuffers {
-    positions: Refill,
-    normals: Refill,
-    uvs: Refill,
-    indices: Refill,
-    leaves: Refill,
+    positions: AttributeBuffer,
+    normals: AttributeBuffer,
+    uvs: AttributeBuffer,
+    indices: AttributeBuffer,
+    leaves: AttributeBuffer,
 }
 
 struct Target {
@@ -781,11 +781,11 @@ impl SceneRenderer {
         ];
         let vertex = wgpu::BufferUsages::VERTEX;
         let buffers = MeshBuffers {
-            positions: Refill::new("treesketch positions", vertex),
-            normals: Refill::new("treesketch normals", vertex),
-            uvs: Refill::new("treesketch uvs", vertex),
-            indices: Refill::new("treesketch indices", wgpu::BufferUsages::INDEX),
-            leaves: Refill::new("treesketch leaf instances", vertex),
+            positions: AttributeBuffer::new("treesketch positions", vertex),
+            normals: AttributeBuffer::new("treesketch normals", vertex),
+            uvs: AttributeBuffer::new("treesketch uvs", vertex),
+            indices: AttributeBuffer::new("treesketch indices", wgpu::BufferUsages::INDEX),
+            leaves: AttributeBuffer::new("treesketch leaf instances", vertex),
         };
         Self {
             tree,
