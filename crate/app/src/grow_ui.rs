@@ -314,16 +314,18 @@ impl TreesketchApp {
         }
     }
 
-    fn add_operation(&mut self, op: Operation) {
-        self.history.push(self.doc.clone());
+    pub(crate) fn add_operation(&mut self, op: Operation) {
+        let before = self.doc.clone();
         self.doc.operations.push(op);
         self.changed();
         if let Some(e) = self.build_error.clone() {
-            // An operation that cannot apply is not kept.
+            // An operation that cannot apply is not kept, and leaves the history as it
+            // was: no undo step, and the redo steps still there.
             self.doc.operations.pop();
-            self.history.undo(self.doc.clone());
             self.changed();
             self.status = Some(Status { text: e, error: true });
+        } else {
+            self.history.push(before);
         }
     }
 

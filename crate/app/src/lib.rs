@@ -980,6 +980,27 @@ mod tests {
     }
 
     #[test]
+    fn a_failed_operation_leaves_the_history_as_it_was() {
+        let mut a = app();
+        let n = a.document().strokes.len();
+        // An edit (the last stroke removed) undone: one redo step.
+        a.history.push(a.doc.clone());
+        a.doc.strokes.pop();
+        a.changed();
+        a.undo();
+        assert_eq!(a.document().strokes.len(), n);
+        assert!(a.history.can_redo() && !a.history.can_undo());
+        let op = treesketch_core::document::Multiply { example: 99, targets: None, jitter: 0.0 };
+        a.add_operation(treesketch_core::document::Operation::Multiply(op));
+        assert!(a.document().operations.is_empty(), "the failed operation is not kept");
+        assert!(a.built().is_some() && a.build_error.is_none(), "the tree is built again without it");
+        assert!(!a.history.can_undo(), "no undo step for the failed operation");
+        assert!(a.history.can_redo(), "the redo step survives");
+        a.redo();
+        assert_eq!(a.document().strokes.len(), n - 1);
+    }
+
+    #[test]
     fn starts_with_the_given_document_built() {
         let a = app();
         assert!(!a.history.can_undo(), "opening the first document is not an edit");
