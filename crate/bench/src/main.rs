@@ -62,26 +62,6 @@ fn median_ms_batched<I, O>(
     t[t.len() / 2]
 }
 
-/// An empty mesh with the room of `m`'s arrays, its memory written once (as the buffers
-/// of the build before are, which the app meshes the next build into).
-fn resident(m: &treesketch_core::Mesh) -> treesketch_core::Mesh {
-    fn room<T: Clone + Default>(cap: usize) -> Vec<T> {
-        let mut v = Vec::with_capacity(cap);
-        v.resize(cap, T::default());
-        v.clear();
-        v
-    }
-    treesketch_core::Mesh {
-        positions: room(m.positions.capacity()),
-        normals: room(m.normals.capacity()),
-        uvs: room(m.uvs.capacity()),
-        tangents: room(m.tangents.capacity()),
-        indices: room(m.indices.capacity()),
-        leaf_instances: Vec::with_capacity(m.leaf_instances.capacity()),
-        ..treesketch_core::Mesh::default()
-    }
-}
-
 fn main() {
     let mut out = Vec::new();
 
@@ -254,7 +234,7 @@ fn main() {
         11,
         || {
             let mut c = before.clone();
-            c.spare = resident(&before.spare);
+            c.spare = grow_cases::resident(&before.spare);
             c
         },
         |mut c| (treesketch_core::pipeline::build_incremental(&committed, &mut c).unwrap(), c),

@@ -109,30 +109,12 @@ fn interactive(c: &mut Criterion) {
         before.recycle(b0);
     }
     // The app meshes a commit into the previous build's buffers, whose memory is already
-    // faulted in; a clone of the cache has arrays only as long as their contents, so the
-    // spare is given the previous build's room, written once (not timed).
-    let resident = |m: &Mesh| {
-        fn room<T: Clone + Default>(cap: usize) -> Vec<T> {
-            let mut v = Vec::with_capacity(cap);
-            v.resize(cap, T::default());
-            v.clear();
-            v
-        }
-        Mesh {
-            positions: room(m.positions.capacity()),
-            normals: room(m.normals.capacity()),
-            uvs: room(m.uvs.capacity()),
-            tangents: room(m.tangents.capacity()),
-            indices: room(m.indices.capacity()),
-            leaf_instances: Vec::with_capacity(m.leaf_instances.capacity()),
-            ..Mesh::default()
-        }
-    };
+    // faulted in, so each run's spare is given their room (not timed).
     g.bench_function("commit_stroke", |b| {
         b.iter_batched(
             || {
                 let mut c = before.clone();
-                c.spare = resident(&before.spare);
+                c.spare = grow_cases::resident(&before.spare);
                 c
             },
             // The cache is handed back so that it is dropped outside the timing, as the

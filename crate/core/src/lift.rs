@@ -288,14 +288,20 @@ impl Lifter {
             return Ok(l.into_preview());
         };
         let grown = self.hull.with_points(&profile_points(&self.hull, &camera, &pts));
-        let safe = self.hull.max_change(&grown) * 1.001 + 1e-5 * frame.scale;
-        let exact = grown == self.hull || (self.placements.iter().all(|p| p.robust) && safe < self.min_slack);
+        let exact = self.appends_exactly(&grown, frame);
         let placed = self.placement(si, camera, &pts, &grown)?;
         let mut branches = Vec::with_capacity(self.branches.len() + 1);
         branches.extend_from_slice(&self.branches);
         branches.push(placed.branch);
         let report = report_of(&branches, &grown, self.skipped.clone());
         Ok(LiftPreview { branches, hull: grown, report, held: !exact })
+    }
+
+    /// Whether a stroke that grows the hull to `grown` can be appended with exactly the
+    /// result of a whole lift (the rule in the module docs).
+    fn appends_exactly(&self, grown: &hull::Hull, frame: Frame) -> bool {
+        let safe = self.hull.max_change(grown) * 1.001 + 1e-5 * frame.scale;
+        *grown == self.hull || (self.placements.iter().all(|p| p.robust) && safe < self.min_slack)
     }
 
     /// The lift as a [`LiftPreview`] (nothing held).
@@ -356,10 +362,7 @@ impl Lifter {
             return Ok(());
         }
         let append = match (&grown, self.frame) {
-            (Some(grown), Some(frame)) => {
-                let safe = self.hull.max_change(grown) * 1.001 + 1e-5 * frame.scale;
-                *grown == self.hull || (self.placements.iter().all(|p| p.robust) && safe < self.min_slack)
-            }
+            (Some(grown), Some(frame)) => self.appends_exactly(grown, frame),
             _ => false,
         };
         let result = if let (true, Some(grown), Some(frame)) = (append, grown, self.frame) {

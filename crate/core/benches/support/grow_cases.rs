@@ -115,3 +115,24 @@ pub fn interactive_case() -> (Document, Stroke, Stroke) {
     };
     (doc, brush, limb)
 }
+
+/// An empty mesh with the room of `m`'s arrays, its memory written once: the buffers of
+/// the build before, which the app meshes the next build into (a clone of a mesh has
+/// arrays only as long as their contents).
+pub fn resident(m: &treesketch_core::Mesh) -> treesketch_core::Mesh {
+    fn room<T: Clone + Default>(cap: usize) -> Vec<T> {
+        let mut v = Vec::with_capacity(cap);
+        v.resize(cap, T::default());
+        v.clear();
+        v
+    }
+    treesketch_core::Mesh {
+        positions: room(m.positions.capacity()),
+        normals: room(m.normals.capacity()),
+        uvs: room(m.uvs.capacity()),
+        tangents: room(m.tangents.capacity()),
+        indices: room(m.indices.capacity()),
+        leaf_instances: Vec::with_capacity(m.leaf_instances.capacity()),
+        ..treesketch_core::Mesh::default()
+    }
+}
