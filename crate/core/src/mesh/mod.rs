@@ -272,15 +272,21 @@ impl Mesh {
         self.parts.iter().find(|p| p.material == material)
     }
 
-    /// Axis-aligned bounds of the positions, `None` when empty.
+    /// Axis-aligned bounds of the positions (NaN coordinates skipped), `None` when empty
+    /// or when an axis has no other.
+    ///
+    /// Compares with `<` and `>` rather than `f32::min`/`max`: on wasm32 `f32::min`
+    /// (IEEE minNum) compiles to a branchy sequence where a comparison is one `select`,
+    /// and the renderer takes the bounds of a 300k-vertex preview on every pointer move.
     pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
-        let first = *self.positions.first()?;
-        Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-            )
-        }))
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for p in &self.positions {
+            for k in 0..3 {
+                lo[k] = if p[k] < lo[k] { p[k] } else { lo[k] };
+                hi[k] = if p[k] > hi[k] { p[k] } else { hi[k] };
+            }
+        }
+        (0..3).all(|k| lo[k] <= hi[k]).then_some((lo, hi))
     }
 }
 
@@ -975,6 +981,20 @@ mod tests {
             let (len, cap) = (m.positions.len(), m.positions.capacity());
             assert!(cap >= len && cap < len * 2, "detail {detail}: {len} vertices, capacity {cap}");
         }
+    }
+
+    #[test]
+    fn bounds_hold_every_position_and_skip_nan() {
+        let mut m = Mesh::default();
+        assert_eq!(m.bounds(), None);
+        m.positions = vec![[1.0, -2.0, 3.0], [f32::NAN, 5.0, -1.0], [-4.0, 0.5, f32::NAN]];
+        assert_eq!(m.bounds(), Some(([-4.0, -2.0, -1.0], [1.0, 5.0, 3.0])));
+        m.positions = vec![[f32::NAN, 0.0, 0.0]];
+        assert_eq!(m.bounds(), None);
+        let mesh = mesh_skeleton(&sample(), MeshSettings::default()).unwrap();
+        let (lo, hi) = mesh.bounds().unwrap();
+        assert!(mesh.positions.iter().all(|p| (0..3).all(|k| lo[k] <= p[k] && p[k] <= hi[k])));
+        assert!((0..3).all(|k| mesh.positions.iter().any(|p| p[k] == lo[k])));
     }
 
     #[test]
