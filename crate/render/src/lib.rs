@@ -235,15 +235,48 @@ struct AttributeBuffer {
     buffer: Option<wgpu::Buffer>,
     usage: wgpu::BufferUsages,
     label: &'static str,
+    /// On the browser's WebGPU: the bytes are copied straight into the mapping's
+    /// `Uint8Array`. wgpu's mutable view of a mapping there is a copy of it in the wasm
+    /// heap (the mapping copied in, the bytes copied over it, the whole copied back when
+    /// the view drops): three copies and an allocation the size of the buffer, where
+    /// this makes one.
+    #[cfg(target_arch = "wasm32")]
+    direct: bool,
 }
 
 impl AttributeBuffer {
-    fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
-        Self { buffer: None, usage, label }
+    fn new(device: &wgpu::Device, label: &'static str, usage: wgpu::BufferUsages) -> Self {
+        #[cfg(not(target_arch = "wasm32"))]
+        let _ = device;
+        Self {
+            buffer: None,
+            usage,
+            label,
+            #[cfg(target_arch = "wasm32")]
+            direct: device.adapter_info().backend == wgpu::Backend::BrowserWebGpu,
+        }
     }
 
     /// Replaces the buffer by one holding `bytes` (a multiple of 4 long).
     fn write(&mut self, device: &wgpu::Device, bytes: &[u8]) {
+        #[cfg(target_arch = "wasm32")]
+        if self.direct && !bytes.is_empty() && bytes.len().is_multiple_of(4) {
+            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size: bytes.len() as u64,
+                usage: self.usage,
+                mapped_at_creation: true,
+            });
+            // A read view: taking it copies nothing, and its `Uint8Array` is the mapping
+            // itself, which WebGPU lets a buffer mapped at creation write.
+            let written =
+                buffer.slice(..).get_mapped_range().map(|view| view.as_uint8array().copy_from(bytes));
+            buffer.unmap();
+            if written.is_ok() {
+                self.buffer = Some(buffer);
+                return;
+            }
+        }
         self.buffer = (!bytes.is_empty()).then(|| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(self.label),
@@ -362,8 +395,19 @@ fn leaf_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
             .map(|p| Vec3::from(*p))
             .fold(None, grow)
     } else {
+        // A plain loop with comparisons (not `Vec3::min`, which is IEEE minNum and slow
+        // on wasm32): this runs over the 45k leaves of a preview on every pointer move.
         let tpl = leaf_template();
-        mesh.leaf_instances.iter().flat_map(|a| tpl.positions.map(|p| a.transform(p))).fold(None, grow)
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for a in &mesh.leaf_instances {
+            let width = a.width();
+            for &[x, y, z] in &tpl.positions {
+                let q = a.base + (width * x + a.direction * y + a.normal * z) * a.size;
+                lo = Vec3::select(q.cmplt(lo), q, lo);
+                hi = Vec3::select(q.cmpgt(hi), q, hi);
+            }
+        }
+        (lo.cmple(hi).all()).then_some((lo, hi))
     }
 }
 
@@ -781,11 +825,11 @@ impl SceneRenderer {
         ];
         let vertex = wgpu::BufferUsages::VERTEX;
         let buffers = MeshBuffers {
-            positions: AttributeBuffer::new("treesketch positions", vertex),
-            normals: AttributeBuffer::new("treesketch normals", vertex),
-            uvs: AttributeBuffer::new("treesketch uvs", vertex),
-            indices: AttributeBuffer::new("treesketch indices", wgpu::BufferUsages::INDEX),
-            leaves: AttributeBuffer::new("treesketch leaf instances", vertex),
+            positions: AttributeBuffer::new(device, "treesketch positions", vertex),
+            normals: AttributeBuffer::new(device, "treesketch normals", vertex),
+            uvs: AttributeBuffer::new(device, "treesketch uvs", vertex),
+            indices: AttributeBuffer::new(device, "treesketch indices", wgpu::BufferUsages::INDEX),
+            leaves: AttributeBuffer::new(device, "treesketch leaf instances", vertex),
         };
         Self {
             tree,
