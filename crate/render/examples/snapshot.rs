@@ -50,7 +50,7 @@ fn main() {
     let (device, queue) =
         pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default())).expect("device");
     let mut r = SceneRenderer::new(&device, supported_sample_count(&adapter));
-    r.set_mesh(&device, &built.mesh);
+    r.set_mesh(&device, &built.mesh).expect("the mesh fits the device");
     // The first frame after a new mesh does the mesh's one-off work; later frames show
     // what orbiting costs. Both are timed up to the pixels being read back.
     let mut frame = || {

@@ -71,7 +71,7 @@
 //! # async fn demo(device: wgpu::Device, queue: wgpu::Queue, mesh: treesketch_core::Mesh) {
 //! use treesketch_render::{Lighting, SceneRenderer, View};
 //! let mut r = SceneRenderer::new(&device, 4);
-//! r.set_mesh(&device, &mesh);
+//! r.set_mesh(&device, &mesh).expect("the mesh fits the device");
 //! r.set_lighting(Lighting { ground: false, ..Lighting::default() });
 //! let mut encoder = device.create_command_encoder(&Default::default());
 //! r.render(&device, &queue, &mut encoder, &View::from_camera(&treesketch_core::Camera::default()), [800, 600]);
@@ -419,6 +419,25 @@ fn scene_bounds_with(mesh: &Mesh, leaves: Option<(Vec3, Vec3)>) -> Option<(Vec3,
         (Some((a, b)), Some((c, d))) => Some((a.min(c), b.max(d))),
         (v, l) => v.or(l),
     }
+}
+
+/// Why [`SceneRenderer::set_mesh`] refused a mesh.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum UploadError {
+    /// One of the mesh's GPU buffers would be larger than the device allows.
+    #[error(
+        "the tree's {what} need a {} MiB GPU buffer, over this device's limit of {} MiB: lower the detail or the leaf density",
+        bytes.div_ceil(1 << 20),
+        limit >> 20
+    )]
+    TooLarge {
+        /// Which buffer.
+        what: &'static str,
+        /// Its size, bytes.
+        bytes: u64,
+        /// The device's `max_buffer_size`, bytes.
+        limit: u64,
+    },
 }
 
 /// What [`SceneRenderer::set_mesh`] uploaded into the renderer's [`MeshBuffers`].
@@ -857,14 +876,18 @@ impl SceneRenderer {
 
     /// Uploads a mesh to draw (replacing the previous one); an empty mesh draws nothing.
     /// The shadow map is fitted to it and drawn again on the next render.
-    pub fn set_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) {
-        self.shadow.dirty = true;
-        self.mesh = None;
+    ///
+    /// Every buffer is checked against the device's `max_buffer_size` before any is
+    /// created (256 MiB on many WebGL2 devices, where wgpu would otherwise raise a
+    /// validation error, which panics unless the host catches it): a mesh that does not
+    /// fit is refused with [`UploadError::TooLarge`] and the previous mesh stays drawn.
+    pub fn set_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) -> Result<(), UploadError> {
         let leaves = leaf_bounds(mesh);
         let Some((lo, hi)) = scene_bounds_with(mesh, leaves) else {
-            return;
+            self.shadow.dirty = true;
+            self.mesh = None;
+            return Ok(());
         };
-        let crown = Crown::with_bounds(mesh, (lo, hi), leaves);
         let instanced = !mesh.leaf_instances.is_empty();
         let parts: Vec<(Material, std::ops::Range<u32>)> = if mesh.parts.is_empty() {
             vec![(Material::Bark, 0..mesh.indices.len() as u32)]
@@ -887,10 +910,24 @@ impl SceneRenderer {
         } else {
             mesh.positions.len()
         };
-        let b = &mut self.buffers;
         let used_vertices = used_vertices.min(mesh.normals.len()).min(mesh.uvs.len());
         let index_end = parts.iter().map(|(_, r)| r.end as usize).max().unwrap_or(0).min(mesh.indices.len());
         let triangles = !parts.is_empty() && used_vertices > 0;
+        let limit = device.limits().max_buffer_size;
+        let sizes = [
+            ("positions", if triangles { used_vertices * 12 } else { 0 }),
+            ("normals", if triangles { used_vertices * 12 } else { 0 }),
+            ("texture coordinates", if triangles { used_vertices * 8 } else { 0 }),
+            ("indices", if triangles { index_end * 4 } else { 0 }),
+            ("leaf placements", mesh.leaf_instances.len() * std::mem::size_of::<LeafInstance>()),
+        ];
+        if let Some(&(what, bytes)) = sizes.iter().find(|(_, bytes)| *bytes as u64 > limit) {
+            return Err(UploadError::TooLarge { what, bytes: bytes as u64, limit });
+        }
+        self.shadow.dirty = true;
+        self.mesh = None;
+        let crown = Crown::with_bounds(mesh, (lo, hi), leaves);
+        let b = &mut self.buffers;
         if triangles {
             b.positions.write(device, bytemuck::cast_slice(&mesh.positions[..used_vertices]));
             b.normals.write(device, bytemuck::cast_slice(&mesh.normals[..used_vertices]));
@@ -903,7 +940,7 @@ impl SceneRenderer {
             b.leaves.write(device, bytemuck::cast_slice(&self.instances));
         }
         if !triangles && !instanced {
-            return;
+            return Ok(());
         }
         self.mesh = Some(GpuMesh {
             vertices: if triangles { used_vertices as u32 } else { 0 },
@@ -913,6 +950,7 @@ impl SceneRenderer {
             bounds: (lo, hi),
             crown,
         });
+        Ok(())
     }
 
     /// Changes the lighting; a new sun direction redraws the shadow map on the next

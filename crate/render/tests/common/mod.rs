@@ -45,7 +45,7 @@ pub fn render(mesh: &Mesh, camera: &Camera, lighting: Lighting, width: u32, heig
     let (adapter, device, queue) = device();
     eprintln!("adapter: {:?}", adapter.get_info());
     let mut r = SceneRenderer::new(&device, supported_sample_count(&adapter));
-    r.set_mesh(&device, mesh);
+    r.set_mesh(&device, mesh).expect("the mesh fits the device");
     r.set_lighting(lighting);
     let mut encoder = device.create_command_encoder(&Default::default());
     let camera = camera.with_viewport(width as f32, height as f32);
