@@ -219,6 +219,31 @@ pub struct TreesketchApp {
     /// While a brush stroke is drawn: the point count last previewed (the preview lifts
     /// the partial stroke on top of the kept lift, which it leaves as it is).
     preview: Option<usize>,
+    /// What the GPU reported outside any call that could return it (validation errors,
+    /// a lost device), shown on the next frame instead of wgpu's default of panicking.
+    gpu_errors: GpuErrors,
+}
+
+/// What happened to the settings widgets in one frame.
+#[derive(Clone, Copy, Debug, Default)]
+struct SettingsEdit {
+    drag_started: bool,
+    drag_stopped: bool,
+    changed: bool,
+}
+
+/// Messages from the device's uncaptured-error and device-lost handlers.
+type GpuErrors = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
+
+/// Most GPU messages kept between frames (a broken pipeline reports on every draw).
+const GPU_ERRORS_KEPT: usize = 8;
+
+fn report_gpu_error(errors: &GpuErrors, text: String) {
+    if let Ok(mut e) = errors.lock()
+        && e.len() < GPU_ERRORS_KEPT
+    {
+        e.push(text);
+    }
 }
 
 impl TreesketchApp {
@@ -239,6 +264,19 @@ impl TreesketchApp {
             None => "no GPU".to_owned(),
         };
         let mut app = Self::headless(options);
+        if let Some(rs) = &render_state {
+            let errors = app.gpu_errors.clone();
+            rs.device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+                report_gpu_error(&errors, format!("GPU error: {e}"))
+            }));
+            let errors = app.gpu_errors.clone();
+            rs.device.set_device_lost_callback(move |reason, message| {
+                report_gpu_error(
+                    &errors,
+                    format!("the GPU device was lost ({reason:?}: {message}); reload the page to draw again"),
+                )
+            });
+        }
         app.render_state = render_state;
         app.backend = backend;
         app.ctx = Some(cc.egui_ctx.clone());
@@ -274,6 +312,7 @@ impl TreesketchApp {
             export_kind: ExportKind::Plain,
             textures: std::sync::OnceLock::new(),
             preview: None,
+            gpu_errors: Default::default(),
         };
         // The starting document is not an undoable edit.
         if let Some(text) = options.document {
@@ -407,6 +446,33 @@ impl TreesketchApp {
         }
     }
 
+    /// Applies the document settings the side panel shows. A slider drag is one undo
+    /// step and one autosave when it ends; a click or a key (a checkbox, a combo box, a
+    /// slider stepped by the keyboard) is one undo step and one autosave at once.
+    /// Settings that do not validate are not applied.
+    fn edit_settings(&mut self, settings: treesketch_core::document::Settings, edit: SettingsEdit) {
+        if edit.drag_started && self.settings_before.is_none() {
+            self.settings_before = Some(self.doc.clone());
+        }
+        if edit.changed && settings.validate().is_ok() {
+            let dragging = self.settings_before.is_some();
+            if !dragging {
+                self.history.push(self.doc.clone());
+            }
+            self.doc.settings = settings;
+            self.rebuild();
+            if !dragging {
+                self.autosave();
+            }
+        }
+        if edit.drag_stopped
+            && let Some(before) = self.settings_before.take()
+        {
+            self.history.push(before);
+            self.autosave();
+        }
+    }
+
     fn autosave(&mut self) {
         if let Err(e) = self.host.autosave(&self.doc.to_json()) {
             self.status = Some(Status { text: format!("autosave failed: {e}"), error: true });
@@ -446,9 +512,14 @@ impl TreesketchApp {
         let Some(rs) = &self.render_state else { return };
         let mut renderer = rs.renderer.write();
         if let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() {
-            match &self.built {
+            let uploaded = match &self.built {
                 Some(b) => res.scene.set_mesh(&rs.device, &b.mesh),
                 None => res.scene.set_mesh(&rs.device, &treesketch_core::Mesh::default()),
+            };
+            // Too large for this GPU: the tree drawn before stays, the document and the
+            // export are untouched.
+            if let Err(e) = uploaded {
+                self.status = Some(Status { text: format!("{e} (your drawing is kept)"), error: true });
             }
         }
         self.mesh_dirty = false;
@@ -594,21 +665,10 @@ impl TreesketchApp {
             any_drag_stop |= b;
             changed |= c;
         }
-        if any_drag_start && self.settings_before.is_none() {
-            self.settings_before = Some(self.doc.clone());
-        }
-        if changed && settings.validate().is_ok() {
-            if self.settings_before.is_none() {
-                // A click or keyboard change: one undo step right away.
-                self.history.push(self.doc.clone());
-            }
-            self.doc.settings = settings;
-            self.rebuild();
-        }
-        if any_drag_stop && let Some(before) = self.settings_before.take() {
-            self.history.push(before);
-            self.autosave();
-        }
+        self.edit_settings(
+            settings,
+            SettingsEdit { drag_started: any_drag_start, drag_stopped: any_drag_stop, changed },
+        );
         ui.separator();
 
         // The panel of the tool in use is open, the others closed.
@@ -857,6 +917,15 @@ impl TreesketchApp {
         });
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
         self.upload_mesh();
+        let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
+        if let Some(first) = reported.first() {
+            let more = if reported.len() > 1 {
+                format!(" (and {} more)", reported.len() - 1)
+            } else {
+                String::new()
+            };
+            self.status = Some(Status { text: format!("{first}{more}"), error: true });
+        }
         self.frames += 1;
     }
 }
@@ -977,6 +1046,60 @@ mod tests {
             document: examples::example("minimal").map(str::to_owned),
             ..Options::default()
         })
+    }
+
+    /// A host that keeps what it autosaves.
+    struct Saves(std::sync::Arc<std::sync::Mutex<Vec<String>>>);
+
+    impl Host for Saves {
+        fn download(&self, _: &str, _: &str, _: &[u8]) {}
+        fn pick_document(&self) {}
+        fn autosave(&self, json: &str) -> Result<(), String> {
+            self.0.lock().unwrap().push(json.to_owned());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn settings_changed_by_a_click_or_a_drag_are_autosaved_once() {
+        let saves = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("minimal").map(str::to_owned),
+            host: Box::new(Saves(saves.clone())),
+            ..Options::default()
+        });
+        let saved = |n: usize| {
+            let s = saves.lock().unwrap();
+            assert_eq!(s.len(), n, "autosaves");
+            s.last().map(|j| Document::from_json(j).unwrap().settings)
+        };
+        saved(0);
+        // A checkbox clicked: applied, one undo step, saved at once.
+        let mut s = a.doc.settings;
+        s.leaves = !s.leaves;
+        a.edit_settings(s, SettingsEdit { changed: true, ..SettingsEdit::default() });
+        assert_eq!(a.doc.settings, s);
+        assert_eq!(saved(1), Some(s));
+        // A slider dragged over three frames: saved once, when the drag ends, and one
+        // undo step back to before the drag.
+        let before = a.doc.settings;
+        for (k, taper) in [0.01f32, 0.02, 0.03].into_iter().enumerate() {
+            s.taper = taper;
+            a.edit_settings(
+                s,
+                SettingsEdit { drag_started: k == 0, changed: true, ..SettingsEdit::default() },
+            );
+        }
+        saved(1);
+        a.edit_settings(s, SettingsEdit { drag_stopped: true, ..SettingsEdit::default() });
+        assert_eq!(saved(2), Some(s));
+        a.undo();
+        assert_eq!(a.doc.settings, before);
+        // Settings that do not validate are not applied or saved.
+        let mut bad = a.doc.settings;
+        bad.taper = f32::NAN;
+        a.edit_settings(bad, SettingsEdit { changed: true, ..SettingsEdit::default() });
+        assert_eq!(a.doc.settings, before);
     }
 
     #[test]
