@@ -11,7 +11,9 @@
 //!
 //! Options: `document` (JSON text to open), `example` (name of a bundled example),
 //! `autosave` (default true: the drawing is kept in localStorage under `autosaveKey`,
-//! default `"treesketch:" + element.id`, and restored on the next mount). Every mount
+//! default `"treesketch:" + element.id`, or for an element without an id
+//! `"treesketch:" + location.pathname + "#" + n`, the mount's place among the page's
+//! mounts on elements without one; restored on the next mount). Every mount
 //! owns its own app, history and GPU resources; nothing is global. It fetches nothing
 //! from the network.
 //!

@@ -28,6 +28,29 @@ fn get_bool(options: &JsValue, key: &str) -> Option<bool> {
     js_sys::Reflect::get(options, &JsValue::from_str(key)).ok().and_then(|v| v.as_bool())
 }
 
+thread_local! {
+    /// Mounts on this page so far on elements without an id.
+    static UNNAMED_MOUNTS: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+/// Where a mount autosaves when its options name no key: `treesketch:` and the element's
+/// id; for an element without one, the page's path and the mount's place among this
+/// page's mounts on elements without an id (so two of them never share a drawing, and a
+/// page that mounts them in the same order finds each one's drawing again).
+fn default_autosave_key(window: &web_sys::Window, element: &web_sys::Element) -> String {
+    let id = element.id();
+    if !id.is_empty() {
+        return format!("treesketch:{id}");
+    }
+    let n = UNNAMED_MOUNTS.with(|c| {
+        let n = c.get();
+        c.set(n + 1);
+        n
+    });
+    let path = window.location().pathname().unwrap_or_default();
+    format!("treesketch:{path}#{n}")
+}
+
 /// Mounts the app on `element` (a `<canvas>`, or any element to hold a new canvas that
 /// fills it). Resolves to a [`Handle`] once the GPU is set up.
 #[wasm_bindgen]
@@ -50,7 +73,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     };
 
     let autosave_key = if get_bool(&options, "autosave").unwrap_or(true) {
-        Some(get_str(&options, "autosaveKey").unwrap_or_else(|| format!("treesketch:{}", element.id())))
+        Some(get_str(&options, "autosaveKey").unwrap_or_else(|| default_autosave_key(&window, &element)))
     } else {
         None
     };
