@@ -2,6 +2,7 @@
 # Runs every test treesketch has, as CI does. Installs what is missing first.
 #   fmt, clippy (native and wasm32, -D warnings), rustdoc (-D warnings)
 #   cargo tests: core units and properties, CLI bad-input cases, golden render (lavapipe)
+#   the core's workloads natively and as wasm32-wasip1 under node: the same output bytes
 #   Khronos glTF validator over every .glb the tests exported, then three.js's GLTFLoader
 #   and Blender's and Godot's glTF importers (headless) on each of them
 #   leaf coverage of the crown outline, the examples and sketches against EZ-Tree's presets
@@ -38,8 +39,11 @@ GLB_OUT="$REPO/target/test-glb"
 rm -rf "$GLB_OUT" && mkdir -p "$GLB_OUT"
 TREESKETCH_GLB_OUT="$GLB_OUT" cargo test --locked --workspace
 
+step "the same bytes natively and as wasm (each core workload once, wasm32-wasip1 under node)"
+./scripts/bench-wasm.sh --outputs
+
 step "glTF validator on every exported .glb"
-node tests/validate-gltf.mjs "$GLB_OUT"
+node tests/validate-gltf.mjs --expect tests/exported-glb.txt "$GLB_OUT"
 
 step "three.js GLTFLoader imports every exported .glb"
 node tests/import-three.mjs "$GLB_OUT"

@@ -5,7 +5,7 @@
 # this Blender's importer does not have must be refused with an error naming it.
 #
 # usage: blender -b --factory-startup --python tests/import-blender.py -- DIR_OR_FILE...
-# Exits non-zero if any file fails (or none was given).
+# Exits non-zero if any file fails, if none was given, or if every one was refused.
 
 import json
 import os
@@ -140,4 +140,6 @@ for f in files:
     else:
         print(f"ok   {f}: {info}")
 print(f"import-blender: {len(files)} files, {bad} failures, {refused} refused for a required extension")
-sys.exit(1 if bad else 0)
+if refused == len(files):
+    print("import-blender: no file was imported")
+sys.exit(1 if bad or refused == len(files) else 0)

@@ -147,6 +147,8 @@ func _init():
 		else:
 			print("ok   %s" % f)
 	print("import-godot: %d files, %d failures, %d skipped for a required extension" % [files.size(), bad, skipped])
-	if files.size() == 0 or bad > 0:
+	if files.size() == skipped:
+		print("import-godot: no file was imported")
+	if files.size() == skipped or bad > 0:
 		OS.exit_code = 1
 	quit()

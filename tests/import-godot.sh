@@ -4,7 +4,8 @@
 # tests/import-godot.gd. First, two broken copies of the first file that requires no
 # extension (cut short; the material "bark" renamed) must fail the same check.
 # usage: tests/import-godot.sh DIR
-# Exits non-zero if a file fails, if a broken copy passes, or if the import gets stuck.
+# Exits non-zero if a file fails, if every file was skipped, if a broken copy passes, or
+# if the import gets stuck.
 #
 # Godot 3.2's `--editor --quit` imports every asset and then never exits. So the editor
 # runs in the background until each file's import is complete, which is when its .md5

@@ -1,8 +1,11 @@
 // Validates .glb files with the Khronos glTF validator (npm gltf-validator).
-// usage: node tests/validate-gltf.mjs FILE_OR_DIR...
-// Exits non-zero if any file has an error or a warning, or if no file was given.
+// usage: node tests/validate-gltf.mjs [--expect LIST] FILE_OR_DIR...
+//   --expect LIST: a file naming, one per line, every .glb the inputs must hold (the
+//   files the tests promise to export); a missing one or one not on the list fails.
+// Exits non-zero if any file has an error or a warning, if no file was given, or if the
+// files are not those promised.
 import { readFileSync, readdirSync, statSync } from "node:fs";
-import { join } from "node:path";
+import { basename, join } from "node:path";
 import validator from "gltf-validator";
 
 export async function validateBytes(bytes, name) {
@@ -26,10 +29,25 @@ export function collect(paths) {
 }
 
 if (import.meta.url === `file://${process.argv[1]}`) {
-  const files = collect(process.argv.slice(2));
+  const args = process.argv.slice(2);
+  const at = args.indexOf("--expect");
+  const promised = at < 0 ? null : readFileSync(args.splice(at, 2)[1], "utf8").split("\n").map((l) => l.trim()).filter((l) => l && !l.startsWith("#"));
+  const files = collect(args);
   if (files.length === 0) {
     console.error("validate-gltf: no .glb files given");
     process.exit(2);
+  }
+  if (promised) {
+    const names = new Set(files.map((f) => basename(f)));
+    const missing = promised.filter((n) => !names.has(n));
+    const extra = [...names].filter((n) => !promised.includes(n));
+    for (const n of missing) console.log(`FAIL ${n}: promised, not exported`);
+    for (const n of extra) console.log(`FAIL ${n}: exported, not on the list of promised files`);
+    if (missing.length || extra.length) {
+      console.log(`validate-gltf: ${promised.length} files promised, ${names.size} found, ${missing.length} missing, ${extra.length} not promised`);
+      process.exit(1);
+    }
+    console.log(`validate-gltf: all ${promised.length} promised files are here`);
   }
   let bad = 0;
   for (const f of files) {

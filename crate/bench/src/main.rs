@@ -5,6 +5,10 @@
 //! The criterion benches in `crate/core/benches/` are the reference figures for native;
 //! this harness exists because criterion does not run on wasm. Both builds measure with
 //! `std::time::Instant` (the WASI clock under node), median of several runs.
+//!
+//! With `--outputs` every workload runs once and the timings are left out (`"ms"` is 0):
+//! the test script compares the output fingerprints of the two builds, which must be
+//! the same bytes.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark binary: fail loudly
 
@@ -26,9 +30,20 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
     bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
-/// Median wall time of `runs` calls of `f`, milliseconds.
+/// Whether each workload runs once, untimed (`--outputs`).
+static OUTPUTS_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn outputs_only() -> bool {
+    OUTPUTS_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Median wall time of `runs` calls of `f`, milliseconds (0 after one call with
+/// `--outputs`).
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     f(); // warm up
+    if outputs_only() {
+        return 0.0;
+    }
     let mut t: Vec<f64> = (0..runs)
         .map(|_| {
             let s = Instant::now();
@@ -48,6 +63,9 @@ fn median_ms_batched<I, O>(
     mut routine: impl FnMut(I) -> O,
 ) -> f64 {
     drop(routine(setup())); // warm up
+    if outputs_only() {
+        return 0.0;
+    }
     let mut t: Vec<f64> = (0..runs)
         .map(|_| {
             let input = setup();
@@ -63,6 +81,9 @@ fn median_ms_batched<I, O>(
 }
 
 fn main() {
+    if std::env::args().any(|a| a == "--outputs") {
+        OUTPUTS_ONLY.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
     let mut out = Vec::new();
 
     // The same systems as the criterion bench `crate/core/benches/lsystem.rs`.

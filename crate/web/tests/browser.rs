@@ -50,9 +50,11 @@ async fn mount_example(name: &str, w: u32, h: u32) -> treesketch_web::Handle {
 async fn mounts_and_renders_a_tree() {
     let handle = mount_example("oak", 640, 480).await;
     let backend = handle.backend().map_err(JsValue::from).unwrap();
-    if let Some(expected) = option_env!("TREESKETCH_EXPECT_BACKEND") {
-        assert_eq!(backend, expected, "graphics backend");
-    }
+    // Set at build time by the test script; a run without it is not a run of this test.
+    let Some(expected) = option_env!("TREESKETCH_EXPECT_BACKEND") else {
+        panic!("build with TREESKETCH_EXPECT_BACKEND set to the backend this run must get (WebGPU or WebGL2)")
+    };
+    assert_eq!(backend, expected, "graphics backend");
     let image = handle.read_pixels().await.map_err(JsValue::from).unwrap();
     let width = get(&image, "width").as_f64().unwrap() as usize;
     let height = get(&image, "height").as_f64().unwrap() as usize;
