@@ -383,7 +383,14 @@ pub fn mesh_skeleton_painted_into(
     let leafy_on = leaves.active();
     let starts = if leafy_on { leaf_starts(skeleton, leaves.orders) } else { Vec::new() };
 
-    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, &starts);
+    if let Some(bi) = skeleton
+        .branches
+        .iter()
+        .position(|b| b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()))
+    {
+        return Err(MeshError::NonFinite { branch: bi });
+    }
+    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, &starts)?;
     let n = skeleton.branches.len();
     let mut s = Scratch::default();
     let mut js = JunctionScratch::default();
@@ -396,9 +403,6 @@ pub fn mesh_skeleton_painted_into(
     let mut feet: Vec<(f32, f32)> = Vec::new();
     let mut tables: Vec<Vec<[f32; 2]>> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
-        if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
-            return Err(MeshError::NonFinite { branch: bi });
-        }
         if !branch_curve(skeleton, bi, detail, &mut s) {
             continue;
         }
@@ -679,6 +683,13 @@ fn separating_rings(
 /// returns a free block at the top of its heap to the kernel once it is more than twice
 /// the largest recent block, and a fresh block costs a page fault per 4 KiB written).
 /// A mesh that outgrows it grows as usual.
+///
+/// An estimate over [`MAX_VERTICES`] (the leaves counted whether or not their vertices
+/// are written, so the live preview and the build that follows agree) is refused here,
+/// before anything is allocated: a stroke drawn far off the canvas is a tube of millions
+/// of rings, which would otherwise be built up to the limit (gigabytes) before the
+/// per-branch check stopped it. The estimate bounds the rings from above, so a mesh
+/// within a few per cent under the limit may be refused too.
 fn reserve_estimate(
     mesh: &mut Mesh,
     skeleton: &Skeleton,
@@ -686,7 +697,7 @@ fn reserve_estimate(
     detail: f32,
     max_r: f32,
     starts: &[Option<f32>],
-) {
+) -> Result<(), MeshError> {
     let per_node = leaves_per_node(settings.leaves.arrangement) as f32;
     let spacing = RING_SPACING / detail;
     let pieces = |a: Vec3, b: Vec3| ((a.distance(b) / spacing).ceil() as usize).clamp(1, MAX_SUBDIVISIONS);
@@ -699,9 +710,11 @@ fn reserve_estimate(
             _ => 0,
         };
         let collar = if b.parent.is_some() && collared(r0, detail) { COLLAR_RINGS } else { 0 };
-        let rings = 1 + attach + collar + b.points.windows(2).map(|w| pieces(w[0], w[1])).sum::<usize>();
-        verts += rings * (ring + 1) + 2 * (ring + 1);
-        tris += rings.saturating_sub(1) * ring * 2 + 2 * ring;
+        // Saturating: on wasm32 a stroke far off the canvas could overflow 32 bits here.
+        let rings =
+            b.points.windows(2).fold(1 + attach + collar, |n, w| n.saturating_add(pieces(w[0], w[1])));
+        verts = verts.saturating_add(rings.saturating_add(2).saturating_mul(ring + 1));
+        tris = tris.saturating_add(rings.saturating_sub(1).saturating_mul(ring * 2) + 2 * ring);
         // A welded child: two rings added to its parent, and its band (copies of a rim
         // of about half the parent's ring and of its own ring, one triangle a vertex).
         if let Some(p) = b.parent.and_then(|p| skeleton.branches.get(p)) {
@@ -721,7 +734,11 @@ fn reserve_estimate(
                 (settings.leaves.density * zone * 1.1 + 1.0) * per_node + settings.leaves.cluster as f32;
         }
     }
-    let leaves = if leaves.is_finite() { (leaves as usize).min(MAX_VERTICES / LEAF_VERTICES) } else { 0 };
+    let leaves = if leaves.is_finite() { leaves as usize } else { usize::MAX };
+    let needed = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
+    if needed > MAX_VERTICES {
+        return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
+    }
     mesh.leaf_instances.reserve(leaves);
     if settings.leaf_vertices {
         verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
@@ -734,6 +751,7 @@ fn reserve_estimate(
     reserve_empty(&mut mesh.tangents, verts);
     reserve_empty(&mut mesh.uvs, verts);
     reserve_empty(&mut mesh.indices, tris * 3);
+    Ok(())
 }
 
 /// Reserves room for `n` elements in an array that was just cleared: when its capacity

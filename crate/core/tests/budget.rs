@@ -1,0 +1,85 @@
+//! Documents too large to build are refused before their memory is asked for: the peak
+//! of the bytes requested from the allocator (counted by a wrapping global allocator)
+//! while such a document is built stays small, and the error says what was too large.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
+#![allow(unsafe_code)] // the counting allocator wraps the system one
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use treesketch_core::error::{Error, MeshError};
+use treesketch_core::{Document, build};
+
+/// The system allocator, counting the bytes live and their peak since the last reset.
+struct Counting;
+
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+/// The tests here measure one at a time.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+        PEAK.fetch_max(live, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if new_size > layout.size() {
+            let live = LIVE.fetch_add(new_size - layout.size(), Ordering::Relaxed) + new_size - layout.size();
+            PEAK.fetch_max(live, Ordering::Relaxed);
+        } else {
+            LIVE.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// The result of `f` and the peak of the bytes requested while it ran, above those live
+/// when it started.
+fn peak_during<T>(f: impl FnOnce() -> T) -> (T, usize) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let start = LIVE.load(Ordering::Relaxed);
+    PEAK.store(start, Ordering::Relaxed);
+    let out = f();
+    (out, PEAK.load(Ordering::Relaxed).saturating_sub(start))
+}
+
+/// The trunk of a document whose end lies 90 million pixels down, and a limb 90 million
+/// pixels to the right.
+const FAR_OFF: &str = r#"[{"points":[[400,545],[402,-90000000]]},{"points":[[401,380],[90000000,320]]}]"#;
+
+#[test]
+fn a_stroke_drawn_far_off_the_canvas_is_refused_before_its_mesh_is_allocated() {
+    // Without twigs the mesher is the stage that refuses it: a tube of millions of rings.
+    let doc = Document::from_json(&format!(
+        r#"{{"settings":{{"twigs":{{"enabled":false}}}},"strokes":{FAR_OFF}}}"#
+    ))
+    .unwrap();
+    let (result, peak) = peak_during(|| build(&doc));
+    match result {
+        Err(Error::Mesh(MeshError::TooLarge { vertices, limit })) => assert!(vertices > limit),
+        Err(e) => panic!("refused for another reason: {e}"),
+        Ok(b) => panic!("built {} vertices", b.mesh.positions.len()),
+    }
+    // The mesh it would be is gigabytes; what was asked for is what came before it.
+    assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
+
+    // With twigs (the default) their estimate refuses it first, as cheaply.
+    let doc = Document::from_json(&format!(r#"{{"strokes":{FAR_OFF}}}"#)).unwrap();
+    let (result, peak) = peak_during(|| build(&doc));
+    let Err(err) = result else { panic!("built") };
+    assert!(err.to_string().contains("twigs"), "{err}");
+    assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
+}
