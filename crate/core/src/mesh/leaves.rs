@@ -316,7 +316,8 @@ pub fn leaf_starts(skeleton: &Skeleton, orders: u32) -> Vec<Option<f32>> {
 
 /// Where every leaf of a skeleton goes, in branch order: the placement the mesher
 /// uses (see the module docs). `settings.detail` matters because leaves sit on the
-/// resampled axis the tubes are built around.
+/// resampled axis the tubes are built around. Past the mesher's limit
+/// (`MAX_VERTICES / LEAF_VERTICES` leaves, where the mesher refuses the mesh) it stops.
 pub fn leaf_placements(
     skeleton: &Skeleton,
     settings: &MeshSettings,
@@ -335,8 +336,10 @@ pub fn leaf_placements(
         if b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()) {
             continue;
         }
-        if branch_curve(skeleton, bi, detail, &mut s) {
-            place_leaves(&s, b, bi, from, &leaves, paint, &mut out);
+        if branch_curve(skeleton, bi, detail, &mut s)
+            && !place_leaves(&s, b, bi, from, &leaves, paint, &mut out, super::MAX_VERTICES / LEAF_VERTICES)
+        {
+            break;
         }
     }
     out
@@ -347,7 +350,10 @@ fn unit(rng: &mut SplitMix64) -> f32 {
     rng.next_f64() as f32
 }
 
-/// Places the leaves of branch `bi` along its scratch curve (see the module docs).
+/// Places the leaves of branch `bi` along its scratch curve (see the module docs), as
+/// long as `out` stays within `room` leaves; `false` (some of the branch's leaves
+/// perhaps placed) when it would not.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn place_leaves(
     s: &Scratch,
     b: &Branch,
@@ -356,19 +362,31 @@ pub(super) fn place_leaves(
     leaves: &LeafSettings,
     paint: &LeafPaint,
     out: &mut Vec<LeafPlacement>,
-) {
-    let Some(&len) = s.arc.last() else { return };
+    room: usize,
+) -> bool {
+    let Some(&len) = s.arc.last() else { return true };
     let painted = !paint.is_empty();
     // Candidate nodes run along the whole branch; without paint those below the bare
     // fraction are skipped, with paint those the brush did not cover.
     let bare = len * if b.order >= 1 { BARE_FRACTION } else { BARE_FRACTION_TRUNK };
     if len <= 0.0 || s.arc.len() < 2 {
-        return;
+        return true;
     }
     let mut rng = SplitMix64::new(leaves.seed ^ (bi as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let nodes = (leaves.density * len + unit(&mut rng)).floor() as u32;
     let phi0 = rng.next_f64() * std::f64::consts::TAU;
     let per_node = leaves_per_node(leaves.arrangement);
+    // More than `room` leaves in all: refused before placing any when, without paint,
+    // the nodes certainly covered (those whose jittered place is past the bare part
+    // wherever the jitter puts them) already hold more; else as they come.
+    if !painted {
+        let threshold = (from * len).max(bare);
+        let first = (threshold * nodes as f32 / len - 0.5 + NODE_JITTER).ceil().max(0.0) as u32;
+        let certain = nodes.saturating_sub(first) as usize * per_node as usize;
+        if out.len().saturating_add(certain) > room {
+            return false;
+        }
+    }
     let petiole = leaves.petiole_angle.clamp(0.0, 180.0).to_radians();
     let (cos_p, sin_p) = (libm::cosf(petiole), libm::sinf(petiole));
     let variation = leaves.size_variation.clamp(0.0, 1.0);
@@ -388,6 +406,9 @@ pub(super) fn place_leaves(
         let nr = (nr - t * nr.dot(t)).normalize_or(s.normals[j]);
         let bv = t.cross(nr);
         let r = s.curve_r[j] + (s.curve_r[j + 1] - s.curve_r[j]) * f;
+        if covered && out.len() + per_node as usize > room {
+            return false;
+        }
         for leaf in 0..per_node {
             // Drawn for every candidate, painted or not, so paint only removes leaves.
             let (u_size, u_roll) = (unit(&mut rng), unit(&mut rng));
@@ -428,6 +449,9 @@ pub(super) fn place_leaves(
         let lean = CLUSTER_ANGLE.to_radians();
         let lean = (libm::cosf(lean), libm::sinf(lean));
         let start = unit(&mut rng) * TAU;
+        if covered && out.len().saturating_add(leaves.cluster as usize) > room {
+            return false;
+        }
         for leaf in 0..leaves.cluster {
             let (u_size, u_roll, u_turn) = (unit(&mut rng), unit(&mut rng), unit(&mut rng));
             if !covered {
@@ -440,6 +464,7 @@ pub(super) fn place_leaves(
             out.push(orient_leaf(frame, tip, r, azimuth, lean, u_roll, size, (bi, nodes, leaf), leaves.seed));
         }
     }
+    true
 }
 
 /// How far the leaves of a tip rosette lean out from the shoot's axis, degrees.

@@ -407,7 +407,16 @@ pub fn mesh_skeleton_painted_into(
             continue;
         }
         if let Some(&Some(from)) = starts.get(bi) {
-            place_leaves(&s, b, bi, from, &leaves, paint, &mut mesh.leaf_instances);
+            // Leaves are placed before the tubes are built: their share of the limit is
+            // checked as they are placed (whether or not their vertices will be written),
+            // and a branch that certainly holds more is refused before its first leaf.
+            let room = MAX_VERTICES / LEAF_VERTICES;
+            if !place_leaves(&s, b, bi, from, &leaves, paint, &mut mesh.leaf_instances, room) {
+                return Err(MeshError::TooLarge {
+                    vertices: (room + 1) * LEAF_VERTICES,
+                    limit: MAX_VERTICES,
+                });
+            }
         }
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
@@ -684,12 +693,14 @@ fn separating_rings(
 /// the largest recent block, and a fresh block costs a page fault per 4 KiB written).
 /// A mesh that outgrows it grows as usual.
 ///
-/// An estimate over [`MAX_VERTICES`] (the leaves counted whether or not their vertices
-/// are written, so the live preview and the build that follows agree) is refused here,
-/// before anything is allocated: a stroke drawn far off the canvas is a tube of millions
-/// of rings, which would otherwise be built up to the limit (gigabytes) before the
-/// per-branch check stopped it. The estimate bounds the rings from above, so a mesh
-/// within a few per cent under the limit may be refused too.
+/// A mesh that must be over [`MAX_VERTICES`] is refused here, before anything is
+/// allocated: a stroke drawn far off the canvas is a tube of millions of rings, which
+/// would otherwise be built up to the limit (gigabytes) before the per-branch check
+/// stopped it. "Must": the reservation's estimate bounds the rings from above (on an
+/// L-system tree it is half as much again as the mesh), so the refusal counts from
+/// below instead: the rings `resample` makes of each branch's axis, `ring + 1` vertices
+/// each, without a child's part within three parent radii of where it attaches
+/// (welding trims that) and without caps, collars and bands.
 fn reserve_estimate(
     mesh: &mut Mesh,
     skeleton: &Skeleton,
@@ -702,9 +713,35 @@ fn reserve_estimate(
     let spacing = RING_SPACING / detail;
     let pieces = |a: Vec3, b: Vec3| ((a.distance(b) / spacing).ceil() as usize).clamp(1, MAX_SUBDIVISIONS);
     let (mut verts, mut tris, mut leaves) = (0usize, 0usize, 0.0f32);
+    let mut at_least = 0usize;
+    let mut axis: Vec<Vec3> = Vec::new();
     for (bi, b) in skeleton.branches.iter().enumerate() {
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
+        // The axis `branch_curve` gives the tube (the attachment point first for a child
+        // that starts away from it, points closer than 1e-5 dropped), for a child from
+        // its first point beyond three parent radii of the attachment; its rings as
+        // `resample` makes them.
+        axis.clear();
+        if b.parent.is_some() && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25) {
+            axis.push(b.attach.point);
+        }
+        for &p in &b.points {
+            if axis.last().is_none_or(|l| l.distance(p) > 1e-5) {
+                axis.push(p);
+            }
+        }
+        let from = match b.parent.and_then(|p| skeleton.branches.get(p)) {
+            Some(p) if axis.len() >= 2 => {
+                let inside = 3.0 * crate::skeleton::radius_at(p, b.attach.t);
+                axis.iter().position(|q| q.distance(b.attach.point) > inside).unwrap_or(axis.len())
+            }
+            _ => 0,
+        };
+        if axis.len() >= 2 && axis.len() - from >= 2 {
+            let rings = tube::resampled_len(&axis[from..], detail);
+            at_least = at_least.saturating_add(rings.saturating_mul(ring + 1));
+        }
         let attach = match (b.parent, b.points.first()) {
             (Some(_), Some(&first)) => pieces(b.attach.point, first),
             _ => 0,
@@ -734,11 +771,14 @@ fn reserve_estimate(
                 (settings.leaves.density * zone * 1.1 + 1.0) * per_node + settings.leaves.cluster as f32;
         }
     }
-    let leaves = if leaves.is_finite() { leaves as usize } else { usize::MAX };
-    let needed = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
-    if needed > MAX_VERTICES {
-        return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
+    if at_least > MAX_VERTICES {
+        return Err(MeshError::TooLarge { vertices: at_least, limit: MAX_VERTICES });
     }
+    // Leaves past the limit are not reserved for: their placement refuses the mesh
+    // before it gets there (reserving for them asked for gigabytes it never used).
+    let leaves = if leaves.is_finite() { leaves as usize } else { usize::MAX };
+    let leaves =
+        if verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES)) <= MAX_VERTICES { leaves } else { 0 };
     mesh.leaf_instances.reserve(leaves);
     if settings.leaf_vertices {
         verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));

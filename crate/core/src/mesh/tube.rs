@@ -317,6 +317,33 @@ pub(super) fn resample(p: &[Vec3], r: &[f32], detail: f32, out: &mut Vec<Vec3>, 
     out_r.push(r[n - 1]);
 }
 
+/// How many points [`resample`] makes of the polyline `p` (the same rule; nothing is
+/// written): the mesher's refusal of a mesh that must be too large counts rings with it.
+pub(super) fn resampled_len(p: &[Vec3], detail: f32) -> usize {
+    let n = p.len();
+    if n < 2 {
+        return n;
+    }
+    let spacing = RING_SPACING / detail;
+    let cos_straight = 1.0 - STRAIGHT * STRAIGHT * 0.5;
+    let mut count = 1usize;
+    for i in 0..n - 1 {
+        let (p1, p2) = (p[i], p[i + 1]);
+        let p0 = if i > 0 { p[i - 1] } else { p1 * 2.0 - p2 };
+        let p3 = if i + 2 < n { p[i + 2] } else { p2 * 2.0 - p1 };
+        let d = p2 - p1;
+        let len = d.length();
+        let cos_in = (p1 - p0).normalize_or_zero().dot(d / len);
+        let cos_out = (p3 - p2).normalize_or_zero().dot(d / len);
+        count = count.saturating_add(if cos_in.min(cos_out) >= cos_straight {
+            1
+        } else {
+            ((len / spacing).ceil() as usize).clamp(1, MAX_SUBDIVISIONS)
+        });
+    }
+    count
+}
+
 /// Unit tangents by central differences (one-sided at the ends).
 pub(super) fn tangents(axis: &[Vec3], out: &mut Vec<Vec3>) {
     out.clear();
