@@ -256,9 +256,19 @@ pub enum MeshError {
     /// The mesh would exceed 32-bit indices.
     #[error("mesh would have {vertices} vertices, over the limit of {limit}")]
     TooLarge {
-        /// Vertices needed.
+        /// Vertices needed (at least).
         vertices: usize,
         /// The limit.
+        limit: usize,
+    },
+    /// Branch `branch` would carry the leaves past the mesh's limit.
+    #[error(
+        "branch {branch} would take the leaves past {limit}, the most a mesh holds (lower leaves.density, or draw shorter strokes)"
+    )]
+    TooManyLeaves {
+        /// The branch whose leaves went over.
+        branch: usize,
+        /// Most leaves a mesh holds.
         limit: usize,
     },
 }

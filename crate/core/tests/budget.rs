@@ -62,14 +62,15 @@ const FAR_OFF: &str = r#"[{"points":[[400,545],[402,-90000000]]},{"points":[[401
 
 #[test]
 fn a_stroke_drawn_far_off_the_canvas_is_refused_before_its_mesh_is_allocated() {
-    // Without twigs the mesher is the stage that refuses it: a tube of millions of rings.
+    // Without twigs the mesher is the stage that refuses it.
     let doc = Document::from_json(&format!(
         r#"{{"settings":{{"twigs":{{"enabled":false}}}},"strokes":{FAR_OFF}}}"#
     ))
     .unwrap();
     let (result, peak) = peak_during(|| build(&doc));
     match result {
-        Err(Error::Mesh(MeshError::TooLarge { vertices, limit })) => assert!(vertices > limit),
+        // The trunk's leaves (placed before the tubes are built) are what is too many.
+        Err(Error::Mesh(MeshError::TooManyLeaves { branch, .. })) => assert_eq!(branch, 0),
         Err(e) => panic!("refused for another reason: {e}"),
         Ok(b) => panic!("built {} vertices", b.mesh.positions.len()),
     }
@@ -81,5 +82,54 @@ fn a_stroke_drawn_far_off_the_canvas_is_refused_before_its_mesh_is_allocated() {
     let (result, peak) = peak_during(|| build(&doc));
     let Err(err) = result else { panic!("built") };
     assert!(err.to_string().contains("twigs"), "{err}");
+    assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
+}
+
+#[test]
+fn leaves_past_the_limit_are_refused_before_they_are_placed() {
+    use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
+    use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
+    // A straight trunk a thousand kilometres tall: two rings of bark, but leaves at the
+    // default density all the way up.
+    let points = vec![glam::Vec3::ZERO, glam::Vec3::new(0.0, 1.0e6, 0.0)];
+    let trunk = Branch {
+        attach: Attachment { t: 0.0, point: points[0] },
+        radii: vec![0.3, 0.01],
+        points,
+        parent: None,
+        stroke: Some(0),
+        order: 0,
+        source: Source::Drawn,
+    };
+    let skeleton = Skeleton { branches: vec![trunk] };
+    let (result, peak) = peak_during(|| mesh_skeleton(&skeleton, MeshSettings::default()));
+    assert!(matches!(result, Err(MeshError::TooManyLeaves { branch: 0, .. })), "{result:?}");
+    assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
+}
+
+#[test]
+fn a_tube_past_the_limit_is_refused_before_it_is_built() {
+    use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
+    use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
+    // A bare zigzag trunk of 400,000 kilometre-long segments: each is split into 16
+    // pieces, with a thick trunk's ring of 17 vertices, over 100 million vertices.
+    let points: Vec<glam::Vec3> = (0..400_000)
+        .map(|i| glam::Vec3::new(if i % 2 == 0 { 0.0 } else { 1000.0 }, i as f32 * 1000.0, 0.0))
+        .collect();
+    let radii = vec![0.3; points.len()];
+    let trunk = Branch {
+        attach: Attachment { t: 0.0, point: points[0] },
+        radii,
+        points,
+        parent: None,
+        stroke: Some(0),
+        order: 0,
+        source: Source::Drawn,
+    };
+    let skeleton = Skeleton { branches: vec![trunk] };
+    let mut settings = MeshSettings::default();
+    settings.leaves.enabled = false;
+    let (result, peak) = peak_during(|| mesh_skeleton(&skeleton, settings));
+    assert!(matches!(result, Err(MeshError::TooLarge { vertices, limit }) if vertices > limit), "{result:?}");
     assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
 }

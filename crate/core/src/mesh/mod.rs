@@ -412,10 +412,7 @@ pub fn mesh_skeleton_painted_into(
             // and a branch that certainly holds more is refused before its first leaf.
             let room = MAX_VERTICES / LEAF_VERTICES;
             if !place_leaves(&s, b, bi, from, &leaves, paint, &mut mesh.leaf_instances, room) {
-                return Err(MeshError::TooLarge {
-                    vertices: (room + 1) * LEAF_VERTICES,
-                    limit: MAX_VERTICES,
-                });
+                return Err(MeshError::TooManyLeaves { branch: bi, limit: room });
             }
         }
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
