@@ -22,6 +22,11 @@
 //! assert_eq!(&glb[0..4], b"glTF");
 //! ```
 
+// Nothing a document, an L-system or a setting holds may panic the core: its library
+// code reports errors (its tests may panic). `unwrap` and `expect` are denied by the
+// workspace's lints and the `-D warnings` of the test script.
+#![cfg_attr(not(test), deny(clippy::panic, clippy::todo, clippy::unimplemented, clippy::unreachable))]
+
 pub mod camera;
 pub mod document;
 pub mod error;
