@@ -10,6 +10,8 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use treesketch_core::error::{Error, MeshError};
+use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
+use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
 use treesketch_core::{Document, build};
 
 /// The system allocator, counting the bytes live and their peak since the last reset.
@@ -56,6 +58,14 @@ fn peak_during<T>(f: impl FnOnce() -> T) -> (T, usize) {
     (out, PEAK.load(Ordering::Relaxed).saturating_sub(start))
 }
 
+/// A skeleton of one drawn trunk.
+fn trunk(points: Vec<glam::Vec3>, radii: Vec<f32>) -> Skeleton {
+    let attach = Attachment { t: 0.0, point: points[0] };
+    let branch =
+        Branch { attach, radii, points, parent: None, stroke: Some(0), order: 0, source: Source::Drawn };
+    Skeleton { branches: vec![branch] }
+}
+
 /// The trunk of a document whose end lies 90 million pixels down, and a limb 90 million
 /// pixels to the right.
 const FAR_OFF: &str = r#"[{"points":[[400,545],[402,-90000000]]},{"points":[[401,380],[90000000,320]]}]"#;
@@ -87,21 +97,9 @@ fn a_stroke_drawn_far_off_the_canvas_is_refused_before_its_mesh_is_allocated() {
 
 #[test]
 fn leaves_past_the_limit_are_refused_before_they_are_placed() {
-    use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
-    use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
     // A straight trunk a thousand kilometres tall: two rings of bark, but leaves at the
     // default density all the way up.
-    let points = vec![glam::Vec3::ZERO, glam::Vec3::new(0.0, 1.0e6, 0.0)];
-    let trunk = Branch {
-        attach: Attachment { t: 0.0, point: points[0] },
-        radii: vec![0.3, 0.01],
-        points,
-        parent: None,
-        stroke: Some(0),
-        order: 0,
-        source: Source::Drawn,
-    };
-    let skeleton = Skeleton { branches: vec![trunk] };
+    let skeleton = trunk(vec![glam::Vec3::ZERO, glam::Vec3::new(0.0, 1.0e6, 0.0)], vec![0.3, 0.01]);
     let (result, peak) = peak_during(|| mesh_skeleton(&skeleton, MeshSettings::default()));
     assert!(matches!(result, Err(MeshError::TooManyLeaves { branch: 0, .. })), "{result:?}");
     assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
@@ -109,24 +107,13 @@ fn leaves_past_the_limit_are_refused_before_they_are_placed() {
 
 #[test]
 fn a_tube_past_the_limit_is_refused_before_it_is_built() {
-    use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
-    use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
     // A bare zigzag trunk of 400,000 kilometre-long segments: each is split into 16
     // pieces, with a thick trunk's ring of 17 vertices, over 100 million vertices.
     let points: Vec<glam::Vec3> = (0..400_000)
         .map(|i| glam::Vec3::new(if i % 2 == 0 { 0.0 } else { 1000.0 }, i as f32 * 1000.0, 0.0))
         .collect();
     let radii = vec![0.3; points.len()];
-    let trunk = Branch {
-        attach: Attachment { t: 0.0, point: points[0] },
-        radii,
-        points,
-        parent: None,
-        stroke: Some(0),
-        order: 0,
-        source: Source::Drawn,
-    };
-    let skeleton = Skeleton { branches: vec![trunk] };
+    let skeleton = trunk(points, radii);
     let mut settings = MeshSettings::default();
     settings.leaves.enabled = false;
     let (result, peak) = peak_during(|| mesh_skeleton(&skeleton, settings));

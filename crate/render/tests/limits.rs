@@ -14,21 +14,9 @@ use treesketch_render::{SceneRenderer, UploadError, View};
 
 /// A device allowing buffers of at most `max_buffer_size` bytes.
 fn small_device(max_buffer_size: u64) -> (wgpu::Device, wgpu::Queue) {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
-        backends: std::env::var("WGPU_BACKEND")
-            .map(|s| wgpu::Backends::from_comma_list(&s))
-            .unwrap_or(wgpu::Backends::VULKAN | wgpu::Backends::GL),
-        ..wgpu::InstanceDescriptor::new_without_display_handle()
-    });
-    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
-        .expect("no wgpu adapter: install mesa-vulkan-drivers (lavapipe) for offscreen rendering");
-    let required_limits = wgpu::Limits { max_buffer_size, ..wgpu::Limits::downlevel_webgl2_defaults() };
-    pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        label: Some("small device"),
-        required_limits,
-        ..Default::default()
-    }))
-    .expect("request_device")
+    let (_, device, queue) =
+        common::device_with(wgpu::Limits { max_buffer_size, ..wgpu::Limits::downlevel_webgl2_defaults() });
+    (device, queue)
 }
 
 /// A straight trunk meshed at `detail`.

@@ -720,14 +720,7 @@ fn reserve_estimate(
         // its first point beyond three parent radii of the attachment; its rings as
         // `resample` makes them.
         axis.clear();
-        if b.parent.is_some() && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25) {
-            axis.push(b.attach.point);
-        }
-        for &p in &b.points {
-            if axis.last().is_none_or(|l| l.distance(p) > 1e-5) {
-                axis.push(p);
-            }
-        }
+        axis.extend(tube::tube_axis(b, r0).map(|(p, _)| p));
         let from = match b.parent.and_then(|p| skeleton.branches.get(p)) {
             Some(p) if axis.len() >= 2 => {
                 let inside = 3.0 * crate::skeleton::radius_at(p, b.attach.t);

@@ -31,7 +31,7 @@ use std::f32::consts::TAU;
 use glam::Vec3;
 
 use super::Mesh;
-use crate::skeleton::{Skeleton, arc_lengths, smoothstep};
+use crate::skeleton::{Branch, Skeleton, arc_lengths, smoothstep};
 
 /// Most curve samples one skeleton segment is split into.
 pub(super) const MAX_SUBDIVISIONS: usize = 16;
@@ -92,16 +92,9 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
     s.axis.clear();
     s.radii.clear();
     let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
-    if b.parent.is_some() && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25) {
-        s.axis.push(b.attach.point);
-        s.radii.push(r0);
-    }
-    for (k, p) in b.points.iter().enumerate() {
-        let r = b.radii.get(k).copied().unwrap_or(r0);
-        if s.axis.last().is_none_or(|l| l.distance(*p) > 1e-5) {
-            s.axis.push(*p);
-            s.radii.push(r.max(1e-5));
-        }
+    for (p, r) in tube_axis(b, r0) {
+        s.axis.push(p);
+        s.radii.push(r);
     }
     if s.axis.len() < 2 {
         return false;
@@ -117,6 +110,25 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
     tangents(&s.curve, &mut s.tangents);
     rmf_normals(&s.curve, &s.tangents, &mut s.normals);
     true
+}
+
+/// The axis a branch's tube is built around, with its radii: the attachment point first
+/// for a child that starts away from it (`r0` its radius), then the branch's points,
+/// each dropped when within `1e-5` of the one kept before it.
+pub(super) fn tube_axis(b: &Branch, r0: f32) -> impl Iterator<Item = (Vec3, f32)> + '_ {
+    let lead = (b.parent.is_some()
+        && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25))
+    .then_some((b.attach.point, r0));
+    let points =
+        b.points.iter().enumerate().map(move |(k, &p)| (p, b.radii.get(k).copied().unwrap_or(r0).max(1e-5)));
+    let mut last: Option<Vec3> = None;
+    lead.into_iter().chain(points).filter(move |&(p, _)| {
+        let keep = last.is_none_or(|l| l.distance(p) > 1e-5);
+        if keep {
+            last = Some(p);
+        }
+        keep
+    })
 }
 
 /// Adds rings to the scratch curve at the arc lengths `at` (ascending; those within

@@ -23,6 +23,11 @@ pub fn out_dir() -> PathBuf {
 
 /// A device limited to what WebGL2 guarantees.
 pub fn device() -> (wgpu::Adapter, wgpu::Device, wgpu::Queue) {
+    device_with(wgpu::Limits::downlevel_webgl2_defaults())
+}
+
+/// A device with the given limits.
+pub fn device_with(required_limits: wgpu::Limits) -> (wgpu::Adapter, wgpu::Device, wgpu::Queue) {
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
         backends: std::env::var("WGPU_BACKEND")
             .map(|s| wgpu::Backends::from_comma_list(&s))
@@ -33,7 +38,7 @@ pub fn device() -> (wgpu::Adapter, wgpu::Device, wgpu::Queue) {
         .expect("no wgpu adapter: install mesa-vulkan-drivers (lavapipe) for offscreen rendering");
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("render test"),
-        required_limits: wgpu::Limits::downlevel_webgl2_defaults(),
+        required_limits,
         ..Default::default()
     }))
     .expect("request_device");
