@@ -7,7 +7,8 @@
 #   and Blender's and Godot's glTF importers (headless) on each of them
 #   leaf coverage of the crown outline, the examples and sketches against EZ-Tree's presets
 #   wasm-bindgen tests in headless Chromium, on WebGPU and on WebGL2
-#   end-to-end: the built app served, driven with real pointer events (playwright-core)
+#   end-to-end: the built app served, driven with real pointer events (playwright-core);
+#   a page killed while it builds reopens the drawing in safe mode
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"

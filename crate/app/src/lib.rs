@@ -34,10 +34,31 @@ pub trait Host {
     /// Opens a file picker; the chosen file's text arrives later through the
     /// [`Inbox`] as [`Incoming::Open`].
     fn pick_document(&self);
-    /// Stores the current document so that a reload loses nothing.
+    /// Stores the current document so that a reload loses nothing: the latest edit,
+    /// stored before it is built.
     fn autosave(&self, _json: &str) -> Result<(), String> {
         Ok(())
     }
+    /// Marks that a build of the autosaved document starts (`true`), or that its tree
+    /// was built and drawn (`false`). A mark still standing when the page is opened
+    /// again means the page died in that build: the host then starts the app with
+    /// [`Options::recovery`], and the build that would kill it again is not run.
+    fn mark_building(&self, _building: bool) {}
+    /// Stores the document that last built and was drawn, kept apart from the latest
+    /// edit: what safe mode's "Undo last edit" goes back to.
+    fn keep_good(&self, _json: &str) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// How the app starts after the page died while building: the drawing (the latest
+/// edit, [`Options::document`]) opens in safe mode, shown as 2D strokes with the build
+/// paused, and a banner offers going back to the last document that built, reducing its
+/// detail, building anyway, or downloading it.
+#[derive(Clone, Debug, Default)]
+pub struct Recovery {
+    /// The last document that built and was drawn (JSON), if one was kept.
+    pub last_good: Option<String>,
 }
 
 /// A host that can do nothing (tests, or platforms without files).
@@ -78,6 +99,8 @@ pub struct Options {
     pub inbox: Inbox,
     /// Where the app publishes its widget rectangles.
     pub widget_rects: WidgetRects,
+    /// Start in safe mode (the page died while building this document).
+    pub recovery: Option<Recovery>,
 }
 
 impl Default for Options {
@@ -87,6 +110,7 @@ impl Default for Options {
             host: Box::new(NoHost),
             inbox: Inbox::default(),
             widget_rects: WidgetRects::default(),
+            recovery: None,
         }
     }
 }
@@ -222,6 +246,18 @@ pub struct TreesketchApp {
     /// What the GPU reported outside any call that could return it (validation errors,
     /// a lost device), shown on the next frame instead of wgpu's default of panicking.
     gpu_errors: GpuErrors,
+    /// Safe mode: the build is paused (see [`Recovery`]).
+    safe: Option<SafeMode>,
+    /// The frame count when a build of a committed document was marked: once a frame
+    /// after it has been drawn, the mark is cleared and the document kept as good.
+    unconfirmed: Option<u64>,
+}
+
+/// The state of safe mode.
+#[derive(Debug)]
+struct SafeMode {
+    /// The last document that built and drew, if it differs from the one shown.
+    last_good: Option<Document>,
 }
 
 /// What happened to the settings widgets in one frame.
@@ -313,6 +349,8 @@ impl TreesketchApp {
             textures: std::sync::OnceLock::new(),
             preview: None,
             gpu_errors: Default::default(),
+            safe: None,
+            unconfirmed: None,
         };
         // The starting document is not an undoable edit.
         if let Some(text) = options.document {
@@ -324,8 +362,51 @@ impl TreesketchApp {
                 }
             }
         }
-        app.rebuild();
+        if let Some(recovery) = options.recovery {
+            let last_good =
+                recovery.last_good.and_then(|t| Document::from_json(&t).ok()).filter(|good| *good != app.doc);
+            app.safe = Some(SafeMode { last_good });
+        }
+        app.build_committed();
         app
+    }
+
+    /// Whether the app is in safe mode: the page died while building the drawing, so
+    /// it is shown as 2D strokes and not built until the person chooses.
+    pub fn safe_mode(&self) -> bool {
+        self.safe.is_some()
+    }
+
+    /// Leaves safe mode and builds the drawing as it is.
+    pub fn build_anyway(&mut self) {
+        self.leave_safe_mode();
+        self.build_committed();
+    }
+
+    /// Leaves safe mode with the detail of the drawing reduced
+    /// ([`Document::reduce_detail`], one undo step), and builds it.
+    pub fn reduce_detail_and_build(&mut self) {
+        self.leave_safe_mode();
+        let mut doc = self.doc.clone();
+        doc.reduce_detail();
+        self.set_document(doc);
+    }
+
+    /// Leaves safe mode back at the last document that built and drew (the drawing
+    /// that did not build stays one redo away), and builds it; with no such document
+    /// and nothing to undo, stays in safe mode.
+    pub fn undo_last_edit(&mut self) {
+        let has_good = self.safe.as_ref().is_some_and(|s| s.last_good.is_some());
+        if !has_good && !self.history.can_undo() {
+            // Nothing to go back to: stay in safe mode.
+            return;
+        }
+        let good = self.leave_safe_mode().and_then(|s| s.last_good);
+        if let Some(good) = good {
+            // As if the good document were the edit before this one.
+            self.history.push(good);
+        }
+        self.undo();
     }
 
     /// The document being edited.
@@ -439,11 +520,44 @@ impl TreesketchApp {
         if self.selected.is_some_and(|s| s >= self.doc.strokes.len()) {
             self.selected = None;
         }
-        self.rebuild();
+        // The edit is stored before it is built: if the build kills the page, the
+        // drawing survives and the next mount opens it in safe mode.
         self.autosave();
+        self.build_committed();
         if let Some(ctx) = &self.ctx {
             ctx.request_repaint();
         }
+    }
+
+    /// Builds the document as committed, marked as building until a frame after it was
+    /// drawn (see [`Host::mark_building`]). In safe mode nothing is built.
+    fn build_committed(&mut self) {
+        if self.safe.is_some() {
+            self.rebuild();
+            return;
+        }
+        self.host.mark_building(true);
+        self.rebuild();
+        self.unconfirmed = Some(self.frames);
+    }
+
+    /// Clears the building mark once a frame after the build has been drawn, and keeps
+    /// the document as the last good one if it built.
+    fn confirm_drawn(&mut self) {
+        let Some(at) = self.unconfirmed else { return };
+        if self.frames <= at {
+            if let Some(ctx) = &self.ctx {
+                ctx.request_repaint();
+            }
+            return;
+        }
+        self.unconfirmed = None;
+        if self.build_error.is_none()
+            && let Err(e) = self.host.keep_good(&self.doc.to_json())
+        {
+            self.status = Some(Status { text: format!("autosave failed: {e}"), error: true });
+        }
+        self.host.mark_building(false);
     }
 
     /// Applies the document settings the side panel shows. A slider drag is one undo
@@ -460,9 +574,12 @@ impl TreesketchApp {
                 self.history.push(self.doc.clone());
             }
             self.doc.settings = settings;
-            self.rebuild();
-            if !dragging {
+            if dragging {
+                // Built as the slider moves; stored and marked when the drag ends.
+                self.rebuild();
+            } else {
                 self.autosave();
+                self.build_committed();
             }
         }
         if edit.drag_stopped
@@ -470,6 +587,8 @@ impl TreesketchApp {
         {
             self.history.push(before);
             self.autosave();
+            // Built during the drag already: kept as good once it has been drawn.
+            self.unconfirmed = Some(self.frames);
         }
     }
 
@@ -487,6 +606,12 @@ impl TreesketchApp {
     fn rebuild(&mut self) {
         if let Some(old) = self.built.take() {
             self.cache.recycle(old);
+        }
+        self.mesh_dirty = true;
+        if self.safe.is_some() {
+            // Paused: the drawing is shown as 2D strokes.
+            self.build_error = None;
+            return;
         }
         match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.cache) {
             Ok(b) => {
@@ -897,6 +1022,9 @@ impl TreesketchApp {
                     .add(egui::Shape::line(line, UiStroke::new(2.0, Color32::from_rgb(255, 150, 40))));
             }
         }
+        if self.safe.is_some() {
+            self.safe_mode_view(ui, rect);
+        }
         if self.doc.strokes.is_empty() && self.drawing.is_none() {
             ui.painter().text(
                 rect.center_top() + egui::vec2(0.0, 40.0),
@@ -910,6 +1038,7 @@ impl TreesketchApp {
 
     /// Runs one frame of UI (called by eframe).
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        self.confirm_drawn();
         self.handle_inbox();
         self.shortcuts(ui.ctx());
         egui::Panel::left("treesketch-side").resizable(false).exact_size(240.0).show(ui, |ui| {
@@ -931,6 +1060,77 @@ impl TreesketchApp {
 }
 
 impl TreesketchApp {
+    /// Safe mode's view: every stroke drawn flat where it was drawn on screen (scaled
+    /// from the viewport it was drawn in), and the banner with the ways out.
+    fn safe_mode_view(&mut self, ui: &mut egui::Ui, rect: Rect) {
+        let painter = ui.painter().clone();
+        for stroke in &self.doc.strokes {
+            let vp = self.doc.camera_for(stroke).viewport;
+            let k = (rect.width() / vp[0].max(1.0)).min(rect.height() / vp[1].max(1.0));
+            let offset = egui::vec2((rect.width() - vp[0] * k) * 0.5, (rect.height() - vp[1] * k) * 0.5);
+            let line: Vec<Pos2> = stroke
+                .points
+                .iter()
+                .filter(|p| p[0].is_finite() && p[1].is_finite())
+                .map(|p| rect.min + offset + egui::vec2(p[0] * k, p[1] * k))
+                .collect();
+            let (width, colour) = match stroke.tool {
+                Tool::Leaf => (14.0, Color32::from_rgba_unmultiplied(90, 170, 70, 110)),
+                Tool::Lsystem => (4.0, Color32::from_rgb(70, 140, 60)),
+                _ => (4.0, Color32::from_rgb(110, 75, 45)),
+            };
+            painter.add(egui::Shape::line(line, UiStroke::new(width, colour)));
+        }
+        let has_good = self.safe.as_ref().is_some_and(|s| s.last_good.is_some());
+        let mut clicked = None;
+        egui::Area::new(egui::Id::unique("treesketch-safe-mode"))
+            .fixed_pos(rect.min + egui::vec2(16.0, 16.0))
+            .show(ui.ctx(), |ui| {
+                egui::Frame::popup(ui.style()).show(ui, |ui| {
+                    ui.set_max_width((rect.width() - 32.0).max(200.0));
+                    ui.colored_label(
+                        Color32::from_rgb(220, 80, 60),
+                        "Safe mode: the last build of this drawing did not finish (the page closed or ran out of memory).",
+                    );
+                    ui.label(format!(
+                        "Your drawing ({} strokes) is safe. Building is paused; it is shown flat.",
+                        self.doc.strokes.len()
+                    ));
+                    ui.horizontal_wrapped(|ui| {
+                        for (name, label, enabled) in [
+                            ("safe:undo", "Undo last edit", has_good || self.history.can_undo()),
+                            ("safe:reduce", "Reduce detail", true),
+                            ("safe:build", "Build anyway", true),
+                            ("safe:download", "Download document", true),
+                        ] {
+                            let r = ui.add_enabled(enabled, egui::Button::new(label));
+                            self.record_rect(name, r.rect);
+                            if r.clicked() {
+                                clicked = Some(name);
+                            }
+                        }
+                    });
+                });
+            });
+        match clicked {
+            Some("safe:undo") => self.undo_last_edit(),
+            Some("safe:reduce") => self.reduce_detail_and_build(),
+            Some("safe:build") => self.build_anyway(),
+            Some("safe:download") => {
+                self.host.download("treesketch.json", "application/json", self.doc.to_json().as_bytes())
+            }
+            _ => {}
+        }
+    }
+
+    /// Leaves safe mode (its banner's buttons are gone from the widget rectangles).
+    fn leave_safe_mode(&mut self) -> Option<SafeMode> {
+        if let Ok(mut m) = self.widget_rects.lock() {
+            m.retain(|k, _| !k.starts_with("safe:"));
+        }
+        self.safe.take()
+    }
+
     /// Grows the brush stroke being drawn: the lift before it plus the partial stroke,
     /// then growth (cached derivations), radii and mesh, shown at once.
     fn preview_brush(&mut self, points: Vec<[f32; 2]>, camera: treesketch_core::Camera) {
@@ -1058,6 +1258,151 @@ mod tests {
             self.0.lock().unwrap().push(json.to_owned());
             Ok(())
         }
+    }
+
+    /// A host that writes down, in order, what it is asked to store.
+    #[derive(Clone, Default)]
+    struct Journal(std::sync::Arc<std::sync::Mutex<Vec<String>>>);
+
+    impl Journal {
+        fn take(&self) -> Vec<String> {
+            std::mem::take(&mut *self.0.lock().unwrap())
+        }
+    }
+
+    impl Host for Journal {
+        fn download(&self, name: &str, _: &str, _: &[u8]) {
+            self.0.lock().unwrap().push(format!("download {name}"));
+        }
+        fn pick_document(&self) {}
+        fn autosave(&self, json: &str) -> Result<(), String> {
+            let n = Document::from_json(json).unwrap().strokes.len();
+            self.0.lock().unwrap().push(format!("save {n}"));
+            Ok(())
+        }
+        fn mark_building(&self, building: bool) {
+            self.0.lock().unwrap().push(if building { "building" } else { "drawn" }.to_owned());
+        }
+        fn keep_good(&self, json: &str) -> Result<(), String> {
+            let n = Document::from_json(json).unwrap().strokes.len();
+            self.0.lock().unwrap().push(format!("good {n}"));
+            Ok(())
+        }
+    }
+
+    /// Runs one frame of the app's UI, headless.
+    fn frame(a: &mut TreesketchApp, ctx: &egui::Context) {
+        let mut out = ctx.run_ui(egui::RawInput::default(), |ui| a.frame_ui(ui));
+        // Headless: no textures to upload.
+        out.textures_delta.clear();
+    }
+
+    #[test]
+    fn an_edit_is_stored_before_it_is_built_and_kept_as_good_once_drawn() {
+        let journal = Journal::default();
+        let ctx = egui::Context::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("oak").map(str::to_owned),
+            host: Box::new(journal.clone()),
+            ..Options::default()
+        });
+        let n = a.document().strokes.len();
+        assert_eq!(journal.take(), ["building"], "the opening build is marked");
+        frame(&mut a, &ctx);
+        assert_eq!(journal.take(), Vec::<String>::new(), "not cleared before a frame has been drawn");
+        frame(&mut a, &ctx);
+        assert_eq!(journal.take(), [format!("good {n}"), "drawn".to_owned()]);
+        // A stroke: saved, marked, built; kept as good and cleared a frame later.
+        let mut s = a.document().strokes[1].clone();
+        s.points.iter_mut().for_each(|p| p[0] += 5.0);
+        a.add_stroke(s);
+        assert_eq!(journal.take(), [format!("save {}", n + 1), "building".to_owned()]);
+        frame(&mut a, &ctx);
+        frame(&mut a, &ctx);
+        assert_eq!(journal.take(), [format!("good {}", n + 1), "drawn".to_owned()]);
+        frame(&mut a, &ctx);
+        assert_eq!(journal.take(), Vec::<String>::new(), "nothing more while nothing changes");
+        // A document that does not build is not kept as good, but the mark is cleared.
+        let mut bad = a.document().clone();
+        bad.strokes[1].tool = Tool::Lsystem;
+        bad.strokes[1].lsystem = Some("no-such-preset".to_owned());
+        a.set_document(bad);
+        assert!(a.build_error.is_some());
+        frame(&mut a, &ctx);
+        frame(&mut a, &ctx);
+        assert_eq!(journal.take(), [format!("save {}", n + 1), "building".to_owned(), "drawn".to_owned()]);
+    }
+
+    #[test]
+    fn safe_mode_shows_the_drawing_unbuilt_until_the_person_chooses() {
+        let oak = examples::example("oak").unwrap();
+        let mut heavy = Document::from_json(oak).unwrap();
+        heavy.settings.leaf_density = 400.0;
+        heavy.settings.twigs.density = 30.0;
+        let start = |journal: &Journal| {
+            TreesketchApp::headless(Options {
+                document: Some(heavy.to_json()),
+                host: Box::new(journal.clone()),
+                recovery: Some(Recovery { last_good: Some(oak.to_owned()) }),
+                ..Options::default()
+            })
+        };
+        let ctx = egui::Context::default();
+
+        // Build anyway: the drawing as it is.
+        let journal = Journal::default();
+        let mut a = start(&journal);
+        assert!(a.safe_mode());
+        assert!(a.built().is_none() && a.build_error.is_none(), "nothing is built in safe mode");
+        assert_eq!(a.document(), &heavy, "the drawing is intact");
+        frame(&mut a, &ctx);
+        frame(&mut a, &ctx);
+        assert_eq!(journal.take(), Vec::<String>::new(), "no build, so nothing marked or kept");
+        assert!(a.widget_rects.lock().unwrap().contains_key("safe:build"), "the banner is shown");
+        // Edits in safe mode are kept but not built.
+        let extra = a.document().strokes[2].clone();
+        a.add_stroke(extra);
+        assert!(a.built().is_none());
+        assert_eq!(journal.take(), [format!("save {}", heavy.strokes.len() + 1)]);
+        a.undo();
+        journal.take();
+        a.build_anyway();
+        assert!(!a.safe_mode() && a.built().is_some());
+        assert_eq!(a.document(), &heavy);
+        assert_eq!(journal.take(), ["building"]);
+        frame(&mut a, &ctx);
+        assert!(!a.widget_rects.lock().unwrap().contains_key("safe:build"), "the banner is gone");
+
+        // Undo last edit: back to the document that built; the heavy one is a redo away.
+        let journal = Journal::default();
+        let mut a = start(&journal);
+        a.undo_last_edit();
+        assert!(!a.safe_mode() && a.built().is_some());
+        assert_eq!(a.document(), &Document::from_json(oak).unwrap());
+        a.redo();
+        assert_eq!(a.document(), &heavy);
+
+        // Reduce detail: the same strokes, less to build, one undo step.
+        let journal = Journal::default();
+        let mut a = start(&journal);
+        a.reduce_detail_and_build();
+        assert!(!a.safe_mode() && a.built().is_some());
+        assert_eq!(a.document().strokes, heavy.strokes);
+        assert!(a.document().settings.leaf_density < heavy.settings.leaf_density);
+        a.undo();
+        assert_eq!(a.document(), &heavy);
+
+        // Without a kept good document, "Undo last edit" has nothing to go back to yet.
+        let journal = Journal::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: Some(heavy.to_json()),
+            host: Box::new(journal.clone()),
+            recovery: Some(Recovery { last_good: None }),
+            ..Options::default()
+        });
+        a.undo_last_edit();
+        assert_eq!(a.document(), &heavy, "the drawing stays");
+        assert!(a.safe_mode(), "and safe mode with it");
     }
 
     #[test]

@@ -306,6 +306,33 @@ impl Document {
             .unwrap_or_else(|| self.camera.unwrap_or_default().with_viewport(self.canvas[0], self.canvas[1]))
     }
 
+    /// Lowers what makes a build large, for a drawing that was too heavy to build: the
+    /// leaf and twig densities and the leaves per tip cluster are halved, one level of
+    /// twigs is dropped (one stays), the mesh detail is halved (down to 0.1), and every
+    /// L-system brush stroke takes one derivation step less (the internode grows by
+    /// half, so the same stroke length derives fewer steps; with the rules' step count
+    /// set on the stroke, that count drops by one). The strokes themselves are kept.
+    /// What was valid stays valid.
+    pub fn reduce_detail(&mut self) {
+        let s = &mut self.settings;
+        s.leaf_density *= 0.5;
+        s.leaf_cluster /= 2;
+        s.detail = (s.detail * 0.5).max(0.1);
+        s.twigs.density *= 0.5;
+        s.twigs.orders = s.twigs.orders.saturating_sub(1).max(1);
+        for stroke in self.strokes.iter_mut().filter(|st| st.tool == Tool::Lsystem) {
+            let internode = stroke
+                .params
+                .get(crate::grow::PARAM_INTERNODE)
+                .copied()
+                .unwrap_or(f64::from(crate::grow::DEFAULT_INTERNODE));
+            stroke.params.insert(crate::grow::PARAM_INTERNODE.to_owned(), (internode * 1.5).min(100.0));
+            if let Some(n) = stroke.params.get_mut(crate::grow::PARAM_STEPS) {
+                *n = (*n - 1.0).max(1.0);
+            }
+        }
+    }
+
     /// Checks the format, version and every number.
     pub fn validate(&self) -> Result<(), DocumentError> {
         if self.format != FORMAT {
@@ -549,5 +576,37 @@ mod tests {
         assert!(Document::from_json(r#"{"settings":{"tip_radius":-1}}"#).is_err());
         assert!(Document::from_json(r#"{"strokes":[{"points":[[1,2]],"pressure":[0.1,0.2]}]}"#).is_err());
         assert!(Document::from_json(r#"{"format":"svg"}"#).is_err());
+    }
+
+    #[test]
+    fn reduced_detail_builds_smaller_and_stays_valid() {
+        for (name, json) in [
+            ("oak", include_str!("../../../static/examples/oak.json")),
+            ("grown", include_str!("../../../static/examples/grown.json")),
+        ] {
+            let doc = Document::from_json(json).unwrap();
+            let mut reduced = doc.clone();
+            reduced.reduce_detail();
+            reduced.validate().unwrap();
+            assert_eq!(reduced.strokes.len(), doc.strokes.len(), "{name}: the strokes are kept");
+            for (a, b) in reduced.strokes.iter().zip(&doc.strokes) {
+                assert_eq!(a.points, b.points, "{name}: the strokes are kept");
+            }
+            let full = crate::build(&doc).unwrap().mesh;
+            let less = crate::build(&reduced).unwrap().mesh;
+            assert!(
+                less.positions.len() * 3 < full.positions.len() * 2,
+                "{name}: {} vertices reduced to {}",
+                full.positions.len(),
+                less.positions.len()
+            );
+            // Reducing again and again stays valid and never grows.
+            let mut again = reduced.clone();
+            for _ in 0..8 {
+                again.reduce_detail();
+            }
+            again.validate().unwrap();
+            assert!(crate::build(&again).unwrap().mesh.positions.len() <= less.positions.len(), "{name}");
+        }
     }
 }

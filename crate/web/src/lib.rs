@@ -13,7 +13,13 @@
 //! `autosave` (default true: the drawing is kept in localStorage under `autosaveKey`,
 //! default `"treesketch:" + element.id`, or for an element without an id
 //! `"treesketch:" + location.pathname + "#" + n`, the mount's place among the page's
-//! mounts on elements without one; restored on the next mount). Every mount
+//! mounts on elements without one; restored on the next mount). Beside the drawing the
+//! mount keeps `autosaveKey + ":good"`, the last drawing that built and was drawn, and
+//! sets `autosaveKey + ":building"` while the saved drawing is built, clearing it once
+//! its tree is drawn. A mount that finds the mark standing (the page died in that
+//! build) opens the drawing in safe mode: shown as flat strokes, not built, with a
+//! banner offering "Undo last edit", "Reduce detail", "Build anyway" and "Download
+//! document"; `stats().safe` says so. Every mount
 //! owns its own app, history and GPU resources; nothing is global. It fetches nothing
 //! from the network.
 //!

@@ -33,6 +33,12 @@ thread_local! {
     static UNNAMED_MOUNTS: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
 }
 
+/// Appended to the autosave key: the key of the mark set while the autosaved drawing is
+/// being built (cleared once its tree is drawn).
+const BUILDING_SUFFIX: &str = ":building";
+/// Appended to the autosave key: the key of the last drawing that built and was drawn.
+const GOOD_SUFFIX: &str = ":good";
+
 /// Where a mount autosaves when its options name no key: `treesketch:` and the element's
 /// id; for an element without one, the page's path and the mount's place among this
 /// page's mounts on elements without an id (so two of them never share a drawing, and a
@@ -78,21 +84,30 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         None
     };
     let storage = window.local_storage().ok().flatten();
-    let saved = autosave_key.as_ref().and_then(|k| storage.as_ref()?.get_item(k).ok().flatten());
-    let initial = saved
-        .filter(|s| treesketch_core::Document::from_json(s).is_ok_and(|d| !d.strokes.is_empty()))
-        .or_else(|| get_str(&options, "document"))
-        .or_else(|| {
-            get_str(&options, "example")
-                .and_then(|n| treesketch_app::examples::example(&n).map(str::to_owned))
-        });
+    let read = |suffix: &str| {
+        let key = autosave_key.as_ref()?;
+        storage.as_ref()?.get_item(&format!("{key}{suffix}")).ok().flatten()
+    };
+    let saved =
+        read("").filter(|s| treesketch_core::Document::from_json(s).is_ok_and(|d| !d.strokes.is_empty()));
+    // The page died while building the drawing it opened (the saved one, or the one
+    // the options give when nothing was saved): open it in safe mode.
+    let recovery = read(BUILDING_SUFFIX).map(|_| treesketch_app::Recovery { last_good: read(GOOD_SUFFIX) });
+    let initial = saved.or_else(|| get_str(&options, "document")).or_else(|| {
+        get_str(&options, "example").and_then(|n| treesketch_app::examples::example(&n).map(str::to_owned))
+    });
 
     let inbox = Inbox::default();
     let widget_rects = WidgetRects::default();
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
     let host = WebHost { inbox: inbox.clone(), repaint: repaint.clone(), autosave_key, storage };
-    let app_options =
-        Options { document: initial, host: Box::new(host), inbox, widget_rects: widget_rects.clone() };
+    let app_options = Options {
+        document: initial,
+        host: Box::new(host),
+        inbox,
+        widget_rects: widget_rects.clone(),
+        recovery,
+    };
 
     let runner = eframe::WebRunner::new();
     let web_options = eframe::WebOptions::default();
@@ -156,7 +171,7 @@ impl Handle {
     }
 
     /// A JSON summary: strokes, branches, trunks, triangles, backend, frames, cameras
-    /// (the distinct cameras strokes were drawn under).
+    /// (the distinct cameras strokes were drawn under), safe (whether safe mode is on).
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -179,6 +194,7 @@ impl Handle {
                 "backend": a.backend(),
                 "frames": a.frames(),
                 "cameras": cameras.len(),
+                "safe": a.safe_mode(),
             })
             .to_string()
         })
@@ -248,6 +264,18 @@ async fn sleep_ms(ms: i32) {
         }
     });
     let _ = wasm_bindgen_futures::JsFuture::from(promise).await;
+}
+
+impl WebHost {
+    /// Stores `value` under the autosave key plus `suffix`, if this mount autosaves.
+    fn store(&self, suffix: &str, value: &str) -> Result<(), String> {
+        match (&self.autosave_key, &self.storage) {
+            (Some(key), Some(storage)) => storage.set_item(&format!("{key}{suffix}"), value).map_err(|e| {
+                e.as_string().unwrap_or_else(|| "the browser refused to store the drawing".to_owned())
+            }),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Browser services for one mounted app.
@@ -322,11 +350,19 @@ impl Host for WebHost {
     }
 
     fn autosave(&self, json: &str) -> Result<(), String> {
-        match (&self.autosave_key, &self.storage) {
-            (Some(key), Some(storage)) => storage.set_item(key, json).map_err(|e| {
-                e.as_string().unwrap_or_else(|| "the browser refused to store the drawing".to_owned())
-            }),
-            _ => Ok(()),
+        self.store("", json)
+    }
+
+    fn mark_building(&self, building: bool) {
+        // A mark that cannot be stored only costs safe mode after a crash.
+        if building {
+            let _ = self.store(BUILDING_SUFFIX, "1");
+        } else if let (Some(key), Some(storage)) = (&self.autosave_key, &self.storage) {
+            let _ = storage.remove_item(&format!("{key}{BUILDING_SUFFIX}"));
         }
+    }
+
+    fn keep_good(&self, json: &str) -> Result<(), String> {
+        self.store(GOOD_SUFFIX, json)
     }
 }

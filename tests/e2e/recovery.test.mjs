@@ -1,0 +1,219 @@
+// End to end: a page that dies while it builds the drawing loses nothing. The served app
+// (dist/) in headless Chromium on WebGPU: draw a stroke with real pointer events and kill
+// the page in the build that follows; open the page again and find the drawing in safe
+// mode (flat strokes, nothing built, the banner); go back to the last drawing that built
+// with the banner's button; reload and find it built as usual. Then a document that is
+// too heavy for the tab: it is refused with a message, or it takes the page down and the
+// next visit opens it in safe mode. Screenshots go to target/e2e/.
+//
+// usage: node --test tests/e2e/   (after scripts/build-web.sh)
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { existsSync, writeFileSync } from "node:fs";
+import { join } from "node:path";
+import { chromium } from "playwright-core";
+import { start } from "../../scripts/serve.mjs";
+import { BACKENDS, BASE_FLAGS, click, dist, draw, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
+
+/** The page's autosave key: the app is mounted on `<div id="app">`. */
+const KEY = "treesketch:app";
+
+/** Opens the app in a new page of `context` and waits for its first frame. */
+async function open(context, url, errors) {
+  const page = await context.newPage();
+  page.on("pageerror", (e) => errors.push(String(e)));
+  await page.goto(url);
+  await page.waitForFunction(() => window.treesketch && JSON.parse(window.treesketch.stats()).frames > 0, null, {
+    timeout: 60_000,
+  });
+  return page;
+}
+
+/** What the page keeps in localStorage under the autosave key and its two companions. */
+async function stored(page) {
+  return page.evaluate((key) => {
+    const doc = localStorage.getItem(key);
+    const good = localStorage.getItem(`${key}:good`);
+    return {
+      strokes: doc ? JSON.parse(doc).strokes.length : null,
+      good: good ? JSON.parse(good).strokes.length : null,
+      building: localStorage.getItem(`${key}:building`),
+    };
+  }, KEY);
+}
+
+/** Kills the page's renderer process through `cdp` (a session opened on it while it
+ * answered), as an out-of-memory crash does; resolves once it is gone. The crash is
+ * handled on the renderer's IO thread, so it works on a busy page. */
+async function crash(cdp, page) {
+  const gone = new Promise((resolve) => page.once("crash", resolve));
+  // The reply never comes: the page dies first.
+  cdp.send("Page.crash").catch(() => {});
+  await gone;
+}
+
+/** Whether the page answers within `ms` (a page inside a long build does not). */
+async function answers(page, ms) {
+  return Promise.race([page.evaluate(() => true).catch(() => false), new Promise((r) => setTimeout(() => r(false), ms))]);
+}
+
+/** A trunk and 300 long `bush` brush strokes along it: about 30 million vertices, more
+ * than a 32-bit tab can hold (12 s and 3.3 GB natively on the build machine). */
+function heavyDocument() {
+  const strokes = [{ points: [[400, 545], [400, 330], [401, 115]] }];
+  for (let i = 0; i < 300; i++) {
+    const y = 520 - i * 1.3;
+    const dir = i % 2 ? 1 : -1;
+    strokes.push({ tool: "lsystem", lsystem: "bush", points: [[400, y], [400 + dir * 100, y - 80], [400 + dir * 200, y - 150]] });
+  }
+  return JSON.stringify({ strokes });
+}
+
+test("a page that dies while it builds reopens the drawing in safe mode", { timeout: 600_000 }, async () => {
+  assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
+  const server = await start(dist, 0);
+  const url = `http://127.0.0.1:${server.address().port}/`;
+  const browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    args: [...BASE_FLAGS, ...BACKENDS.WebGPU],
+  }).catch((e) => {
+    server.close();
+    throw e;
+  });
+  try {
+    // One context: its pages share localStorage, as visits to the same site do.
+    const context = await browser.newContext({ viewport: { width: 1200, height: 800 } });
+    // While `window.dieInNextBuild` is set, the page stops dead right after the app
+    // marks a build as started: the build never ends, as when it runs out of memory.
+    await context.addInitScript(() => {
+      const setItem = Storage.prototype.setItem;
+      Storage.prototype.setItem = function (key, value) {
+        setItem.call(this, key, value);
+        if (window.dieInNextBuild && key.endsWith(":building")) for (;;);
+      };
+    });
+    const errors = [];
+    let page = await open(context, url, errors);
+    const oak = await until(page, (s) => s.triangles > 1000);
+    assert.equal(oak.safe, false, "a first visit is not in safe mode");
+    // Once the example is drawn, it is kept as the last good drawing and the mark cleared.
+    let keep;
+    for (let i = 0; i < 100; i++) {
+      keep = await stored(page);
+      if (keep.good === oak.strokes && keep.building === null) break;
+      await page.waitForTimeout(100);
+    }
+    // (The example is not an edit: nothing is autosaved until the person changes something.)
+    assert.deepEqual(keep, { strokes: null, good: oak.strokes, building: null }, "the drawn example is kept");
+    log("the example is kept as good");
+
+    // A stroke drawn with the mouse; the page dies in the build it starts.
+    const view = await rect(page, "view");
+    let cdp = await context.newCDPSession(page);
+    await page.evaluate(() => (window.dieInNextBuild = true));
+    const cx = view.w / 2;
+    await page.mouse.move(view.x + cx + 2, view.y + view.h * 0.5);
+    await page.mouse.down();
+    await page.mouse.move(view.x + cx + 90, view.y + view.h * 0.35, { steps: 8 });
+    await page.mouse.move(view.x + cx + 150, view.y + view.h * 0.3, { steps: 8 });
+    // Not awaited: the page may stop before it acknowledges the event.
+    const up = page.mouse.up().catch(() => {});
+    assert.equal(await answers(page, 3000), false, "the page is stuck in the build");
+    log("the page is stuck");
+    await crash(cdp, page);
+    await up;
+    log("the page died in the build");
+
+    // The next visit: the drawing, with the new stroke, in safe mode; nothing built.
+    page = await open(context, url, errors);
+    let s = await until(page, (x) => x.safe);
+    assert.equal(s.safe, true, `safe mode: ${JSON.stringify(s)}`);
+    assert.equal(s.strokes, oak.strokes + 1, "the drawing is intact, the stroke drawn last included");
+    assert.equal(s.triangles, 0, "nothing is built in safe mode");
+    for (const name of ["safe:undo", "safe:reduce", "safe:build", "safe:download"]) await rect(page, name);
+    await page.waitForTimeout(300);
+    const flat = await measure(page, await shoot(page, view, "safe-mode.png"));
+    assert.ok(flat.bark > 1500, `the strokes are drawn flat (${flat.bark} stroke pixels)`);
+    assert.ok(flat.leaf < 200, `no crown is drawn (${flat.leaf} leaf pixels)`);
+    await page.screenshot({ path: join(out, "safe-mode-app.png") });
+    log("safe mode shows the drawing");
+
+    // "Undo last edit": the last drawing that built, built and drawn; the mark cleared.
+    await click(page, "safe:undo");
+    s = await until(page, (x) => !x.safe && x.triangles > 1000);
+    assert.equal(s.safe, false);
+    assert.equal(s.strokes, oak.strokes, "back at the drawing before the stroke");
+    assert.ok(s.triangles > 1000, `built again: ${JSON.stringify(s)}`);
+    const back = await measure(page, await shoot(page, view, "safe-mode-undone.png"));
+    assert.ok(back.leaf > 5000, `the crown is drawn again (${back.leaf} leaf pixels)`);
+    for (let i = 0; i < 100; i++) {
+      keep = await stored(page);
+      if (keep.building === null) break;
+      await page.waitForTimeout(100);
+    }
+    assert.deepEqual(keep, { strokes: oak.strokes, good: oak.strokes, building: null });
+
+    // A reload now opens as usual.
+    await page.reload();
+    await page.waitForFunction(() => window.treesketch && JSON.parse(window.treesketch.stats()).frames > 0, null, {
+      timeout: 60_000,
+    });
+    s = await until(page, (x) => x.triangles > 1000);
+    assert.equal(s.safe, false, "a reload after a good build is not in safe mode");
+    assert.equal(s.strokes, oak.strokes);
+    log("undo last edit, then a normal reload");
+
+    // A document too heavy for the tab, opened through the handle.
+    const heavy = heavyDocument();
+    await page.evaluate((json) => {
+      setTimeout(() => {
+        try {
+          window.treesketch.load(json);
+        } catch (e) {
+          window.loadError = String(e?.message ?? e);
+        }
+      }, 0);
+    }, heavy);
+    cdp = await context.newCDPSession(page);
+    await page.waitForTimeout(500);
+    // Either the page stops answering (stuck in the build: it is killed), or the app dies
+    // in it (out of memory: its handle answers that it was destroyed), or it refuses or
+    // builds the document and goes on.
+    const alive = await answers(page, 20_000);
+    const appError = alive
+      ? await page.evaluate(() => {
+          try {
+            window.treesketch.stats();
+            return null;
+          } catch (e) {
+            return String(e?.message ?? e);
+          }
+        })
+      : "the page stopped answering";
+    if (appError === null) {
+      s = await until(page, () => true);
+      const message = await page.evaluate(() => window.loadError ?? null);
+      log(`the heavy document did not take the app down: ${JSON.stringify(s)} ${message}`);
+      assert.equal(s.safe, false);
+      assert.ok(message || s.strokes === 301, "refused with a message, or built");
+    } else {
+      log(`the heavy document took the app down (${appError})`);
+      if (alive) await page.close();
+      else await crash(cdp, page);
+      page = await open(context, url, errors);
+      s = await until(page, (x) => x.safe);
+      assert.equal(s.safe, true, `the heavy document reopens in safe mode: ${JSON.stringify(s)}`);
+      assert.equal(s.strokes, 301, "with all its strokes");
+      assert.equal(s.triangles, 0);
+      await shoot(page, view, "safe-mode-heavy.png");
+      const saved = JSON.parse(await page.evaluate(() => window.treesketch.save()));
+      assert.equal(saved.strokes.length, 301);
+      log("the next visit opens it in safe mode");
+    }
+    writeFileSync(join(out, "recovery-document.json"), await page.evaluate(() => window.treesketch.save()));
+    assert.deepEqual(errors, [], "no uncaught page errors");
+  } finally {
+    await browser.close();
+    server.close();
+  }
+});
