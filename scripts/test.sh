@@ -2,13 +2,15 @@
 # Runs every test treesketch has, as CI does. Installs what is missing first.
 #   fmt, clippy (native and wasm32, -D warnings), rustdoc (-D warnings)
 #   cargo tests: core units and properties, CLI bad-input cases, golden render (lavapipe)
+#   the hostile corpus (tests/hostile/) through the release command line
 #   the core's workloads natively and as wasm32-wasip1 under node: the same output bytes
 #   Khronos glTF validator over every .glb the tests exported, then three.js's GLTFLoader
 #   and Blender's and Godot's glTF importers (headless) on each of them
 #   leaf coverage of the crown outline, the examples and sketches against EZ-Tree's presets
 #   wasm-bindgen tests in headless Chromium, on WebGPU and on WebGL2
 #   end-to-end: the built app served, driven with real pointer events (playwright-core);
-#   a page killed while it builds reopens the drawing in safe mode
+#   a page killed while it builds reopens the drawing in safe mode; the hostile corpus
+#   through the wasm API
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"
@@ -39,6 +41,9 @@ step "cargo tests (native; the golden render runs on lavapipe)"
 GLB_OUT="$REPO/target/test-glb"
 rm -rf "$GLB_OUT" && mkdir -p "$GLB_OUT"
 TREESKETCH_GLB_OUT="$GLB_OUT" cargo test --locked --workspace
+
+step "the hostile corpus through the command line (release: refusals within 1 s, peak memory within 512 MB)"
+cargo test --locked --release -p treesketch-cli --test hostile -- --nocapture
 
 step "the same bytes natively and as wasm (each core workload once, wasm32-wasip1 under node)"
 ./scripts/bench-wasm.sh --outputs

@@ -299,7 +299,8 @@ impl TreesketchApp {
             }
             None => "no GPU".to_owned(),
         };
-        let mut app = Self::headless(options);
+        let budget = build_budget(render_state.as_ref().map(|rs| rs.device.limits()));
+        let mut app = Self::starting(options, budget);
         if let Some(rs) = &render_state {
             let errors = app.gpu_errors.clone();
             rs.device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
@@ -321,12 +322,18 @@ impl TreesketchApp {
 
     /// The app without a GPU (unit tests; the UI logic is the same).
     pub fn headless(options: Options) -> Self {
+        Self::starting(options, build_budget(None))
+    }
+
+    /// The app without its GPU yet, its builds within `budget`; the starting document
+    /// built (unless in safe mode).
+    fn starting(options: Options, budget: treesketch_core::pipeline::Budget) -> Self {
         let mut app = Self {
             doc: Document::default(),
             history: History::default(),
             built: None,
             build_error: None,
-            cache: Default::default(),
+            cache: treesketch_core::pipeline::BuildCache { budget, ..Default::default() },
             mesh_dirty: true,
             orbit: Orbit::default(),
             lighting: treesketch_render::Lighting::default(),
@@ -417,6 +424,11 @@ impl TreesketchApp {
     /// The graphics backend in use, as shown in the UI ("WebGPU", "WebGL2", …).
     pub fn backend(&self) -> &str {
         &self.backend
+    }
+
+    /// Why the document did not build (the pipeline's error), if it did not.
+    pub fn build_error(&self) -> Option<&str> {
+        self.build_error.as_deref()
     }
 
     /// The last successful build, if any.
@@ -615,8 +627,13 @@ impl TreesketchApp {
         }
         match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.cache) {
             Ok(b) => {
+                // Strokes that build nothing (too small for their canvas, say) say so.
+                self.build_error = b
+                    .mesh
+                    .positions
+                    .is_empty()
+                    .then(|| "the strokes build an empty mesh: nothing to draw or export".to_owned());
                 self.built = Some(b);
-                self.build_error = None;
             }
             Err(treesketch_core::Error::Lift(treesketch_core::error::LiftError::NoStrokes)) => {
                 self.built = None;
@@ -1158,9 +1175,13 @@ impl TreesketchApp {
         // are only listed (the renderer places them); the build when the stroke is
         // committed welds the branches and writes the leaves out.
         let spare = std::mem::take(&mut self.cache.spare);
-        if let Ok(b) =
-            treesketch_core::pipeline::build_preview_into(&doc, preview, &mut self.cache.grower, spare)
-        {
+        if let Ok(b) = treesketch_core::pipeline::build_preview_into(
+            &doc,
+            preview,
+            &mut self.cache.grower,
+            spare,
+            &self.cache.budget,
+        ) {
             if let Some(old) = self.built.replace(b) {
                 self.cache.recycle(old);
             }
@@ -1195,6 +1216,30 @@ impl TreesketchApp {
         }
         self.brush_editing = false;
     }
+}
+
+/// The memory the app's builds may use: a third of what the tab's wasm32 memory has
+/// left to grow (the mesh shown, the spare one its rebuild refills, and the copies made
+/// while it is uploaded), at most 1 GiB; natively 1 GiB. With a GPU, no more vertices
+/// than its largest buffer holds indices for (about six 4-byte indices a vertex). A
+/// build over it is refused with the setting to lower, instead of taking the tab's
+/// memory.
+fn build_budget(limits: Option<wgpu::Limits>) -> treesketch_core::pipeline::Budget {
+    const GIB: u64 = 1 << 30;
+    #[cfg(target_arch = "wasm32")]
+    let headroom = {
+        // The module's memory now, in 64 KiB pages, against the 4 GiB it can grow to.
+        let used = (core::arch::wasm32::memory_size(0) as u64).saturating_mul(65_536);
+        (4 * GIB).saturating_sub(used)
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    let headroom = 3 * GIB;
+    let bytes = usize::try_from((headroom / 3).min(GIB)).unwrap_or(usize::MAX);
+    let mut budget = treesketch_core::pipeline::Budget::from_bytes(bytes);
+    if let Some(l) = limits {
+        budget.vertices = usize::try_from(l.max_buffer_size / 24).unwrap_or(usize::MAX);
+    }
+    budget
 }
 
 /// Appends a stroke point unless it repeats the last one.
@@ -1336,9 +1381,10 @@ mod tests {
     #[test]
     fn safe_mode_shows_the_drawing_unbuilt_until_the_person_chooses() {
         let oak = examples::example("oak").unwrap();
+        // Stands for the drawing whose build the page died in.
         let mut heavy = Document::from_json(oak).unwrap();
-        heavy.settings.leaf_density = 400.0;
-        heavy.settings.twigs.density = 30.0;
+        heavy.settings.leaf_density = 90.0;
+        heavy.settings.twigs.density = 12.0;
         let start = |journal: &Journal| {
             TreesketchApp::headless(Options {
                 document: Some(heavy.to_json()),

@@ -213,6 +213,7 @@ fn main() {
             preview,
             &mut grower,
             std::mem::take(&mut spare),
+            &treesketch_core::pipeline::Budget::default(),
         )
         .unwrap();
         spare = b.mesh;
@@ -239,8 +240,14 @@ fn main() {
         l.push_stroke(&ibrush, camera).unwrap();
         let mut d = idoc.clone();
         d.strokes.push(ibrush.clone());
-        let b = treesketch_core::pipeline::build_lifted_into(&d, &l, &mut grower, std::mem::take(&mut spare))
-            .unwrap();
+        let b = treesketch_core::pipeline::build_lifted_into(
+            &d,
+            &l,
+            &mut grower,
+            std::mem::take(&mut spare),
+            &treesketch_core::pipeline::Budget::default(),
+        )
+        .unwrap();
         spare = b.mesh;
     });
     out.push(format!("\"brush_move_welded\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));

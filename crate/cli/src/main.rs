@@ -5,8 +5,10 @@
 //!                  [--quantize]                 16/8-bit vertex data (KHR_mesh_quantization)
 //!                  [--instanced]                one leaf mesh drawn per leaf (EXT_mesh_gpu_instancing);
 //!                                               the two combine
+//!                  [--max-memory MB]            the build's memory budget (default 512)
 //! treesketch derive FILE [-n N] [--seed S]      print an L-system's derived string
 //! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
+//!                  [--max-memory MB]            (as for build)
 //! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
 //! treesketch skeleton DOC.json                  the same after radii, with per-point radii
 //! ```
@@ -23,9 +25,9 @@ use treesketch_core::{Document, export, lift, mesh, pipeline, texture};
 mod lift_cmd;
 mod lsystem_cmd;
 
-const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize] [--instanced]
+const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize] [--instanced] [--max-memory MB]
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
-       treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M]
+       treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M] [--max-memory MB]
        treesketch lift DOC.json
        treesketch skeleton DOC.json";
 
@@ -107,7 +109,36 @@ fn input_and_output(args: &[String]) -> Result<(PathBuf, PathBuf), Failure> {
     Ok((input, output))
 }
 
-fn read_document(path: &PathBuf) -> Result<Document, Failure> {
+/// The memory budget of `build` and `lsystem` when `--max-memory` is not given, in MiB.
+const DEFAULT_MAX_MEMORY_MB: usize = 512;
+
+/// Takes `--max-memory MB` out of `args`: the build's [`pipeline::Budget`] (default
+/// [`DEFAULT_MAX_MEMORY_MB`]).
+fn take_budget(args: &mut Vec<String>) -> Result<pipeline::Budget, Failure> {
+    let mut mb = DEFAULT_MAX_MEMORY_MB;
+    if let Some(i) = args.iter().position(|a| a == "--max-memory") {
+        let value = args.get(i + 1).ok_or_else(|| Failure::usage("--max-memory needs a size in MB"))?;
+        mb = value.parse::<usize>().ok().filter(|m| (1..=1 << 20).contains(m)).ok_or_else(|| {
+            Failure::usage(format!("--max-memory {value}: a whole number of MB, 1 to 1048576"))
+        })?;
+        args.drain(i..i + 2);
+    }
+    Ok(pipeline::Budget::from_bytes(mb << 20))
+}
+
+/// Reads and parses a document; one larger than a quarter of `budget` (its text, the
+/// parsed strokes and the lift's copies of them must fit) is refused unread.
+fn read_document(path: &PathBuf, budget: &pipeline::Budget) -> Result<Document, Failure> {
+    if let Ok(meta) = std::fs::metadata(path)
+        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
+    {
+        return Err(Failure::input(format!(
+            "{}: the document is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
+            path.display(),
+            meta.len() >> 20,
+            budget.bytes >> 20
+        )));
+    }
     let text = std::fs::read_to_string(path)
         .map_err(|e| Failure::input(format!("cannot read {}: {e}", path.display())))?;
     Document::from_json(&text).map_err(|e| Failure::input(format!("{}: {e}", path.display())))
@@ -121,12 +152,22 @@ fn ms(t: Instant) -> f64 {
 /// `build`. The system's own leaf polygons and `~` surfaces are not meshed yet: the
 /// tree gets branches and the mesher's placeholder leaves (default leaf settings).
 fn lsystem(args: &[String]) -> Result<String, Failure> {
+    let mut args = args.to_vec();
+    let budget = take_budget(&mut args)?;
     let start = Instant::now();
-    let (skeleton, output) = lsystem_cmd::lsystem_skeleton(args).map_err(Failure::input)?;
+    let (skeleton, output) = lsystem_cmd::lsystem_skeleton(&args).map_err(Failure::input)?;
     let interpret_ms = ms(start);
+    if skeleton.branches.len() > budget.max_branches() {
+        return Err(Failure::input(format!(
+            "the L-system draws {} branches, over this build's budget of {} (--max-memory)",
+            skeleton.branches.len(),
+            budget.max_branches()
+        )));
+    }
     let t = Instant::now();
-    let mesh = mesh::mesh_skeleton(&skeleton, mesh::MeshSettings::default())
-        .map_err(|e| Failure::input(e.to_string()))?;
+    let settings =
+        mesh::MeshSettings { max_vertices: budget.max_vertices(), ..mesh::MeshSettings::default() };
+    let mesh = mesh::mesh_skeleton(&skeleton, settings).map_err(|e| Failure::input(e.to_string()))?;
     let mesh_ms = ms(t);
     let t = Instant::now();
     let glb = export::to_glb(&mesh).map_err(|e| Failure::input(e.to_string()))?;
@@ -147,12 +188,13 @@ fn lsystem(args: &[String]) -> Result<String, Failure> {
 fn build(args: &[String]) -> Result<String, Failure> {
     let quantize = args.iter().any(|a| a == "--quantize");
     let instanced = args.iter().any(|a| a == "--instanced");
-    let args: Vec<String> =
+    let mut args: Vec<String> =
         args.iter().filter(|a| *a != "--quantize" && *a != "--instanced").cloned().collect();
+    let budget = take_budget(&mut args)?;
     let (input, output) = input_and_output(&args)?;
     let start = Instant::now();
     let t = Instant::now();
-    let doc = read_document(&input)?;
+    let doc = read_document(&input, &budget)?;
     let parse_ms = ms(t);
 
     let t = Instant::now();
@@ -162,17 +204,19 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let lift_ms = ms(t);
 
     let t = Instant::now();
-    let (skeleton, grown) = pipeline::grow_skeleton(
-        &doc,
-        lifter.branches(),
-        Some(lifter.hull()),
-        &mut treesketch_core::grow::Grower::default(),
-    )
-    .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let mut grower = treesketch_core::grow::Grower::default();
+    grower.max_branches = Some(budget.max_branches());
+    let (skeleton, grown) =
+        pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut grower)
+            .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let skeleton_ms = ms(t);
 
     let t = Instant::now();
-    let mesh = pipeline::mesh_document(&skeleton, &doc)
+    let settings = mesh::MeshSettings {
+        max_vertices: budget.max_vertices(),
+        ..pipeline::mesh_settings_seeded(&doc.settings, doc.seed)
+    };
+    let mesh = mesh::mesh_skeleton_painted(&skeleton, settings, &mesh::LeafPaint::from_document(&doc))
         .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let mesh_ms = ms(t);
 

@@ -33,7 +33,7 @@ use treesketch_core::grow::Grower;
 use treesketch_core::lift::Lifter;
 use treesketch_core::mesh::Mesh;
 use treesketch_core::pipeline::{
-    BuildCache, Built, build_incremental, build_lifted_into, build_preview_into,
+    Budget, BuildCache, Built, build_incremental, build_lifted_into, build_preview_into,
 };
 use treesketch_core::texture::Textures;
 use treesketch_core::{Document, export};
@@ -73,7 +73,9 @@ fn interactive(c: &mut Criterion) {
             let preview = base.preview_stroke(black_box(&brush), camera).unwrap();
             let mut d = doc.clone();
             d.strokes.push(brush.clone());
-            let built = build_preview_into(&d, preview, &mut grower, std::mem::take(&mut spare)).unwrap();
+            let built =
+                build_preview_into(&d, preview, &mut grower, std::mem::take(&mut spare), &Budget::default())
+                    .unwrap();
             spare = built.mesh;
         })
     });
@@ -82,8 +84,10 @@ fn interactive(c: &mut Criterion) {
     // the preview does, and welded as every other build does.
     type Build = fn(&Document, Lifter, &mut Grower, Mesh) -> Result<Built, Error>;
     let moves: [(&str, Build); 2] = [
-        ("brush_pointer_move_pushed", |d, l, g, m| build_preview_into(d, l.into_preview(), g, m)),
-        ("brush_pointer_move_welded", |d, l, g, m| build_lifted_into(d, &l, g, m)),
+        ("brush_pointer_move_pushed", |d, l, g, m| {
+            build_preview_into(d, l.into_preview(), g, m, &Budget::default())
+        }),
+        ("brush_pointer_move_welded", |d, l, g, m| build_lifted_into(d, &l, g, m, &Budget::default())),
     ];
     for (name, build) in moves {
         g.bench_function(name, |b| {

@@ -19,8 +19,13 @@ pub const FORMAT: &str = "treesketch";
 pub const VERSION: u32 = 1;
 /// Most points a document may hold over all its strokes.
 pub const MAX_TOTAL_POINTS: usize = 2_000_000;
-/// Most strokes a document may hold.
-pub const MAX_STROKES: usize = 100_000;
+/// Most strokes a document may hold. The lift attaches each stroke by testing it
+/// against every branch placed before it (a bounding-sphere test under the stroke's own
+/// camera, then the segments of the few that pass), so its time grows with the square
+/// of the strokes: 5,000 strokes lift in 0.5 s on one core of the build machine,
+/// 20,000 in 4 s. Ten thousand is far beyond a drawing and keeps the lift near a
+/// second; an index over the branches that holds for every camera would lift more.
+pub const MAX_STROKES: usize = 10_000;
 /// Most bytes of L-system rules text one brush stroke may carry.
 pub const MAX_RULES_BYTES: usize = 64 * 1024;
 /// Most operations a document may hold.
@@ -288,6 +293,8 @@ pub struct Stroke {
 impl Document {
     /// Parses and validates a document.
     pub fn from_json(text: &str) -> Result<Self, DocumentError> {
+        // A byte-order mark, as some editors write at the start of a UTF-8 file.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let doc: Document = serde_json::from_str(text).map_err(|e| json_error(text, &e))?;
         doc.validate()?;
         Ok(doc)

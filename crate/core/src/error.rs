@@ -217,6 +217,20 @@ pub enum GrowError {
         /// The limit.
         limit: usize,
     },
+    /// The tree grows more branches than the build's [`Budget`](crate::pipeline::Budget)
+    /// holds.
+    #[error(
+        "{what} gives the tree {count} branches, over this build's budget of {limit}: \
+         shorten the L-system strokes or lower their steps, or lower the twigs' density or levels"
+    )]
+    OverBudget {
+        /// What grew them: a stroke ("stroke 3"), the operations or the twigs.
+        what: String,
+        /// Branches the tree has then.
+        count: usize,
+        /// The budget.
+        limit: usize,
+    },
     /// A brush stroke's L-system draws nothing to grow along.
     #[error("stroke {stroke}: the L-system draws no branch (it needs an F)")]
     NothingGrown {
@@ -254,7 +268,10 @@ pub enum MeshError {
         branch: usize,
     },
     /// The mesh would exceed 32-bit indices.
-    #[error("mesh would have {vertices} vertices, over the limit of {limit}")]
+    #[error(
+        "mesh would have {vertices} vertices, over the limit of {limit}: lower the detail, \
+         the leaf density or the twigs"
+    )]
     TooLarge {
         /// Vertices needed (at least).
         vertices: usize,

@@ -162,6 +162,9 @@ pub struct Grower {
     /// The full development (`n`) of the rules last grown, so that re-growing while the
     /// pen moves does not parse them again: (rules, overrides, steps).
     steps_of: Option<(String, BTreeMap<String, f64>, u32)>,
+    /// Most branches the grown tree may have (`None`: no limit but each stage's own):
+    /// checked after each brush stroke, after the operations and after the twigs.
+    pub max_branches: Option<usize>,
 }
 
 /// Entries a [`Grower`] keeps.
@@ -188,15 +191,23 @@ impl Grower {
     ) -> Result<GrowReport, GrowError> {
         let mut report = GrowReport::default();
         let drawn = skeleton.branches.len();
+        let limit = self.max_branches.unwrap_or(usize::MAX);
+        let within = |skeleton: &Skeleton, what: &dyn Fn() -> String| {
+            let count = skeleton.branches.len();
+            if count > limit { Err(GrowError::OverBudget { what: what(), count, limit }) } else { Ok(()) }
+        };
         for bi in 0..drawn {
             let Some(si) = skeleton.branches[bi].stroke else { continue };
             let Some(stroke) = doc.strokes.get(si).filter(|s| s.tool == Tool::Lsystem) else { continue };
             let camera = doc.camera_for(stroke);
             let (steps, count) = self.grow_brush(skeleton, bi, stroke, si, &camera, doc.seed)?;
             report.brushes.push((si, steps, count));
+            within(skeleton, &|| format!("stroke {si}"))?;
         }
         report.operations = apply_operations(skeleton, doc, hull)?;
+        within(skeleton, &|| "the operations (multiply, propagate)".to_owned())?;
         report.twigs = grow_twigs(skeleton, doc, hull)?;
+        within(skeleton, &|| "the twigs".to_owned())?;
         Ok(report)
     }
 

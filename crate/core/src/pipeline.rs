@@ -21,6 +21,60 @@ use crate::skeleton::{
     Branch, RadiusSettings, Skeleton, Source, assign_radii_grown, assign_radii_with, shape_generated,
 };
 
+/// What one build may use: branches, mesh vertices and bytes, checked by the stages as
+/// they go ([`Grower::max_branches`] after each brush stroke, the operations and the
+/// twigs; [`MeshSettings::max_vertices`] by the mesher before it allocates, counting the
+/// rings and the leaves it must make from below). Going over is a typed error naming the
+/// stroke, operation or setting that did it. The bytes are turned into branches and
+/// vertices at [`BYTES_PER_BRANCH`] and [`BYTES_PER_VERTEX`], what a build and its .glb
+/// export hold at their peak for each (measured on the bundled examples and on brush
+/// trees of 40k branches and 30M vertices); the tighter of the two limits holds.
+///
+/// The default is the library's hard limits (2²⁶ vertices, no branch limit beyond each
+/// stage's own); hosts set their own: the CLI from its `--max-memory` flag, the app from
+/// the memory its tab has left and its GPU's buffer limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Budget {
+    /// Most bytes the build may hold at its peak.
+    pub bytes: usize,
+    /// Most branches (drawn, grown, copied and twigs).
+    pub branches: usize,
+    /// Most mesh vertices.
+    pub vertices: usize,
+}
+
+/// What a build holds at its peak for one skeleton branch (its points, radii and frames
+/// through growth, radii and meshing), in bytes.
+pub const BYTES_PER_BRANCH: usize = 1024;
+/// What a build and its .glb export hold at their peak for one mesh vertex, in bytes:
+/// 48 of attributes and about 24 of indices in the mesh, as much again in the file, and
+/// the welding's scratch.
+pub const BYTES_PER_VERTEX: usize = 160;
+
+impl Default for Budget {
+    fn default() -> Self {
+        Self { bytes: usize::MAX, branches: usize::MAX, vertices: crate::mesh::MAX_VERTICES }
+    }
+}
+
+impl Budget {
+    /// A budget of `bytes`: as many branches and vertices as they pay for.
+    pub fn from_bytes(bytes: usize) -> Self {
+        Self { bytes, ..Self::default() }
+    }
+
+    /// Most branches: [`Budget::branches`], or fewer if the bytes pay for fewer.
+    pub fn max_branches(&self) -> usize {
+        self.branches.min(self.bytes / BYTES_PER_BRANCH)
+    }
+
+    /// Most mesh vertices: [`Budget::vertices`] (at most [`MAX_VERTICES`](crate::mesh::MAX_VERTICES)),
+    /// or fewer if the bytes pay for fewer.
+    pub fn max_vertices(&self) -> usize {
+        self.vertices.min(crate::mesh::MAX_VERTICES).min(self.bytes / BYTES_PER_VERTEX)
+    }
+}
+
 /// Everything one build produces.
 #[derive(Clone, Debug)]
 pub struct Built {
@@ -113,6 +167,7 @@ pub fn mesh_settings_seeded(settings: &Settings, seed: u64) -> MeshSettings {
         },
         weld: true,
         leaf_vertices: true,
+        max_vertices: crate::mesh::MAX_VERTICES,
     }
 }
 
@@ -147,6 +202,8 @@ pub struct BuildCache {
     pub grower: Grower,
     /// A mesh whose buffers the next build refills (see [`BuildCache::recycle`]).
     pub spare: Mesh,
+    /// What each build may use.
+    pub budget: Budget,
 }
 
 impl BuildCache {
@@ -176,27 +233,28 @@ pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built
     }
     let l = lifter.as_ref().ok_or(crate::error::LiftError::NoStrokes)?;
     let spare = std::mem::take(&mut cache.spare);
-    build_lifted_into(doc, l, &mut cache.grower, spare)
+    build_lifted_into(doc, l, &mut cache.grower, spare, &cache.budget)
 }
 
 /// The stages after lifting: grow, radii, mesh, from a lifter that is up to date with `doc`.
 pub fn build_lifted(doc: &Document, lifter: &Lifter, grower: &mut Grower) -> Result<Built, Error> {
-    build_lifted_into(doc, lifter, grower, Mesh::default())
+    build_lifted_into(doc, lifter, grower, Mesh::default(), &Budget::default())
 }
 
-/// [`build_lifted`], meshing into the buffers of `mesh` (same result).
+/// [`build_lifted`], meshing into the buffers of `mesh` (same result), within `budget`.
 pub fn build_lifted_into(
     doc: &Document,
     lifter: &Lifter,
     grower: &mut Grower,
     mesh: Mesh,
+    budget: &Budget,
 ) -> Result<Built, Error> {
-    build_from(doc, lifter.branches().to_vec(), lifter.report(), lifter.hull(), grower, mesh, true)
+    build_from(doc, lifter.branches().to_vec(), lifter.report(), lifter.hull(), grower, mesh, true, budget)
 }
 
 /// The build of a preview that is rebuilt on every pointer move while a stroke is drawn:
 /// `preview` is the stroke lifted on top of the lift ([`Lifter::preview_stroke`]) and
-/// `doc` the document with the stroke. The same stages as [`build_lifted_into`], but
+/// `doc` the document with the stroke, within `budget`. The same stages as [`build_lifted_into`], but
 /// the branches are not welded into one another ([`MeshSettings::weld`] off) and the
 /// leaves are only listed, not written out as triangles ([`MeshSettings::leaf_vertices`]
 /// off: the app's renderer draws them as instances), so it meshes in about a third of
@@ -207,11 +265,13 @@ pub fn build_preview_into(
     preview: LiftPreview,
     grower: &mut Grower,
     mesh: Mesh,
+    budget: &Budget,
 ) -> Result<Built, Error> {
     let LiftPreview { branches, hull, report, .. } = preview;
-    build_from(doc, branches, report, &hull, grower, mesh, false)
+    build_from(doc, branches, report, &hull, grower, mesh, false, budget)
 }
 
+#[allow(clippy::too_many_arguments)] // private: the stages' inputs, passed through
 fn build_from(
     doc: &Document,
     lifted: Vec<LiftedBranch>,
@@ -220,11 +280,17 @@ fn build_from(
     grower: &mut Grower,
     mut mesh: Mesh,
     weld: bool,
+    budget: &Budget,
 ) -> Result<Built, Error> {
+    grower.max_branches = Some(budget.max_branches());
     let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(hull), grower)?;
     // The preview is drawn by the app, which places leaves as instances itself.
-    let settings =
-        MeshSettings { weld, leaf_vertices: weld, ..mesh_settings_seeded(&doc.settings, doc.seed) };
+    let settings = MeshSettings {
+        weld,
+        leaf_vertices: weld,
+        max_vertices: budget.max_vertices(),
+        ..mesh_settings_seeded(&doc.settings, doc.seed)
+    };
     mesh_skeleton_painted_into(&skeleton, settings, &LeafPaint::from_document(doc), &mut mesh)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }

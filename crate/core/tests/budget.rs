@@ -1,6 +1,7 @@
 //! Documents too large to build are refused before their memory is asked for: the peak
 //! of the bytes requested from the allocator (counted by a wrapping global allocator)
-//! while such a document is built stays small, and the error says what was too large.
+//! while such a document is built stays small (within the build's budget where it has
+//! one), and the error says what was too large.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
 #![allow(unsafe_code)] // the counting allocator wraps the system one
@@ -9,8 +10,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use treesketch_core::error::{Error, MeshError};
+use treesketch_core::error::{Error, GrowError, MeshError};
 use treesketch_core::mesh::{MeshSettings, mesh_skeleton};
+use treesketch_core::pipeline::{BYTES_PER_BRANCH, BYTES_PER_VERTEX, Budget, BuildCache, build_incremental};
 use treesketch_core::skeleton::{Attachment, Branch, Skeleton, Source};
 use treesketch_core::{Document, build};
 
@@ -119,4 +121,77 @@ fn a_tube_past_the_limit_is_refused_before_it_is_built() {
     let (result, peak) = peak_during(|| mesh_skeleton(&skeleton, settings));
     assert!(matches!(result, Err(MeshError::TooLarge { vertices, limit }) if vertices > limit), "{result:?}");
     assert!(peak < 64 << 20, "{} MiB requested at the peak", peak >> 20);
+}
+
+/// The 13-stroke example oak.
+fn oak() -> Document {
+    Document::from_json(include_str!("../../../static/examples/oak.json")).unwrap()
+}
+
+/// [`treesketch_core::pipeline::build_incremental`] within `budget`.
+fn build_within(doc: &Document, budget: Budget) -> Result<treesketch_core::Built, Error> {
+    let mut cache = BuildCache { budget, ..BuildCache::default() };
+    build_incremental(doc, &mut cache)
+}
+
+#[test]
+fn a_budget_turns_into_branches_and_vertices() {
+    let b = Budget::from_bytes(512 << 20);
+    assert_eq!(b.max_vertices(), (512 << 20) / BYTES_PER_VERTEX);
+    assert_eq!(b.max_branches(), (512 << 20) / BYTES_PER_BRANCH);
+    // The tighter limit holds, and never more than the mesher's own.
+    let b = Budget { vertices: 1000, ..Budget::from_bytes(512 << 20) };
+    assert_eq!(b.max_vertices(), 1000);
+    assert_eq!(Budget::default().max_vertices(), treesketch_core::mesh::MAX_VERTICES);
+}
+
+#[test]
+fn a_tree_over_its_budget_is_refused_naming_what_to_lower_within_the_budget() {
+    let doc = oak();
+    let full = build_within(&doc, Budget::default()).unwrap();
+    let vertices = full.mesh.positions.len();
+    let branches = full.skeleton.branches.len();
+
+    // Vertices: a budget that pays for half of the oak's mesh.
+    let bytes = vertices / 2 * BYTES_PER_VERTEX;
+    let (result, peak) = peak_during(|| build_within(&doc, Budget::from_bytes(bytes)));
+    let err = result.expect_err("refused");
+    match &err {
+        Error::Mesh(MeshError::TooLarge { limit, .. } | MeshError::TooManyLeaves { limit, .. }) => {
+            assert!(*limit <= vertices / 2, "{err}")
+        }
+        e => panic!("refused for another reason: {e}"),
+    }
+    assert!(err.to_string().contains("lower"), "the message says what to lower: {err}");
+    assert!(peak < bytes, "{} KiB requested at the peak, over the budget of {} KiB", peak >> 10, bytes >> 10);
+
+    // Branches: room for the drawn branches but not their twigs.
+    let budget = Budget { branches: branches / 2, ..Budget::default() };
+    match build_within(&doc, budget) {
+        Err(Error::Grow(GrowError::OverBudget { what, count, limit })) => {
+            assert_eq!(what, "the twigs");
+            assert_eq!((count, limit), (branches, branches / 2));
+        }
+        other => panic!("{other:?}"),
+    }
+
+    // An L-system brush stroke over it is named.
+    let mut grown = doc.clone();
+    grown.strokes.push(treesketch_core::Stroke {
+        points: vec![[400.0, 300.0], [330.0, 200.0], [300.0, 120.0]],
+        tool: treesketch_core::Tool::Lsystem,
+        lsystem: Some("ternary".to_owned()),
+        ..Default::default()
+    });
+    let budget = Budget { branches: doc.strokes.len() + 20, ..Budget::default() };
+    match build_within(&grown, budget) {
+        Err(Error::Grow(e @ GrowError::OverBudget { .. })) => {
+            assert!(e.to_string().starts_with(&format!("stroke {}", doc.strokes.len())), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+
+    // Within its budget the same tree builds, the same bytes as without one.
+    let within = build_within(&doc, Budget::from_bytes((vertices + 1) * BYTES_PER_VERTEX)).unwrap();
+    assert_eq!(within.mesh.positions, full.mesh.positions);
 }

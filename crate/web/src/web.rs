@@ -171,7 +171,8 @@ impl Handle {
     }
 
     /// A JSON summary: strokes, branches, trunks, triangles, backend, frames, cameras
-    /// (the distinct cameras strokes were drawn under), safe (whether safe mode is on).
+    /// (the distinct cameras strokes were drawn under), safe (whether safe mode is on),
+    /// error (why the drawing did not build, or null).
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -195,6 +196,7 @@ impl Handle {
                 "frames": a.frames(),
                 "cameras": cameras.len(),
                 "safe": a.safe_mode(),
+                "error": a.build_error(),
             })
             .to_string()
         })

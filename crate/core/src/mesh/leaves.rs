@@ -317,7 +317,8 @@ pub fn leaf_starts(skeleton: &Skeleton, orders: u32) -> Vec<Option<f32>> {
 /// Where every leaf of a skeleton goes, in branch order: the placement the mesher
 /// uses (see the module docs). `settings.detail` matters because leaves sit on the
 /// resampled axis the tubes are built around. Past the mesher's limit
-/// (`MAX_VERTICES / LEAF_VERTICES` leaves, where the mesher refuses the mesh) it stops.
+/// ([`MeshSettings::max_vertices`]` / LEAF_VERTICES` leaves, where the mesher refuses the
+/// mesh) it stops.
 pub fn leaf_placements(
     skeleton: &Skeleton,
     settings: &MeshSettings,
@@ -330,6 +331,7 @@ pub fn leaf_placements(
     }
     let detail = clamp_detail(settings.detail);
     let starts = leaf_starts(skeleton, leaves.orders);
+    let room = settings.max_vertices.min(super::MAX_VERTICES) / LEAF_VERTICES;
     let mut s = Scratch::default();
     for (bi, b) in skeleton.branches.iter().enumerate() {
         let Some(from) = starts[bi] else { continue };
@@ -337,7 +339,7 @@ pub fn leaf_placements(
             continue;
         }
         if branch_curve(skeleton, bi, detail, &mut s)
-            && !place_leaves(&s, b, bi, from, &leaves, paint, &mut out, super::MAX_VERTICES / LEAF_VERTICES)
+            && !place_leaves(&s, b, bi, from, &leaves, paint, &mut out, room)
         {
             break;
         }
@@ -348,6 +350,27 @@ pub fn leaf_placements(
 /// A uniform `f32` in `[0, 1)`.
 fn unit(rng: &mut SplitMix64) -> f32 {
     rng.next_f64() as f32
+}
+
+/// How many leaves branch `bi` gets on its scratch curve without leaf paint, at least:
+/// those of the nodes certainly covered (whose jittered place is past the bare part
+/// wherever the jitter puts them), as [`place_leaves`] draws the node count, and the
+/// rosette at its tip.
+pub(super) fn certain_leaves(s: &Scratch, b: &Branch, bi: usize, from: f32, leaves: &LeafSettings) -> usize {
+    let Some(&len) = s.arc.last() else { return 0 };
+    if len <= 0.0 || s.arc.len() < 2 {
+        return 0;
+    }
+    let bare = len * if b.order >= 1 { BARE_FRACTION } else { BARE_FRACTION_TRUNK };
+    let mut rng = SplitMix64::new(leaves.seed ^ (bi as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let nodes = (leaves.density * len + unit(&mut rng)).floor() as u32;
+    let threshold = (from * len).max(bare);
+    let first = (threshold * nodes as f32 / len - 0.5 + NODE_JITTER).ceil().max(0.0) as u32;
+    let along = nodes.saturating_sub(first) as usize * leaves_per_node(leaves.arrangement) as usize;
+    // The rosette at the tip, as `place_leaves` makes it without paint.
+    let stub = matches!(b.source, Source::Brush | Source::Turtle) && len < 0.5 * leaves.size;
+    let rosette = if s.curve.len() >= 2 && !stub { leaves.cluster as usize } else { 0 };
+    along + rosette
 }
 
 /// Places the leaves of branch `bi` along its scratch curve (see the module docs), as
@@ -377,15 +400,9 @@ pub(super) fn place_leaves(
     let phi0 = rng.next_f64() * std::f64::consts::TAU;
     let per_node = leaves_per_node(leaves.arrangement);
     // More than `room` leaves in all: refused before placing any when, without paint,
-    // the nodes certainly covered (those whose jittered place is past the bare part
-    // wherever the jitter puts them) already hold more; else as they come.
-    if !painted {
-        let threshold = (from * len).max(bare);
-        let first = (threshold * nodes as f32 / len - 0.5 + NODE_JITTER).ceil().max(0.0) as u32;
-        let certain = nodes.saturating_sub(first) as usize * per_node as usize;
-        if out.len().saturating_add(certain) > room {
-            return false;
-        }
+    // the nodes certainly covered already hold more; else as they come.
+    if !painted && out.len().saturating_add(certain_leaves(s, b, bi, from, leaves)) > room {
+        return false;
     }
     let petiole = leaves.petiole_angle.clamp(0.0, 180.0).to_radians();
     let (cos_p, sin_p) = (libm::cosf(petiole), libm::sinf(petiole));

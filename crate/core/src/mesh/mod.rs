@@ -310,6 +310,10 @@ pub struct MeshSettings {
     /// draws them as instances of the [`leaf_template`] (the app's live preview: about a
     /// third of its meshing time and most of its upload saved); a file needs them on.
     pub leaf_vertices: bool,
+    /// Most vertices the mesh may have, at most [`MAX_VERTICES`]: a mesh that must have
+    /// more is refused before its buffers are asked for (see
+    /// [`Budget`](crate::pipeline::Budget)).
+    pub max_vertices: usize,
 }
 
 impl Default for MeshSettings {
@@ -320,6 +324,7 @@ impl Default for MeshSettings {
             leaves: LeafSettings::default(),
             weld: true,
             leaf_vertices: true,
+            max_vertices: MAX_VERTICES,
         }
     }
 }
@@ -376,6 +381,7 @@ pub fn mesh_skeleton_painted_into(
 ) -> Result<(), MeshError> {
     let mut mesh = std::mem::take(out);
     mesh.clear();
+    let limit = settings.max_vertices.min(MAX_VERTICES);
     let detail = clamp_detail(settings.detail);
     let max_r =
         skeleton.branches.iter().flat_map(|b| b.radii.iter().copied()).fold(0.0f32, f32::max).max(1e-6);
@@ -390,10 +396,26 @@ pub fn mesh_skeleton_painted_into(
     {
         return Err(MeshError::NonFinite { branch: bi });
     }
-    reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, &starts)?;
+    let leaves_may_overflow = reserve_estimate(&mut mesh, skeleton, &settings, detail, max_r, &starts)?;
     let n = skeleton.branches.len();
     let mut s = Scratch::default();
     let mut js = JunctionScratch::default();
+    if leafy_on && leaves_may_overflow && paint.is_empty() {
+        // The estimate says the leaves may not fit: first count those each branch
+        // certainly gets, so that a tree whose leaves cannot fit is refused before any
+        // tube is built (its curves are made twice only in this case).
+        let room = limit / LEAF_VERTICES;
+        let mut certain = 0usize;
+        for (bi, b) in skeleton.branches.iter().enumerate() {
+            let Some(&Some(from)) = starts.get(bi) else { continue };
+            if branch_curve(skeleton, bi, detail, &mut s) {
+                certain = certain.saturating_add(leaves::certain_leaves(&s, b, bi, from, &leaves));
+                if certain > room {
+                    return Err(MeshError::TooManyLeaves { branch: bi, limit: room });
+                }
+            }
+        }
+    }
 
     // 1. Every branch's curve as the skeleton gives it (leaves are placed on it), and
     //    where each child leaves its parent's tube.
@@ -410,7 +432,7 @@ pub fn mesh_skeleton_painted_into(
             // Leaves are placed before the tubes are built: their share of the limit is
             // checked as they are placed (whether or not their vertices will be written),
             // and a branch that certainly holds more is refused before its first leaf.
-            let room = MAX_VERTICES / LEAF_VERTICES;
+            let room = limit / LEAF_VERTICES;
             if !place_leaves(&s, b, bi, from, &leaves, paint, &mut mesh.leaf_instances, room) {
                 return Err(MeshError::TooManyLeaves { branch: bi, limit: room });
             }
@@ -532,8 +554,8 @@ pub fn mesh_skeleton_painted_into(
         insert_rings(&mut s, &at);
         // The tube, its caps, and its band's copies of the rim and the ring.
         let needed = mesh.positions.len() + (s.curve.len() + 3) * (ring + 1) + js.rim_len() + 1;
-        if needed > MAX_VERTICES {
-            return Err(MeshError::TooLarge { vertices: needed, limit: MAX_VERTICES });
+        if needed > limit {
+            return Err(MeshError::TooLarge { vertices: needed, limit });
         }
         let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
         let repeats = bark_repeats(r0) as f32;
@@ -688,9 +710,12 @@ fn separating_rings(
 /// reservation lets the allocator keep the freed arrays for the next rebuild (glibc
 /// returns a free block at the top of its heap to the kernel once it is more than twice
 /// the largest recent block, and a fresh block costs a page fault per 4 KiB written).
-/// A mesh that outgrows it grows as usual.
+/// A mesh that outgrows it grows as usual. Returns whether the leaves may take the mesh
+/// over its limit (twice the estimate would; the caller then counts the leaves certain
+/// to be placed before it builds anything). Estimated leaves over the limit are not
+/// reserved for.
 ///
-/// A mesh that must be over [`MAX_VERTICES`] is refused here, before anything is
+/// A mesh that must be over [`MeshSettings::max_vertices`] is refused here, before anything is
 /// allocated: a stroke drawn far off the canvas is a tube of millions of rings, which
 /// would otherwise be built up to the limit (gigabytes) before the per-branch check
 /// stopped it. "Must": the reservation's estimate bounds the rings from above (on an
@@ -705,7 +730,8 @@ fn reserve_estimate(
     detail: f32,
     max_r: f32,
     starts: &[Option<f32>],
-) -> Result<(), MeshError> {
+) -> Result<bool, MeshError> {
+    let limit = settings.max_vertices.min(MAX_VERTICES);
     let per_node = leaves_per_node(settings.leaves.arrangement) as f32;
     let spacing = RING_SPACING / detail;
     let pieces = |a: Vec3, b: Vec3| ((a.distance(b) / spacing).ceil() as usize).clamp(1, MAX_SUBDIVISIONS);
@@ -761,27 +787,30 @@ fn reserve_estimate(
                 (settings.leaves.density * zone * 1.1 + 1.0) * per_node + settings.leaves.cluster as f32;
         }
     }
-    if at_least > MAX_VERTICES {
-        return Err(MeshError::TooLarge { vertices: at_least, limit: MAX_VERTICES });
+    if at_least > limit {
+        return Err(MeshError::TooLarge { vertices: at_least, limit });
     }
     // Leaves past the limit are not reserved for: their placement refuses the mesh
     // before it gets there (reserving for them asked for gigabytes it never used).
     let leaves = if leaves.is_finite() { leaves as usize } else { usize::MAX };
-    let leaves =
-        if verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES)) <= MAX_VERTICES { leaves } else { 0 };
+    let over = |leaves: usize| verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES)) > limit;
+    // The estimate can fall short of the leaves placed (by about a third on brush trees
+    // of short internodes): within a factor of two of the limit, they may not fit.
+    let may_overflow = over(leaves.saturating_mul(2));
+    let leaves = if over(leaves) { 0 } else { leaves };
     mesh.leaf_instances.reserve(leaves);
     if settings.leaf_vertices {
         verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
         tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
     }
-    let verts = verts.min(MAX_VERTICES);
-    let tris = tris.min(2 * MAX_VERTICES);
+    let verts = verts.min(limit);
+    let tris = tris.min(2 * limit);
     reserve_empty(&mut mesh.positions, verts);
     reserve_empty(&mut mesh.normals, verts);
     reserve_empty(&mut mesh.tangents, verts);
     reserve_empty(&mut mesh.uvs, verts);
     reserve_empty(&mut mesh.indices, tris * 3);
-    Ok(())
+    Ok(may_overflow)
 }
 
 /// Reserves room for `n` elements in an array that was just cleared: when its capacity
