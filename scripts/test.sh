@@ -3,6 +3,7 @@
 #   fmt, clippy (native and wasm32, -D warnings), rustdoc (-D warnings)
 #   cargo tests: core units and properties, CLI bad-input cases, golden render (lavapipe)
 #   the hostile corpus (tests/hostile/) through the release command line
+#   the fuzz targets (fuzz/, cargo-fuzz), 60 s each from their kept corpus
 #   the core's workloads natively and as wasm32-wasip1 under node: the same output bytes
 #   Khronos glTF validator over every .glb the tests exported, then three.js's GLTFLoader
 #   and Blender's and Godot's glTF importers (headless) on each of them
@@ -65,6 +66,9 @@ step "the crown against EZ-Tree's presets: leaf coverage of the crown outline"
 cargo build --locked --release -p treesketch-cli
 node --test tests/compare/
 TREESKETCH_BIN="$CARGO_TARGET_DIR/release/treesketch" node tests/compare/check.mjs
+
+step "fuzz: document parse and build, L-system parse, derive and interpret (60 s each, nightly)"
+./scripts/fuzz.sh 60
 
 step "build the web app"
 ./scripts/build-web.sh
