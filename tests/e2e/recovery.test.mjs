@@ -217,3 +217,72 @@ test("a page that dies while it builds reopens the drawing in safe mode", { time
     server.close();
   }
 });
+
+test("a GPU validation error is shown, the buffers are made again, and drawing goes on", { timeout: 600_000 }, async () => {
+  assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
+  const server = await start(dist, 0);
+  const url = `http://127.0.0.1:${server.address().port}/`;
+  const browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    args: [...BASE_FLAGS, ...BACKENDS.WebGPU],
+  }).catch((e) => {
+    server.close();
+    throw e;
+  });
+  try {
+    const context = await browser.newContext({ viewport: { width: 1200, height: 800 } });
+    // While `window.breakBuffers` is above zero, that many of the app's next mesh
+    // buffers are created invalid (usage 0), which WebGPU reports as a validation error
+    // outside any call that returns one; every draw with them fails validation too.
+    // (Only the app's own: egui-wgpu 0.37 panics when its own buffers are invalid.)
+    await context.addInitScript(() => {
+      const create = GPUDevice.prototype.createBuffer;
+      GPUDevice.prototype.createBuffer = function (desc) {
+        if (window.breakBuffers > 0 && desc.label?.startsWith("treesketch")) {
+          window.breakBuffers--;
+          return create.call(this, { ...desc, usage: 0 });
+        }
+        return create.call(this, desc);
+      };
+    });
+    const page = await context.newPage();
+    const errors = [];
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(url);
+    await page.waitForFunction(() => window.treesketch && JSON.parse(window.treesketch.stats()).frames > 0, null, {
+      timeout: 60_000,
+    });
+    const oak = await until(page, (s) => s.triangles > 1000);
+    assert.equal(oak.gpuErrors, 0, "no GPU errors before");
+    const view = await rect(page, "view");
+    const cx = view.w / 2;
+
+    // A stroke whose mesh lands in invalid buffers.
+    await page.evaluate(() => (window.breakBuffers = 3));
+    await draw(page, view, [[cx + 2, view.h * 0.5], [cx + 90, view.h * 0.35], [cx + 150, view.h * 0.3]]);
+    let s = await until(page, (x) => x.strokes === oak.strokes + 1 && x.gpuErrors > 0);
+    assert.ok(s.gpuErrors > 0, `the validation error is caught: ${JSON.stringify(s)}`);
+    assert.match(s.status ?? "", /GPU error/, "and shown in the status line");
+    // The app makes the mesh's buffers again: the tree and the message are drawn.
+    s = await until(page, (x) => x.frames > s.frames + 3);
+    await page.waitForTimeout(500);
+    const recovered = await measure(page, await shoot(page, view, "gpu-error-remade.png"));
+    assert.ok(recovered.bark > 2000 && recovered.leaf > 5000, `the tree is drawn again: ${JSON.stringify(recovered)}`);
+    await page.screenshot({ path: join(out, "gpu-error-app.png") });
+    const frames = s.frames;
+    log(`GPU error shown and the buffers made again: ${s.status.split("\n")[0]}`);
+
+    // The app goes on: the next edit is built and drawn.
+    await draw(page, view, [[cx - 2, view.h * 0.45], [cx - 90, view.h * 0.33], [cx - 150, view.h * 0.28]]);
+    s = await until(page, (x) => x.strokes === oak.strokes + 2 && x.frames > frames + 2);
+    assert.equal(s.strokes, oak.strokes + 2, "the app still takes strokes");
+    await page.waitForTimeout(500);
+    const after = await measure(page, await shoot(page, view, "gpu-error-recovered.png"));
+    assert.ok(after.bark > 2000 && after.leaf > 5000, `the tree is drawn again: ${JSON.stringify(after)}`);
+    assert.deepEqual(errors, [], "no uncaught page errors");
+    log("the next edit drew the tree again");
+  } finally {
+    await browser.close();
+    server.close();
+  }
+});

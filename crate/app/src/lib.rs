@@ -246,6 +246,12 @@ pub struct TreesketchApp {
     /// What the GPU reported outside any call that could return it (validation errors,
     /// a lost device), shown on the next frame instead of wgpu's default of panicking.
     gpu_errors: GpuErrors,
+    /// How many such messages have been shown so far.
+    gpu_errors_seen: u64,
+    /// Frames that reported GPU errors since the tree last changed; the first ones
+    /// re-create the mesh buffers, after that the scene is drawn empty so that the rest
+    /// of the UI (and the message) still shows, until the next edit tries again.
+    gpu_error_frames: u32,
     /// Safe mode: the build is paused (see [`Recovery`]).
     safe: Option<SafeMode>,
     /// The frame count when a build of a committed document was marked: once a frame
@@ -273,6 +279,10 @@ type GpuErrors = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
 
 /// Most GPU messages kept between frames (a broken pipeline reports on every draw).
 const GPU_ERRORS_KEPT: usize = 8;
+
+/// Frames with GPU errors on which the mesh buffers are made again before the scene is
+/// drawn empty instead.
+const GPU_RETRIES: u32 = 2;
 
 fn report_gpu_error(errors: &GpuErrors, text: String) {
     if let Ok(mut e) = errors.lock()
@@ -302,16 +312,19 @@ impl TreesketchApp {
         let budget = build_budget(render_state.as_ref().map(|rs| rs.device.limits()));
         let mut app = Self::starting(options, budget);
         if let Some(rs) = &render_state {
-            let errors = app.gpu_errors.clone();
+            // Frames are drawn on demand: each report asks for one, so that it is shown.
+            let (errors, ctx) = (app.gpu_errors.clone(), cc.egui_ctx.clone());
             rs.device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
-                report_gpu_error(&errors, format!("GPU error: {e}"))
+                report_gpu_error(&errors, format!("GPU error: {e}"));
+                ctx.request_repaint();
             }));
-            let errors = app.gpu_errors.clone();
+            let (errors, ctx) = (app.gpu_errors.clone(), cc.egui_ctx.clone());
             rs.device.set_device_lost_callback(move |reason, message| {
                 report_gpu_error(
                     &errors,
                     format!("the GPU device was lost ({reason:?}: {message}); reload the page to draw again"),
-                )
+                );
+                ctx.request_repaint();
             });
         }
         app.render_state = render_state;
@@ -356,6 +369,8 @@ impl TreesketchApp {
             textures: std::sync::OnceLock::new(),
             preview: None,
             gpu_errors: Default::default(),
+            gpu_errors_seen: 0,
+            gpu_error_frames: 0,
             safe: None,
             unconfirmed: None,
         };
@@ -424,6 +439,17 @@ impl TreesketchApp {
     /// The graphics backend in use, as shown in the UI ("WebGPU", "WebGL2", …).
     pub fn backend(&self) -> &str {
         &self.backend
+    }
+
+    /// How many errors the GPU has reported outside any call that could return them
+    /// (validation errors, a lost device): each is shown in the status line.
+    pub fn gpu_errors_seen(&self) -> u64 {
+        self.gpu_errors_seen
+    }
+
+    /// The status line's text (the last message shown under the document buttons).
+    pub fn status_text(&self) -> Option<&str> {
+        self.status.as_ref().map(|s| s.text.as_str())
     }
 
     /// Why the document did not build (the pipeline's error), if it did not.
@@ -620,6 +646,7 @@ impl TreesketchApp {
             self.cache.recycle(old);
         }
         self.mesh_dirty = true;
+        self.gpu_error_frames = 0;
         if self.safe.is_some() {
             // Paused: the drawing is shown as 2D strokes.
             self.build_error = None;
@@ -655,8 +682,8 @@ impl TreesketchApp {
         let mut renderer = rs.renderer.write();
         if let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() {
             let uploaded = match &self.built {
-                Some(b) => res.scene.set_mesh(&rs.device, &b.mesh),
-                None => res.scene.set_mesh(&rs.device, &treesketch_core::Mesh::default()),
+                Some(b) if self.gpu_error_frames <= GPU_RETRIES => res.scene.set_mesh(&rs.device, &b.mesh),
+                _ => res.scene.set_mesh(&rs.device, &treesketch_core::Mesh::default()),
             };
             // Too large for this GPU: the tree drawn before stays, the document and the
             // export are untouched.
@@ -1064,6 +1091,7 @@ impl TreesketchApp {
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
         self.upload_mesh();
         let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
+        self.gpu_errors_seen += reported.len() as u64;
         if let Some(first) = reported.first() {
             let more = if reported.len() > 1 {
                 format!(" (and {} more)", reported.len() - 1)
@@ -1071,6 +1099,16 @@ impl TreesketchApp {
                 String::new()
             };
             self.status = Some(Status { text: format!("{first}{more}"), error: true });
+            // Recover: the mesh's buffers are made again on the next frame (an invalid
+            // buffer fails every frame's commands, the whole UI's with them); if the
+            // errors go on, the scene is left empty so that the rest still draws.
+            self.gpu_error_frames += 1;
+            if self.gpu_error_frames <= GPU_RETRIES + 1 {
+                self.mesh_dirty = true;
+            }
+            if let Some(ctx) = &self.ctx {
+                ctx.request_repaint();
+            }
         }
         self.frames += 1;
     }
@@ -1151,7 +1189,8 @@ impl TreesketchApp {
     /// Grows the brush stroke being drawn: the lift before it plus the partial stroke,
     /// then growth (cached derivations), radii and mesh, shown at once.
     fn preview_brush(&mut self, points: Vec<[f32; 2]>, camera: treesketch_core::Camera) {
-        if points.len() < 2 {
+        // Safe mode builds nothing, previews included: the stroke is shown flat.
+        if points.len() < 2 || self.safe.is_some() {
             return;
         }
         let last_len = self.preview.get_or_insert(0);

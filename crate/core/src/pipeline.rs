@@ -26,9 +26,8 @@ use crate::skeleton::{
 /// twigs; [`MeshSettings::max_vertices`] by the mesher before it allocates, counting the
 /// rings and the leaves it must make from below). Going over is a typed error naming the
 /// stroke, operation or setting that did it. The bytes are turned into branches and
-/// vertices at [`BYTES_PER_BRANCH`] and [`BYTES_PER_VERTEX`], what a build and its .glb
-/// export hold at their peak for each (measured on the bundled examples and on brush
-/// trees of 40k branches and 30M vertices); the tighter of the two limits holds.
+/// vertices at [`BYTES_PER_BRANCH`] and [`BYTES_PER_VERTEX`]; the tighter of the two
+/// limits holds.
 ///
 /// The default is the library's hard limits (2²⁶ vertices, no branch limit beyond each
 /// stage's own); hosts set their own: the CLI from its `--max-memory` flag, the app from
@@ -43,12 +42,15 @@ pub struct Budget {
     pub vertices: usize,
 }
 
-/// What a build holds at its peak for one skeleton branch (its points, radii and frames
-/// through growth, radii and meshing), in bytes.
+/// Bytes counted for one skeleton branch: a bound rather than a measurement (a grown
+/// branch's points, radii, frames and report take a few hundred bytes; this leaves room
+/// for the lift's and the grower's copies).
 pub const BYTES_PER_BRANCH: usize = 1024;
-/// What a build and its .glb export hold at their peak for one mesh vertex, in bytes:
-/// 48 of attributes and about 24 of indices in the mesh, as much again in the file, and
-/// the welding's scratch.
+/// Bytes counted for one mesh vertex through the build and its .glb export: 48 of
+/// attributes and about 24 of indices in the mesh, about as much again in the file, and
+/// the welding's scratch. A brush tree of 30 million vertices peaked at 112 bytes a
+/// vertex (3.3 GB resident) through the command line's build and export; 160 leaves a
+/// margin.
 pub const BYTES_PER_VERTEX: usize = 160;
 
 impl Default for Budget {

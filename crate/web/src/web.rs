@@ -172,7 +172,8 @@ impl Handle {
 
     /// A JSON summary: strokes, branches, trunks, triangles, backend, frames, cameras
     /// (the distinct cameras strokes were drawn under), safe (whether safe mode is on),
-    /// error (why the drawing did not build, or null).
+    /// error (why the drawing did not build, or null), gpuErrors (how many errors the GPU
+    /// reported on its own), status (the status line's text, or null).
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -197,6 +198,8 @@ impl Handle {
                 "cameras": cameras.len(),
                 "safe": a.safe_mode(),
                 "error": a.build_error(),
+                "gpuErrors": a.gpu_errors_seen(),
+                "status": a.status_text(),
             })
             .to_string()
         })
