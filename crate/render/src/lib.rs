@@ -544,6 +544,9 @@ pub struct SceneRenderer {
     mesh: Option<GpuMesh>,
     target: Option<Target>,
     sample_count: u32,
+    /// The largest side the offscreen target may have: the device's
+    /// `max_texture_dimension_2d` (4096 on some WebGL2 devices), at most 8192.
+    max_target: u32,
     lighting: Lighting,
 }
 
@@ -857,6 +860,7 @@ impl SceneRenderer {
             shadow_leaf_instanced,
             template,
             buffers,
+            max_target: device.limits().max_texture_dimension_2d.clamp(1, 8192),
             instances: Vec::new(),
             ground,
             shadow_bark,
@@ -1026,7 +1030,9 @@ impl SceneRenderer {
         view: &View,
         size: [u32; 2],
     ) -> bool {
-        let size = [size[0].clamp(1, 8192), size[1].clamp(1, 8192)];
+        // A view larger than the device's textures may be is drawn at the largest size
+        // they allow (and shown scaled), not refused by validation.
+        let size = [size[0].clamp(1, self.max_target), size[1].clamp(1, self.max_target)];
         let reallocated = self.target.as_ref().is_none_or(|t| t.size != size);
         if reallocated {
             self.target = Some(create_target(device, size, self.sample_count));

@@ -1,7 +1,8 @@
 //! The renderer checks a mesh against the device's limits before it creates a buffer: on
 //! a device whose `max_buffer_size` is small (as on many WebGL2 devices, scaled down
 //! here), a mesh too large is refused with a message, raises no validation error, and
-//! leaves the mesh drawn before it on screen.
+//! leaves the mesh drawn before it on screen; a view larger than its
+//! `max_texture_dimension_2d` is drawn at the largest size allowed.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
 
@@ -55,5 +56,23 @@ fn a_mesh_over_the_buffer_limit_is_refused_and_the_last_one_stays() {
     r.render(&device, &queue, &mut encoder, &View::from_camera(&camera), [64, 64]);
     queue.submit([encoder.finish()]);
     assert_eq!(r.crown(), treesketch_render::Crown::of(&small));
+    assert!(pollster::block_on(scope.pop()).is_none(), "no validation error");
+}
+
+#[test]
+fn a_view_larger_than_the_device_allows_is_drawn_at_the_largest_size_it_allows() {
+    // Some WebGL2 devices allow 4096-pixel textures; here 1024, and a view wider.
+    let (_, device, queue) = common::device_with(wgpu::Limits {
+        max_texture_dimension_2d: 1024,
+        ..wgpu::Limits::downlevel_webgl2_defaults()
+    });
+    assert_eq!(device.limits().max_texture_dimension_2d, 1024);
+    let mut r = SceneRenderer::new(&device, 1);
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    r.set_mesh(&device, &trunk(0.5)).expect("the trunk fits");
+    let camera = treesketch_core::Camera::default().with_viewport(3000.0, 200.0);
+    let mut encoder = device.create_command_encoder(&Default::default());
+    r.render(&device, &queue, &mut encoder, &View::from_camera(&camera), [3000, 200]);
+    queue.submit([encoder.finish()]);
     assert!(pollster::block_on(scope.pop()).is_none(), "no validation error");
 }
