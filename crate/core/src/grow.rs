@@ -160,8 +160,9 @@ pub struct Grower {
     cache: Vec<(Key, Prepared, u64)>,
     clock: u64,
     /// The full development (`n`) of the rules last grown, so that re-growing while the
-    /// pen moves does not parse them again: (rules, overrides, steps).
-    steps_of: Option<(String, BTreeMap<String, f64>, u32)>,
+    /// pen moves does not parse them again: (rules, overrides, steps, whether a
+    /// derivation depends on its seed).
+    steps_of: Option<(String, BTreeMap<String, f64>, u32, bool)>,
     /// Most branches the grown tree may have (`None`: no limit but each stage's own):
     /// checked after each brush stroke, after the operations and after the twigs.
     pub max_branches: Option<usize>,
@@ -231,18 +232,21 @@ impl Grower {
         // `n` is read by the parser as an override, like any constant.
         let overrides: BTreeMap<String, f64> = stroke.params.clone();
         let key_seed = seed ^ (si as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let max_steps = match &self.steps_of {
-            Some((r, o, n)) if r == rules && *o == overrides => *n,
+        let (max_steps, random) = match &self.steps_of {
+            Some((r, o, n, random)) if r == rules && *o == overrides => (*n, *random),
             _ => {
                 let sys = lsystem::parse_with(rules, &overrides)
                     .map_err(|e| GrowError::Rules { stroke: si, error: e.into() })?;
                 let n = sys.steps().unwrap_or(DEFAULT_MAX_STEPS).min(MAX_BRUSH_STEPS);
-                self.steps_of = Some((rules.to_owned(), overrides.clone(), n));
-                n
+                self.steps_of = Some((rules.to_owned(), overrides.clone(), n, sys.is_random()));
+                (n, sys.is_random())
             }
         };
         let steps = ((f64::from(len) / internode).ceil() as u32).clamp(1, max_steps.max(1));
-        let key = Key { rules: rules.to_owned(), overrides, steps, seed: key_seed };
+        // Rules that draw no random numbers derive the same tree under every seed: one
+        // derivation serves every stroke that grows them to the same step.
+        let seed = if random { key_seed } else { 0 };
+        let key = Key { rules: rules.to_owned(), overrides, steps, seed };
         let slot = self.prepared(&key, si)?;
         let prepared = &self.cache[slot].1;
         let count = prepared.branches.len();

@@ -389,3 +389,24 @@ fn seeds_table_notation_parses_as_written() {
     let err = lsystem::interpret(&sys, &s, &Default::default()).unwrap_err();
     assert!(err.to_string().contains("unbalanced brackets"), "{err}");
 }
+
+#[test]
+fn a_system_knows_whether_its_derivation_depends_on_the_seed() {
+    let plain = lsystem::parse("ω : A\np1 : A → F[+A][-A]A").unwrap();
+    let stochastic = lsystem::parse("ω : A\np1 : A →(0.5) F[+A]A\np2 : A →(0.5) F[-A]A").unwrap();
+    let drawn = lsystem::parse("ω : A(1)\np1 : A(x) → F(rand(x))A(x)").unwrap();
+    assert!(!plain.is_random());
+    assert!(stochastic.is_random() && drawn.is_random());
+    // What it says holds: the plain system derives the same string under any seed, the
+    // others do not (over a few seeds).
+    let derive = |s: &LSystem, seed| s.print(&s.derive(Some(6), seed, &Limits::default()).unwrap());
+    assert!((1..8).all(|seed| derive(&plain, seed) == derive(&plain, 0)));
+    for s in [&stochastic, &drawn] {
+        assert!((1..8).any(|seed| derive(s, seed) != derive(s, 0)));
+    }
+    // The bundled brush presets but the stochastic ones share one derivation per step.
+    for (name, rules) in treesketch_core::grow::PRESETS {
+        let sys = lsystem::parse(rules).unwrap();
+        assert_eq!(sys.is_random(), rules.contains("→(") || rules.contains("rand("), "{name}");
+    }
+}

@@ -161,6 +161,14 @@ pub struct LSystem {
 }
 
 impl LSystem {
+    /// Whether a derivation depends on its seed: the system has productions with
+    /// probabilities (ABOP §1.7) or expressions that draw random numbers. Otherwise
+    /// every seed derives the same string.
+    pub fn is_random(&self) -> bool {
+        self.prods.iter().any(|p| p.prob.is_some())
+            || self.code.iter().any(|op| matches!(op, expr::Op::Rand0 | expr::Op::Rand1 | expr::Op::Rand2))
+    }
+
     pub(crate) fn empty() -> Self {
         Self {
             symbols: Vec::new(),
