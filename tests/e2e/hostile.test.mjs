@@ -1,5 +1,6 @@
 // End to end: the hostile corpus (tests/hostile/, its large cases written by make.py)
-// through the wasm API in headless Chromium (WebGPU), as a page that embeds treesketch
+// through the wasm API in headless Chromium (on WebGPU, then on WebGL2 with its smaller
+// buffer limits), as a page that embeds treesketch
 // would hand it documents: each case is fetched, opened with `handle.load`, and then
 // either built (triangles, no error) or refused (load throws, or the build's error is
 // shown with the drawing kept), as expect.json says, the refusal within a second; the
@@ -19,7 +20,7 @@ import { BACKENDS, BASE_FLAGS, dist, log, repo } from "./lib.mjs";
 const small = join(repo, "tests", "hostile");
 const large = join(repo, "target", "hostile");
 
-test("every hostile case is built or refused through the wasm API", { timeout: 900_000 }, async () => {
+for (const backend of ["WebGPU", "WebGL2"]) test(`every hostile case is built or refused through the wasm API on ${backend}`, { timeout: 900_000 }, async () => {
   assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
   execFileSync("python3", [join(small, "make.py"), large], { stdio: "inherit" });
   // One origin for the app and the corpus: the repository served whole.
@@ -27,7 +28,7 @@ test("every hostile case is built or refused through the wasm API", { timeout: 9
   const base = `http://127.0.0.1:${server.address().port}`;
   const browser = await chromium.launch({
     executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-    args: [...BASE_FLAGS, ...BACKENDS.WebGPU],
+    args: [...BASE_FLAGS, ...BACKENDS[backend]],
   }).catch((e) => {
     server.close();
     throw e;
@@ -40,6 +41,7 @@ test("every hostile case is built or refused through the wasm API", { timeout: 9
     await page.waitForFunction(() => window.treesketch && JSON.parse(window.treesketch.stats()).frames > 0, null, {
       timeout: 60_000,
     });
+    assert.equal(JSON.parse(await page.evaluate(() => window.treesketch.stats())).backend, backend);
     const failures = [];
     let [built, refused, slowest, slowestName] = [0, 0, 0, ""];
     for (const [dir, url] of [[small, `${base}/tests/hostile/`], [large, `${base}/target/hostile/`]]) {
@@ -81,7 +83,7 @@ test("every hostile case is built or refused through the wasm API", { timeout: 9
         log(`${name}: ${outcome} in ${r.ms.toFixed(0)} ms ${message.slice(0, 100)}`);
       }
     }
-    log(`wasm: ${built + refused} documents, ${refused} refused, ${built} built; slowest refusal ${slowest.toFixed(0)} ms (${slowestName})`);
+    log(`wasm on ${backend}: ${built + refused} documents, ${refused} refused, ${built} built; slowest refusal ${slowest.toFixed(0)} ms (${slowestName})`);
     assert.ok(built + refused >= 40, "at least 40 documents");
     assert.deepEqual(failures, []);
     assert.deepEqual(errors, [], "no uncaught page errors");
