@@ -252,6 +252,8 @@ pub struct TreesketchApp {
     /// re-create the mesh buffers, after that the scene is drawn empty so that the rest
     /// of the UI (and the message) still shows, until the next edit tries again.
     gpu_error_frames: u32,
+    /// The frame on which the mesh buffers were last made again after GPU errors.
+    gpu_remade_at: u64,
     /// Safe mode: the build is paused (see [`Recovery`]).
     safe: Option<SafeMode>,
     /// The frame count when a build of a committed document was marked: once a frame
@@ -283,6 +285,10 @@ const GPU_ERRORS_KEPT: usize = 8;
 /// Frames with GPU errors on which the mesh buffers are made again before the scene is
 /// drawn empty instead.
 const GPU_RETRIES: u32 = 2;
+
+/// Frames after the mesh buffers were made again during which GPU errors are taken to
+/// come from frames drawn before (the browser reports them asynchronously).
+const GPU_STALE_FRAMES: u64 = 6;
 
 fn report_gpu_error(errors: &GpuErrors, text: String) {
     if let Ok(mut e) = errors.lock()
@@ -371,6 +377,7 @@ impl TreesketchApp {
             gpu_errors: Default::default(),
             gpu_errors_seen: 0,
             gpu_error_frames: 0,
+            gpu_remade_at: 0,
             safe: None,
             unconfirmed: None,
         };
@@ -1102,9 +1109,15 @@ impl TreesketchApp {
             // Recover: the mesh's buffers are made again on the next frame (an invalid
             // buffer fails every frame's commands, the whole UI's with them); if the
             // errors go on, the scene is left empty so that the rest still draws.
-            self.gpu_error_frames += 1;
-            if self.gpu_error_frames <= GPU_RETRIES + 1 {
-                self.mesh_dirty = true;
+            // Errors reported within a few frames of a re-upload may come from frames
+            // drawn before it (they arrive later than the frame that caused them): they
+            // are shown but do not count as the new buffers failing.
+            if self.frames >= self.gpu_remade_at + GPU_STALE_FRAMES {
+                self.gpu_error_frames += 1;
+                if self.gpu_error_frames <= GPU_RETRIES + 1 {
+                    self.mesh_dirty = true;
+                    self.gpu_remade_at = self.frames + 1;
+                }
             }
             if let Some(ctx) = &self.ctx {
                 ctx.request_repaint();
