@@ -87,7 +87,9 @@ fn builds_every_example_and_prints_stats() {
 #[test]
 fn builds_every_example_quantized_and_smaller() {
     for (path, stem) in examples() {
-        let float = out_dir().join(format!("cli-{stem}.glb"));
+        // Not the exported file of the test above: the two run at once, and one would
+        // read the other's half-written file.
+        let float = scratch(&format!("float-{stem}.glb"), "");
         let out = bin().arg("build").arg(&path).arg("-o").arg(&float).output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let glb = out_dir().join(format!("cli-{stem}-quantized.glb"));
