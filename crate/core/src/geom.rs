@@ -28,6 +28,37 @@ pub fn point_segment_distance_3d(p: Vec3, a: Vec3, b: Vec3) -> f32 {
     p.distance(a + ab * u)
 }
 
+/// Parameters `(s, t) ∈ [0, 1]²` of the nearest points `p0 + s (p1 − p0)` and
+/// `q0 + t (q1 − q0)` of two segments in space (Ericson, "Real-Time Collision Detection",
+/// 2005, §5.1.9; a degenerate segment is treated as its first point).
+pub fn segment_segment_params(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> (f32, f32) {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
+    const EPS: f32 = 1e-12;
+    if a <= EPS && e <= EPS {
+        return (0.0, 0.0);
+    }
+    if a <= EPS {
+        return (0.0, (f / e).clamp(0.0, 1.0));
+    }
+    let c = d1.dot(r);
+    if e <= EPS {
+        return ((-c / a).clamp(0.0, 1.0), 0.0);
+    }
+    let b = d1.dot(d2);
+    let denom = a * e - b * b;
+    let mut s = if denom > EPS * a * e { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (s, t)
+}
+
 /// A seed for the random stream of item `index` of kind `salt` under the document seed
 /// `seed`: distinct odd multipliers keep streams of different items and kinds apart.
 pub fn mix_seed(seed: u64, index: u64, salt: u64) -> u64 {
@@ -48,6 +79,33 @@ mod tests {
         let d3 = point_segment_distance_3d(Vec3::new(0.5, 2.0, 0.0), Vec3::ZERO, Vec3::X);
         assert!((d3 - 2.0).abs() < 1e-6);
         assert!(mix_seed(1, 2, 3) != mix_seed(1, 3, 2));
+    }
+
+    #[test]
+    fn nearest_points_of_two_segments_beat_sampling() {
+        // Crossing, parallel, touching at an end, and degenerate segments: the distance
+        // at the returned parameters is never more than the best of a dense sampling.
+        let cases = [
+            (Vec3::ZERO, Vec3::X, Vec3::new(0.5, -1.0, 1.0), Vec3::new(0.5, 1.0, 1.0)),
+            (Vec3::ZERO, Vec3::X, Vec3::new(0.2, 1.0, 0.0), Vec3::new(3.0, 1.0, 0.0)),
+            (Vec3::ZERO, Vec3::X, Vec3::new(2.0, 0.5, 0.0), Vec3::new(4.0, 3.0, 1.0)),
+            (Vec3::ONE, Vec3::ONE, Vec3::ZERO, Vec3::new(0.0, 2.0, 0.0)),
+            (Vec3::ZERO, Vec3::Y, Vec3::X, Vec3::X),
+            (Vec3::ZERO, Vec3::ZERO, Vec3::X, Vec3::X),
+        ];
+        for (p0, p1, q0, q1) in cases {
+            let (s, t) = segment_segment_params(p0, p1, q0, q1);
+            assert!((0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t));
+            let d = p0.lerp(p1, s).distance(q0.lerp(q1, t));
+            let mut best = f32::MAX;
+            for i in 0..=200 {
+                for j in 0..=200 {
+                    let a = p0.lerp(p1, i as f32 / 200.0);
+                    best = best.min(a.distance(q0.lerp(q1, j as f32 / 200.0)));
+                }
+            }
+            assert!(d <= best + 1e-5, "{p0} {p1} {q0} {q1}: {d} > {best}");
+        }
     }
 }
 

@@ -48,9 +48,11 @@ use crate::lsystem::{self, InterpretSettings, Limits};
 use crate::skeleton::{Attachment, Branch, Skeleton, Source, polyline_length};
 
 mod multiply;
+pub mod separate;
 pub mod twigs;
 
 pub use multiply::{MultiplyReport, apply_operations};
+pub use separate::{SeparationReport, separate_drawn};
 pub use twigs::{TwigReport, grow_twigs};
 
 /// The presets a brush stroke may name instead of writing rules: name and rules text.
@@ -117,6 +119,8 @@ pub struct GrowReport {
     pub operations: Vec<MultiplyReport>,
     /// What twig growth did.
     pub twigs: TwigReport,
+    /// What keeping the drawn limbs apart did ([`separate_drawn`], run after the radii).
+    pub separation: SeparationReport,
 }
 
 /// An interpreted turtle tree prepared for guidance (see the module docs).

@@ -2,16 +2,18 @@
 //!
 //! [`build`] runs document validation → [`lift`](crate::lift::Lifter) →
 //! [`grow_skeleton`] (the drawn branches, then the brush strokes' growth and the
-//! operations of [`crate::grow`], then radii by the allometry and the shaping of
-//! generated branches) → [`mesh_document`]. Callers that time
+//! operations of [`crate::grow`], then radii by the allometry, drawn limbs kept apart in
+//! depth ([`crate::grow::separate`]) and the shaping of generated branches) → [`mesh_document`]. Callers that time
 //! stages (the CLI) call the stage functions themselves in the same order.
 //! [`build_incremental`] does the same with a kept [`BuildCache`], so an interactive
 //! caller that appends strokes re-lifts only the new ones and re-grows brush strokes
 //! from cached derivations (same result as [`build`]).
 
+use glam::Vec3;
+
 use crate::document::{Document, Settings};
 use crate::error::{Error, GrowError, MeshError};
-use crate::grow::{GrowReport, Grower};
+use crate::grow::{GrowReport, Grower, SeparationReport, separate_drawn};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
@@ -103,8 +105,10 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
 
 /// The skeleton of a document: its drawn branches, then what its brush strokes grow and
 /// its operations copy (with `grower`'s cached derivations), then radii for all of it by
-/// the allometry ([`assign_radii_grown`]: generated tips get `twig_radius`), then the Murray angle and gravity on the
-/// generated branches ([`shape_generated`]; drawn branches are never moved).
+/// the allometry ([`assign_radii_grown`]: generated tips get `twig_radius`), then drawn
+/// limbs that come too close bent apart along their view rays ([`separate_drawn`]: they
+/// still project onto their strokes), then the Murray angle and gravity on the generated
+/// branches ([`shape_generated`]).
 pub fn grow_skeleton(
     doc: &Document,
     lifted: &[LiftedBranch],
@@ -112,9 +116,30 @@ pub fn grow_skeleton(
     grower: &mut Grower,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
     let mut skeleton = drawn_skeleton(lifted);
-    let report = grower.grow(&mut skeleton, doc, hull)?;
+    let mut report = grower.grow(&mut skeleton, doc, hull)?;
     let s = &doc.settings;
     assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+    let eyes: Vec<Vec3> = lifted.iter().map(|b| b.camera.eye()).collect();
+    let first = separate_drawn(&mut skeleton, &eyes);
+    report.separation = first;
+    if first.reseated + first.bends > 0 {
+        // Limbs moved: grow again on them where they are now, so that twigs and brush
+        // growth keep clear of the limbs' new places (the growth rules read them), and
+        // give radii again. What a second separation still finds (the radii changed a
+        // little) is bent with its twigs carried along.
+        skeleton.branches.truncate(lifted.len());
+        for b in &mut skeleton.branches {
+            b.radii.clear();
+        }
+        report = grower.grow(&mut skeleton, doc, hull)?;
+        assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+        let again = separate_drawn(&mut skeleton, &eyes);
+        report.separation = SeparationReport {
+            reseated: first.reseated + again.reseated,
+            bends: first.bends + again.bends,
+            touching: again.touching,
+        };
+    }
     shape_generated(&mut skeleton, &doc.settings);
     Ok((skeleton, report))
 }

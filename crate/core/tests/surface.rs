@@ -123,11 +123,26 @@ fn limbs_drawn_crossing_on_screen_stay_apart_in_depth() {
         assert!(g > 0.0, "limbs {a} and {b} cross on screen and touch in 3D (gap {g})");
     }
     // Over the examples and sketches, drawn branches that are not parent and child (nor
-    // siblings leaving from one spot) almost never touch: measured none on the bundled
-    // examples, 1 of 369 pairs on the 29-stroke sketch and 8 of 5,228 on the 105-stroke
-    // one. Not enforced by the lift: this bounds it at 0.3 %.
+    // siblings leaving from one spot) never touch. The lift's distance field alone left
+    // 1 of 369 pairs touching on the 29-stroke sketch and 8 of 5,228 on the 105-stroke
+    // one; `core::grow::separate` seats and bends them apart.
     for (name, _, doc) in documents() {
-        let s = treesketch_core::build(&doc).unwrap().skeleton;
+        let built = treesketch_core::build(&doc).unwrap();
+        assert_eq!(built.grow.separation.touching, 0, "{name}: {:?}", built.grow.separation);
+        // The limbs still lie on their strokes: a bend moves points along their own view
+        // rays, and only a child seated off its grandparent's bark slides along its
+        // parent (by at most 8.6 px on the 105-stroke sketch).
+        let mut off = 0.0f32;
+        for (i, l) in built.lifted.iter().enumerate() {
+            let b = &built.skeleton.branches[i];
+            for (p, q) in b.points.iter().zip(&l.points_2d) {
+                off = off.max(l.camera.project(*p).unwrap().distance(*q));
+            }
+        }
+        eprintln!("{name}: drawn branches within {off:.2} px of their strokes, {:?}", built.grow.separation);
+        let limit = if built.grow.separation.reseated == 0 { 1.5 } else { 12.0 };
+        assert!(off <= limit, "{name}: a drawn branch is {off} px off its stroke");
+        let s = built.skeleton;
         let drawn: Vec<usize> =
             (0..s.branches.len()).filter(|&i| s.branches[i].source == Source::Drawn).collect();
         let (mut pairs, mut touching) = (0usize, 0usize);
@@ -144,6 +159,6 @@ fn limbs_drawn_crossing_on_screen_stay_apart_in_depth() {
             }
         }
         eprintln!("{name}: {touching} of {pairs} drawn pairs touch");
-        assert!(touching as f32 <= 0.003 * pairs as f32, "{name}: {touching} of {pairs} drawn pairs touch");
+        assert_eq!(touching, 0, "{name}: {touching} of {pairs} drawn pairs touch");
     }
 }

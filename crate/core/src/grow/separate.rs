@@ -1,0 +1,694 @@
+//! Keeping drawn limbs apart in depth.
+//!
+//! Two limbs drawn crossing each other on screen are lifted to different depths by the
+//! distance field (`core::lift`, after Okabe, Owada & Igarashi 2005: each branch is placed
+//! as far as it can be from the ground projections of the others), but nothing there
+//! makes their *tubes* clear each other: the radii are not known until the pipe model has
+//! run over the whole tree, twigs included. This pass runs after the radii and makes sure
+//! of it.
+//!
+//! First, **seating**: a drawn limb whose stroke starts at the very base of another limb
+//! is attached where that limb is still inside its own parent's bark, so the two would
+//! start inside the trunk together. Such a child is slid out along its parent, rigidly
+//! with everything on it, to the first point whose axis distance from the grandparent's
+//! axis is `CLEARANCE × (r_grandparent + r_child)`. This moves it off its stroke by the
+//! slide (measured: at most 8.6 px on a 105-stroke sketch, where 4 children were
+//! seated), which is why it is done only there.
+//!
+//! Then every pair of drawn branches that are not parent and child is tested, segment against
+//! segment ([`crate::geom::segment_segment_params`]). Where their axes come closer than
+//! `CLEARANCE × (r_a + r_b)` (radii interpolated at the two nearest points), one of them is
+//! bent in depth around the other:
+//!
+//! - **Which one.** The later-drawn branch, unless the contact is too near its base to
+//!   bend there (within its *guard*: twice its parent's radius plus its own, where the
+//!   junction welds it), or bending it along its rays would hardly move it off the
+//!   other's axis (the other runs within `asin 0.3` of the ray); then the earlier one,
+//!   when it is not an ancestor of the later. A branch that has been bent two more times
+//!   than the other of the pair (pushed back and forth between two neighbours) yields
+//!   the first try to the other. Contacts where both branches are within their guards of
+//!   bases that lie together (two limbs leaving one spot) are the junction's business
+//!   and are skipped.
+//! - **How.** Each of its points `p_k` moves along its own view ray, the ray from the eye
+//!   of the camera the stroke was drawn under through `p_k`, by `δ · w(s_k)`: `s_k` is the
+//!   arc length from the base and `w` a bump that rises smoothly (smoothstep) over
+//!   `L = max(4 |δ|, 2 D)` to 1, holds over the stretch of the branch that is within the
+//!   aimed clearance of the other (at least `D / max(sin θ, 0.3)` either side of the
+//!   contact, `θ` the angle between the two axes there) and falls over `L` again; it is
+//!   0 within the guard. `D` is the clearance times [`AIM`]. With `w` the separation of
+//!   the nearest points and `v` the ray, both taken across the other's axis, moving by
+//!   `δ v` puts the branch `|w + δ v|` from the other's line; `δ` is the root of
+//!   `|w + δ v|² = D²` on the side the branch is already on. Moving along its own rays
+//!   keeps the branch on its stroke: it still projects exactly onto what was drawn, from
+//!   the view it was drawn in.
+//! - **What follows.** Everything attached to the moved branch (twigs, brush growth,
+//!   drawn children and all their descendants) is translated rigidly by the displacement
+//!   where it attaches, so every junction stays closed. Drawn descendants then project a
+//!   little off their strokes (by the difference between two nearby rays, a fraction of a
+//!   pixel for the bends this makes).
+//!
+//! Bends are made pair by pair in index order and the pass repeats (at most [`ROUNDS`]
+//! times, later rounds only over pairs with a branch that moved) until no pair is too
+//! close, so a bend that brings a branch near a third is caught. When anything moved,
+//! `pipeline::grow_skeleton` grows the twigs and brush strokes again on the limbs where
+//! they now are (so twigs keep clear of the limbs' new places), gives radii again and
+//! runs this pass once more; that second pass moves what it bends with its twigs. A bend
+//! lengthens a branch by a fraction of a per cent.
+//!
+//! Thin: only drawn branches are tested against each other. Twigs and brush growth are
+//! kept inside the hull and off the limbs by their own rules (`core::grow::twigs`), and
+//! copies made by multiplication are not separated.
+
+use glam::Vec3;
+
+use crate::geom::segment_segment_params;
+use crate::skeleton::{Skeleton, Source, radius_at};
+
+/// The clearance asked between two drawn limbs' axes, in units of the sum of their radii:
+/// 1.5 leaves a gap of half a radius sum between the bark.
+pub const CLEARANCE: f32 = 1.5;
+
+/// At most this many passes over the pairs.
+pub const ROUNDS: usize = 8;
+
+/// A pair closer than `(1 − TOLERANCE) × clearance` is bent.
+const TOLERANCE: f32 = 0.02;
+
+/// Bends aim at `AIM × clearance`: one bend settles a pair, with room for the radii to
+/// change a little when the growth is redone on the bent limbs.
+pub const AIM: f32 = 1.1;
+
+/// The bump's plateau half-width is at least `D / max(sin θ, MIN_SIN)`; a bend along the
+/// view ray is not tried when the ray is within `asin(MIN_SIN)` of the other's axis.
+const MIN_SIN: f32 = 0.3;
+
+/// What [`separate_drawn`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SeparationReport {
+    /// Drawn children slid out along their parent, off the grandparent's bark.
+    pub reseated: usize,
+    /// Bends made.
+    pub bends: usize,
+    /// Pairs of drawn branches whose tubes still touch after the last round (neither
+    /// could be bent: a contact at both bases, or more rounds needed than allowed).
+    pub touching: usize,
+}
+
+/// Nearest approach of two branches, where it falls short of the clearance the most.
+#[derive(Clone, Copy, Debug)]
+struct Contact {
+    /// Arc length from each branch's base to its nearest point.
+    arc: [f32; 2],
+    /// The nearest points.
+    point: [Vec3; 2],
+    /// Unit tangents there.
+    tangent: [Vec3; 2],
+    /// The clearance asked there, `CLEARANCE × (r_a + r_b)`.
+    clearance: f32,
+    /// Axis distance.
+    distance: f32,
+    /// Whether the tubes touch (`distance < r_a + r_b`).
+    touching: bool,
+}
+
+/// A bend of one branch (see the module docs).
+#[derive(Clone, Copy, Debug)]
+struct Bend {
+    /// How far along the view ray at full weight (signed, away from the eye when > 0).
+    delta: f32,
+    /// The bump's knots: rise from `knots[0]` to `knots[1]`, hold to `knots[2]`, fall to
+    /// `knots[3]` (arc lengths from the base).
+    knots: [f32; 4],
+}
+
+impl Bend {
+    fn weight(&self, s: f32) -> f32 {
+        let [a, b, c, d] = self.knots;
+        if s <= a || s >= d {
+            0.0
+        } else if s < b {
+            smoothstep((s - a) / (b - a).max(1e-9))
+        } else if s <= c {
+            1.0
+        } else {
+            1.0 - smoothstep((s - c) / (d - c).max(1e-9))
+        }
+    }
+}
+
+fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// The skeleton's topology and the per-branch facts the pass reads.
+struct Layout {
+    /// Children of each branch (compressed rows: `children[first[i]..first[i + 1]]`).
+    first: Vec<usize>,
+    children: Vec<usize>,
+    /// Arc length from the base within which a branch is not bent (0 for trunks).
+    guard: Vec<f32>,
+}
+
+/// Separates the drawn branches of `skeleton` that come too close (see the module docs).
+/// `eyes[i]` is the eye of the camera branch `i` was drawn under; the first
+/// `eyes.len()` branches are the drawn ones, in lift order (parents first). Branches
+/// with non-finite points or without radii are left alone (the mesher reports them).
+pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationReport {
+    let n = skeleton.branches.len();
+    let drawn: Vec<usize> = (0..eyes.len().min(n))
+        .filter(|&i| {
+            let b = &skeleton.branches[i];
+            b.source == Source::Drawn
+                && b.points.len() >= 2
+                && b.radii.len() == b.points.len()
+                && b.points.iter().all(|p| p.is_finite())
+                && b.radii.iter().all(|r| r.is_finite() && *r >= 0.0)
+        })
+        .collect();
+    let mut report = SeparationReport::default();
+    if drawn.len() < 2 {
+        return report;
+    }
+    let layout = layout(skeleton);
+    for &c in &drawn {
+        report.reseated += usize::from(seat(skeleton, &layout, c));
+    }
+    let mut boxes: Vec<(Vec3, Vec3)> = vec![(Vec3::ZERO, Vec3::ZERO); n];
+    for &i in &drawn {
+        boxes[i] = reach(skeleton, i);
+    }
+    // The first round tests every pair; later rounds only pairs with a branch that moved
+    // in the round before.
+    let mut moved = vec![true; n];
+    // Pairs found too close that neither branch could be bent for.
+    let mut stuck: Vec<(usize, usize)> = Vec::new();
+    let mut settled = false;
+    let mut bent_times = vec![0u32; n];
+    for _ in 0..ROUNDS {
+        let mut bent = false;
+        let mut moved_now = vec![false; n];
+        for (k, &i) in drawn.iter().enumerate() {
+            for &j in &drawn[k + 1..] {
+                if !(moved[i] || moved[j] || moved_now[i] || moved_now[j])
+                    || !overlap(boxes[i], boxes[j])
+                    || is_family(skeleton, i, j)
+                {
+                    continue;
+                }
+                let Some(c) = worst_contact(skeleton, &layout, i, j) else { continue };
+                if c.distance >= (1.0 - TOLERANCE) * c.clearance {
+                    continue;
+                }
+                // A branch bent back and forth between two others is left alone for the
+                // other of the pair to move.
+                let later_first = bent_times[j] <= bent_times[i] + 1;
+                let Some((m, bend)) = choose(skeleton, &layout, eyes, i, j, &c, later_first) else {
+                    stuck.push((i, j));
+                    continue;
+                };
+                apply(skeleton, &layout, eyes[m], m, &bend);
+                bent_times[m] += 1;
+                for &d in &drawn {
+                    if d == m || is_ancestor(skeleton, m, d) {
+                        boxes[d] = reach(skeleton, d);
+                        moved_now[d] = true;
+                    }
+                }
+                report.bends += 1;
+                bent = true;
+            }
+        }
+        if !bent {
+            settled = true;
+            break;
+        }
+        moved = moved_now;
+    }
+    let touching = |(i, j): (usize, usize)| {
+        overlap(boxes[i], boxes[j])
+            && !is_family(skeleton, i, j)
+            && worst_contact(skeleton, &layout, i, j).is_some_and(|c| c.touching)
+    };
+    report.touching = if settled {
+        // Every pair not stuck was left clear by the last round that tested it.
+        stuck.sort_unstable();
+        stuck.dedup();
+        stuck.into_iter().filter(|&p| touching(p)).count()
+    } else {
+        let mut count = 0;
+        for (k, &i) in drawn.iter().enumerate() {
+            count += drawn[k + 1..].iter().filter(|&&j| touching((i, j))).count();
+        }
+        count
+    };
+    report
+}
+
+fn layout(skeleton: &Skeleton) -> Layout {
+    let n = skeleton.branches.len();
+    let mut first = vec![0usize; n + 1];
+    for b in &skeleton.branches {
+        if let Some(p) = b.parent.filter(|&p| p < n) {
+            first[p + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        first[i + 1] += first[i];
+    }
+    let mut fill = first.clone();
+    let mut children = vec![0usize; first[n]];
+    for (i, b) in skeleton.branches.iter().enumerate() {
+        if let Some(p) = b.parent.filter(|&p| p < n) {
+            children[fill[p]] = i;
+            fill[p] += 1;
+        }
+    }
+    let guard = skeleton
+        .branches
+        .iter()
+        .map(|b| match b.parent.and_then(|p| skeleton.branches.get(p)) {
+            Some(parent) => 2.0 * (radius_at(parent, b.attach.t) + b.radii.first().copied().unwrap_or(0.0)),
+            None => 0.0,
+        })
+        .collect();
+    Layout { first, children, guard }
+}
+
+/// Slides drawn branch `c` out along its parent `p` when it is seated where `p` is still
+/// within the clearance of its own parent `g` (a limb drawn from the very base of
+/// another limb would otherwise start inside the trunk's bark): to the first point of
+/// `p` whose axis distance from `g`'s is `CLEARANCE × (r_g + r_c)`, found by bisection
+/// within the segment. `c` and everything on it move rigidly by the slide. Returns
+/// whether it moved. `p` is never left with a child past 90 % of its length this way.
+fn seat(skeleton: &mut Skeleton, layout: &Layout, c: usize) -> bool {
+    let Some(p) = skeleton.branches[c].parent.filter(|&p| p < c) else { return false };
+    let Some(g) = skeleton.branches[p].parent.filter(|&g| g < p) else { return false };
+    let (bc, bp, bg) = (&skeleton.branches[c], &skeleton.branches[p], &skeleton.branches[g]);
+    if bp.points.len() < 2 || bg.points.len() < 2 || bp.radii.len() != bp.points.len() {
+        return false;
+    }
+    let rc = bc.radii.first().copied().unwrap_or(0.0);
+    // How far a point is inside the clearance of `g` (> 0: inside).
+    let inside = |x: Vec3| -> f32 {
+        let mut best = f32::MAX;
+        for (k, w) in bg.points.windows(2).enumerate() {
+            let (d, u) = (w[1] - w[0], (x - w[0]).dot(w[1] - w[0]));
+            let u = if d.length_squared() > 0.0 { (u / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+            let r = bg.radii.get(k).zip(bg.radii.get(k + 1)).map_or(0.0, |(a, b)| a + (b - a) * u);
+            best = best.min(x.distance(w[0] + d * u) - CLEARANCE * (r + rc));
+        }
+        -best
+    };
+    let total = crate::skeleton::polyline_length(&bp.points);
+    if total <= 0.0 {
+        return false;
+    }
+    let now = bc.attach.t.clamp(0.0, 1.0) * total;
+    if inside(crate::skeleton::point_at(&bp.points, bc.attach.t)) <= 0.0 {
+        return false;
+    }
+    // The first arc length along `p` outside the clearance.
+    let mut s0 = 0.0f32;
+    let mut clear = None;
+    for w in bp.points.windows(2) {
+        let len = w[0].distance(w[1]);
+        if s0 + len > now && inside(w[1]) <= 0.0 {
+            let (mut lo, mut hi) = (((now - s0) / len.max(1e-12)).clamp(0.0, 1.0), 1.0f32);
+            for _ in 0..20 {
+                let mid = 0.5 * (lo + hi);
+                if inside(w[0].lerp(w[1], mid)) > 0.0 { lo = mid } else { hi = mid }
+            }
+            clear = Some(s0 + hi * len);
+            break;
+        }
+        s0 += len;
+        if s0 > 0.9 * total {
+            break;
+        }
+    }
+    let Some(target) = clear.filter(|&t| t <= 0.9 * total) else { return false };
+    let t = target / total;
+    let shift = crate::skeleton::point_at(&bp.points, t) - crate::skeleton::point_at(&bp.points, bc.attach.t);
+    skeleton.branches[c].attach.t = t;
+    let mut stack = vec![c];
+    while let Some(d) = stack.pop() {
+        let br = &mut skeleton.branches[d];
+        for q in &mut br.points {
+            *q += shift;
+        }
+        br.attach.point += shift;
+        stack.extend_from_slice(&layout.children[layout.first[d]..layout.first[d + 1]]);
+    }
+    true
+}
+
+/// The box of a branch's axis grown by its largest radius times the clearance.
+fn reach(skeleton: &Skeleton, i: usize) -> (Vec3, Vec3) {
+    let b = &skeleton.branches[i];
+    let r = b.radii.iter().fold(0.0f32, |m, &r| m.max(r)) * CLEARANCE;
+    let (lo, hi) =
+        b.points.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    (lo - Vec3::splat(r), hi + Vec3::splat(r))
+}
+
+fn overlap(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> bool {
+    a.0.cmple(b.1).all() && b.0.cmple(a.1).all()
+}
+
+fn is_family(skeleton: &Skeleton, i: usize, j: usize) -> bool {
+    skeleton.branches[i].parent == Some(j) || skeleton.branches[j].parent == Some(i)
+}
+
+/// Whether `a` is `b` or one of its ancestors.
+fn is_ancestor(skeleton: &Skeleton, a: usize, b: usize) -> bool {
+    let mut cur = Some(b);
+    // A parent chain is at most as long as the skeleton; bound the walk anyway.
+    for _ in 0..=skeleton.branches.len() {
+        match cur {
+            Some(c) if c == a => return true,
+            Some(c) => cur = skeleton.branches.get(c).and_then(|b| b.parent),
+            None => return false,
+        }
+    }
+    false
+}
+
+/// Where `i` and `j` fall shortest of the clearance, skipping the stretch where two
+/// branches leaving one spot are still within their guards. `None` when no segment pair
+/// comes within reach of the clearance.
+fn worst_contact(skeleton: &Skeleton, layout: &Layout, i: usize, j: usize) -> Option<Contact> {
+    let (a, b) = (&skeleton.branches[i], &skeleton.branches[j]);
+    let (ga, gb) = (layout.guard[i], layout.guard[j]);
+    let one_spot = a.points[0].distance(b.points[0]) < ga + gb;
+    let rb_max = b.radii.iter().fold(0.0f32, |m, &r| m.max(r));
+    let (b_lo, b_hi) = reach(skeleton, j);
+    let mut best: Option<Contact> = None;
+    let mut sa0 = 0.0f32;
+    for ka in 0..a.points.len() - 1 {
+        let (p0, p1) = (a.points[ka], a.points[ka + 1]);
+        let la = p0.distance(p1);
+        let grow = Vec3::splat(CLEARANCE * (a.radii[ka].max(a.radii[ka + 1]) + rb_max));
+        let (lo, hi) = (p0.min(p1) - grow, p0.max(p1) + grow);
+        if overlap((lo, hi), (b_lo, b_hi)) {
+            let mut sb0 = 0.0f32;
+            for kb in 0..b.points.len() - 1 {
+                let (q0, q1) = (b.points[kb], b.points[kb + 1]);
+                let lb = q0.distance(q1);
+                if !overlap((lo, hi), (q0.min(q1), q0.max(q1))) {
+                    sb0 += lb;
+                    continue;
+                }
+                let (s, t) = segment_segment_params(p0, p1, q0, q1);
+                let (pa, pb) = (p0.lerp(p1, s), q0.lerp(q1, t));
+                let (arc_a, arc_b) = (sa0 + s * la, sb0 + t * lb);
+                sb0 += lb;
+                if one_spot && arc_a < ga && arc_b < gb {
+                    continue;
+                }
+                let ra = a.radii[ka] + (a.radii[ka + 1] - a.radii[ka]) * s;
+                let rb = b.radii[kb] + (b.radii[kb + 1] - b.radii[kb]) * t;
+                let clearance = CLEARANCE * (ra + rb);
+                let distance = pa.distance(pb);
+                let short = distance / clearance.max(1e-12);
+                if best.is_none_or(|c| short < c.distance / c.clearance.max(1e-12)) {
+                    best = Some(Contact {
+                        arc: [arc_a, arc_b],
+                        point: [pa, pb],
+                        tangent: [(p1 - p0).normalize_or_zero(), (q1 - q0).normalize_or_zero()],
+                        clearance,
+                        distance,
+                        touching: distance < ra + rb,
+                    });
+                }
+            }
+        }
+        sa0 += la;
+    }
+    best.filter(|c| c.distance < c.clearance)
+}
+
+/// Which of `i < j` to bend, and how: the later one first (see the module docs) unless
+/// `later_first` is off.
+fn choose(
+    skeleton: &Skeleton,
+    layout: &Layout,
+    eyes: &[Vec3],
+    i: usize,
+    j: usize,
+    c: &Contact,
+    later_first: bool,
+) -> Option<(usize, Bend)> {
+    // Slot 1 of the contact is `j`'s, slot 0 `i`'s.
+    let order = if later_first { [(j, 1usize, 0usize), (i, 0, 1)] } else { [(i, 0, 1), (j, 1, 0)] };
+    for (m, me, other) in order {
+        let o = if m == j { i } else { j };
+        // Bending an ancestor of the other moves the other with it.
+        if is_ancestor(skeleton, m, o) {
+            continue;
+        }
+        let stretch = close_stretch(skeleton, m, o, c.arc[me]);
+        if let Some(bend) = plan(eyes[m], layout.guard[m], c, me, other, stretch) {
+            return Some((m, bend));
+        }
+    }
+    None
+}
+
+/// The stretch `[from, to]` of branch `m` (arc lengths) around `arc` over which its
+/// points are closer to `o`'s axis than the aimed clearance: the bump's plateau.
+fn close_stretch(skeleton: &Skeleton, m: usize, o: usize, arc: f32) -> (f32, f32) {
+    let (bm, bo) = (&skeleton.branches[m], &skeleton.branches[o]);
+    let mut close = Vec::with_capacity(bm.points.len());
+    let mut arcs = Vec::with_capacity(bm.points.len());
+    let mut s = 0.0f32;
+    for (k, &p) in bm.points.iter().enumerate() {
+        if k > 0 {
+            s += bm.points[k - 1].distance(p);
+        }
+        arcs.push(s);
+        let near = bo.points.windows(2).enumerate().any(|(ko, w)| {
+            let d = crate::geom::point_segment_distance_3d(p, w[0], w[1]);
+            d < AIM * CLEARANCE * (bm.radii[k] + bo.radii[ko].max(bo.radii[ko + 1]))
+        });
+        close.push(near);
+    }
+    let (mut from, mut to) = (arc, arc);
+    let k = arcs.partition_point(|&a| a <= arc);
+    // Points before `arc` while close, then after.
+    for kk in (0..k).rev() {
+        if !close[kk] {
+            break;
+        }
+        from = arcs[kk];
+    }
+    for kk in k..arcs.len() {
+        if !close[kk] {
+            break;
+        }
+        to = arcs[kk];
+    }
+    (from, to)
+}
+
+/// The bend of the branch in slot `me` of `c` away from the one in slot `other`, its
+/// plateau over `stretch`, or `None` when the contact is too near its base to bend
+/// there, or when moving along the view ray would hardly move it off the other's axis
+/// (the other runs along the ray).
+///
+/// With `w` the separation of the nearest points and `v` the view ray, both taken across
+/// the other's axis (direction `t`: `x⊥ = x − (x·t) t`), moving by `δ v` gives the distance
+/// `|w⊥ + δ v⊥|` from the axis's line; `δ` is the root of `|w⊥ + δ v⊥|² = D²` on the side
+/// the branch is already on.
+fn plan(eye: Vec3, guard: f32, c: &Contact, me: usize, other: usize, stretch: (f32, f32)) -> Option<Bend> {
+    let (p, q) = (c.point[me], c.point[other]);
+    let view = (p - eye).normalize_or_zero();
+    if view == Vec3::ZERO {
+        return None;
+    }
+    let target = c.clearance * AIM;
+    let t = c.tangent[other];
+    let w = (p - q) - t * (p - q).dot(t);
+    let v = view - t * view.dot(t);
+    let (a, b, k) = (v.length_squared(), w.dot(v), w.length_squared() - target * target);
+    if a < MIN_SIN * MIN_SIN || k >= 0.0 {
+        return None;
+    }
+    let root = (b * b - a * k).max(0.0).sqrt();
+    let delta = if b.abs() > 1e-6 * target * a.sqrt() && b < 0.0 { (-b - root) / a } else { (-b + root) / a };
+    if delta.abs() <= 1e-9 {
+        return None;
+    }
+    let sin = c.tangent[me].cross(t).length();
+    let half = target / sin.max(MIN_SIN);
+    let ramp = (4.0 * delta.abs()).max(2.0 * target);
+    // The rise must fit between the guard and the contact, at a slope of at most 1/2.
+    let min_rise = 2.0 * delta.abs();
+    let s = c.arc[me];
+    if s - guard < min_rise {
+        return None;
+    }
+    let rise_end = (stretch.0.min(s - half)).max(guard + min_rise).min(s);
+    let rise_start = (rise_end - ramp).max(guard);
+    let fall_start = stretch.1.max(s + half);
+    Some(Bend { delta, knots: [rise_start, rise_end, fall_start, fall_start + ramp] })
+}
+
+/// Bends branch `m` (each point along its own ray from `eye`) and carries everything
+/// attached to it along.
+fn apply(skeleton: &mut Skeleton, layout: &Layout, eye: Vec3, m: usize, bend: &Bend) {
+    let b = &mut skeleton.branches[m];
+    let mut offsets = Vec::with_capacity(b.points.len());
+    let mut old_arcs = Vec::with_capacity(b.points.len());
+    let mut s = 0.0f32;
+    for k in 0..b.points.len() {
+        if k > 0 {
+            s += b.points[k - 1].distance(b.points[k]);
+        }
+        old_arcs.push(s);
+        let p = b.points[k];
+        let ray = (p - eye).normalize_or_zero();
+        offsets.push(ray * (bend.delta * bend.weight(s)));
+    }
+    let old_total = s;
+    for (p, d) in b.points.iter_mut().zip(&offsets) {
+        *p += *d;
+    }
+    let new_arcs: Vec<f32> = {
+        let mut acc = 0.0f32;
+        let mut v = Vec::with_capacity(b.points.len());
+        for k in 0..b.points.len() {
+            if k > 0 {
+                acc += b.points[k - 1].distance(b.points[k]);
+            }
+            v.push(acc);
+        }
+        v
+    };
+    let new_total = new_arcs.last().copied().unwrap_or(0.0);
+    // Each child moves by the displacement where it attaches, and takes its subtree.
+    let mut stack = Vec::new();
+    for &c in &layout.children[layout.first[m]..layout.first[m + 1]] {
+        let t = skeleton.branches[c].attach.t;
+        let (k, f) = locate(&old_arcs, t * old_total);
+        let next = (k + 1).min(offsets.len() - 1);
+        let shift = offsets[k].lerp(offsets[next], f);
+        if new_total > 0.0 {
+            let arc = new_arcs[k] + (new_arcs[next] - new_arcs[k]) * f;
+            skeleton.branches[c].attach.t = (arc / new_total).clamp(0.0, 1.0);
+        }
+        if shift == Vec3::ZERO {
+            continue;
+        }
+        stack.push(c);
+        while let Some(d) = stack.pop() {
+            let br = &mut skeleton.branches[d];
+            for p in &mut br.points {
+                *p += shift;
+            }
+            br.attach.point += shift;
+            stack.extend_from_slice(&layout.children[layout.first[d]..layout.first[d + 1]]);
+        }
+    }
+}
+
+/// Segment index and fraction of arc length `s` along cumulative arc lengths `arcs`.
+fn locate(arcs: &[f32], s: f32) -> (usize, f32) {
+    if arcs.len() < 2 {
+        return (0, 0.0);
+    }
+    let k = arcs.partition_point(|&a| a <= s).clamp(1, arcs.len() - 1) - 1;
+    let len = arcs[k + 1] - arcs[k];
+    (k, if len > 0.0 { ((s - arcs[k]) / len).clamp(0.0, 1.0) } else { 0.0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{Attachment, Branch};
+
+    fn branch(points: Vec<Vec3>, radius: f32, parent: Option<usize>, t: f32) -> Branch {
+        let radii = vec![radius; points.len()];
+        let attach = Attachment { t, point: points[0] };
+        Branch { points, radii, parent, attach, stroke: Some(0), order: 0, source: Source::Drawn }
+    }
+
+    fn line(a: Vec3, b: Vec3, n: usize) -> Vec<Vec3> {
+        (0..=n).map(|k| a.lerp(b, k as f32 / n as f32)).collect()
+    }
+
+    #[test]
+    fn a_crossing_limb_bends_along_its_rays_and_carries_its_twig() {
+        // Two trunks side by side and a limb from each; the limbs cross at depth 0 in
+        // front of a camera on +z, one of them with a twig.
+        let eye = Vec3::new(0.0, 1.0, 10.0);
+        let mut s = Skeleton {
+            branches: vec![
+                branch(line(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(-1.0, 1.0, 0.0), 10), 0.08, None, 0.0),
+                branch(line(Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 0.0), 10), 0.08, None, 0.0),
+                branch(line(Vec3::new(-1.0, 0.5, 0.0), Vec3::new(1.5, 2.0, 0.0), 40), 0.04, Some(0), 0.5),
+                branch(line(Vec3::new(1.0, 0.5, 0.0), Vec3::new(-1.5, 2.0, 0.0), 40), 0.04, Some(1), 0.5),
+            ],
+        };
+        let twig = Branch {
+            source: Source::Twig,
+            stroke: None,
+            ..branch(line(Vec3::new(0.0, 1.1, 0.0), Vec3::new(0.1, 1.4, 0.0), 3), 0.01, Some(3), 0.4)
+        };
+        s.branches.push(twig);
+        let before = s.clone();
+        let eyes = [eye; 4];
+        let report = separate_drawn(&mut s, &eyes);
+        assert!(report.bends >= 1, "{report:?}");
+        assert_eq!(report.touching, 0);
+        // The later limb moved, each of its points along its own ray from the eye; the
+        // earlier limb and the trunks did not.
+        assert_eq!(s.branches[0], before.branches[0]);
+        assert_eq!(s.branches[1], before.branches[1]);
+        assert_eq!(s.branches[2], before.branches[2]);
+        let (old, new) = (&before.branches[3], &s.branches[3]);
+        assert_eq!(old.points[0], new.points[0], "the base stays on the trunk");
+        let mut moved = 0;
+        for (p, q) in old.points.iter().zip(&new.points) {
+            let (u, v) = ((*p - eye).normalize(), (*q - eye).normalize());
+            assert!(u.cross(v).length() < 1e-5, "{p} → {q} left its ray");
+            moved += usize::from(p.distance(*q) > 1e-4);
+        }
+        assert!(moved > 3);
+        // Their axes are now the clearance apart.
+        let c = worst_contact(&s, &layout(&s), 2, 3);
+        assert!(c.is_none_or(|c| c.distance >= (1.0 - TOLERANCE) * c.clearance), "{c:?}");
+        // The twig moved rigidly with the limb where it attaches.
+        let shift = s.branches[4].points[0] - before.branches[4].points[0];
+        assert!(shift.length() > 1e-3);
+        for (p, q) in before.branches[4].points.iter().zip(&s.branches[4].points) {
+            assert!((*q - *p - shift).length() < 1e-6);
+        }
+        let on = crate::skeleton::point_at(&s.branches[3].points, s.branches[4].attach.t);
+        assert!(on.distance(s.branches[4].attach.point) < 0.01, "{on} vs {}", s.branches[4].attach.point);
+    }
+
+    #[test]
+    fn branches_apart_or_in_one_family_are_left_alone() {
+        let eye = Vec3::new(0.0, 1.0, 10.0);
+        let trunk = branch(line(Vec3::ZERO, Vec3::Y * 3.0, 12), 0.1, None, 0.0);
+        let child = branch(line(Vec3::Y * 1.5, Vec3::new(1.0, 2.0, 0.0), 8), 0.05, Some(0), 0.5);
+        // A second child from the same spot, and a far one.
+        let sibling = branch(line(Vec3::Y * 1.5, Vec3::new(1.0, 2.6, 0.05), 8), 0.05, Some(0), 0.5);
+        let far = branch(line(Vec3::Y * 2.5, Vec3::new(-1.0, 3.0, 0.0), 8), 0.05, Some(0), 0.83);
+        let mut s = Skeleton { branches: vec![trunk, child, far] };
+        let before = s.clone();
+        assert_eq!(separate_drawn(&mut s, &[eye; 3]), SeparationReport::default());
+        assert_eq!(s, before);
+        // Siblings leaving one spot are only separated beyond their guards.
+        let mut s =
+            Skeleton { branches: vec![before.branches[0].clone(), before.branches[1].clone(), sibling] };
+        let r = separate_drawn(&mut s, &[eye; 3]);
+        assert_eq!(r.touching, 0, "{r:?}");
+        assert_eq!(s.branches[2].points[0], Vec3::Y * 1.5, "the fork stays where it is");
+        // Fewer eyes than branches: only those are drawn ones; none means nothing to do.
+        let mut s2 = s.clone();
+        assert_eq!(separate_drawn(&mut s2, &[]), SeparationReport::default());
+        assert_eq!(s2, s);
+    }
+}
