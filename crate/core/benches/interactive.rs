@@ -54,9 +54,10 @@ fn interactive(c: &mut Criterion) {
     let branches = built.skeleton.branches.len();
     assert!(branches > 9_500, "{branches} branches");
     println!(
-        "interactive scene: {branches} branches, {} triangles, {} leaves",
+        "interactive scene: {branches} branches, {} triangles, {} leaves; limbs kept apart: {:?}",
         built.mesh.triangle_count(),
-        built.mesh.leaf_instances.len()
+        built.mesh.leaf_instances.len(),
+        built.grow.separation
     );
     cache.recycle(built);
 

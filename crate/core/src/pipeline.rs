@@ -115,6 +115,18 @@ pub fn grow_skeleton(
     hull: Option<&Hull>,
     grower: &mut Grower,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
+    grow_skeleton_with(doc, lifted, hull, grower, true)
+}
+
+/// [`grow_skeleton`]; with `regrow` off, limbs moved apart carry their growth rigidly
+/// and it is not grown again on them (the live preview: the commit grows it again).
+fn grow_skeleton_with(
+    doc: &Document,
+    lifted: &[LiftedBranch],
+    hull: Option<&Hull>,
+    grower: &mut Grower,
+    regrow: bool,
+) -> Result<(Skeleton, GrowReport), GrowError> {
     let mut skeleton = drawn_skeleton(lifted);
     let mut report = grower.grow(&mut skeleton, doc, hull)?;
     let s = &doc.settings;
@@ -122,7 +134,7 @@ pub fn grow_skeleton(
     let eyes: Vec<Vec3> = lifted.iter().map(|b| b.camera.eye()).collect();
     let first = separate_drawn(&mut skeleton, &eyes);
     report.separation = first;
-    if first.reseated + first.bends > 0 {
+    if regrow && first.reseated + first.bends > 0 {
         // Limbs moved: grow again on them where they are now, so that twigs and brush
         // growth keep clear of the limbs' new places (the growth rules read them), and
         // give radii again. What a second separation still finds (the radii changed a
@@ -285,8 +297,10 @@ pub fn build_lifted_into(
 /// the branches are not welded into one another ([`MeshSettings::weld`] off) and the
 /// leaves are only listed, not written out as triangles ([`MeshSettings::leaf_vertices`]
 /// off: the app's renderer draws them as instances), so it meshes in about a third of
-/// the time. The build that follows the pointer's release welds the branches, writes
-/// the leaves and lifts held branches again.
+/// the time; and limbs kept apart ([`separate_drawn`]) carry their twigs with them
+/// instead of having them grown again. The build that follows the pointer's release welds
+/// the branches, writes the leaves, grows the twigs again on moved limbs and lifts held
+/// branches again.
 pub fn build_preview_into(
     doc: &Document,
     preview: LiftPreview,
@@ -310,7 +324,8 @@ fn build_from(
     budget: &Budget,
 ) -> Result<Built, Error> {
     grower.max_branches = Some(budget.max_branches());
-    let (skeleton, grow) = grow_skeleton(doc, &lifted, Some(hull), grower)?;
+    // The preview does not grow again on limbs moved apart (see `grow_skeleton_with`).
+    let (skeleton, grow) = grow_skeleton_with(doc, &lifted, Some(hull), grower, weld)?;
     // The preview is drawn by the app, which places leaves as instances itself.
     let settings = MeshSettings {
         weld,

@@ -170,7 +170,7 @@ pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationRepor
     if drawn.len() < 2 {
         return report;
     }
-    let layout = layout(skeleton);
+    let layout = layout(skeleton, eyes.len());
     for &c in &drawn {
         report.reseated += usize::from(seat(skeleton, &layout, c));
     }
@@ -245,7 +245,9 @@ pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationRepor
     report
 }
 
-fn layout(skeleton: &Skeleton) -> Layout {
+/// The layout of `skeleton`, with guards for its first `drawn` branches (0 for the rest,
+/// which are never bent).
+fn layout(skeleton: &Skeleton, drawn: usize) -> Layout {
     let n = skeleton.branches.len();
     let mut first = vec![0usize; n + 1];
     for b in &skeleton.branches {
@@ -267,10 +269,12 @@ fn layout(skeleton: &Skeleton) -> Layout {
     let guard = skeleton
         .branches
         .iter()
+        .take(drawn)
         .map(|b| match b.parent.and_then(|p| skeleton.branches.get(p)) {
             Some(parent) => 2.0 * (radius_at(parent, b.attach.t) + b.radii.first().copied().unwrap_or(0.0)),
             None => 0.0,
         })
+        .chain(std::iter::repeat_n(0.0, n.saturating_sub(drawn)))
         .collect();
     Layout { first, children, guard }
 }
@@ -656,7 +660,7 @@ mod tests {
         }
         assert!(moved > 3);
         // Their axes are now the clearance apart.
-        let c = worst_contact(&s, &layout(&s), 2, 3);
+        let c = worst_contact(&s, &layout(&s, 4), 2, 3);
         assert!(c.is_none_or(|c| c.distance >= (1.0 - TOLERANCE) * c.clearance), "{c:?}");
         // The twig moved rigidly with the limb where it attaches.
         let shift = s.branches[4].points[0] - before.branches[4].points[0];
