@@ -13,7 +13,7 @@ use glam::Vec3;
 
 use crate::document::{Document, Settings};
 use crate::error::{Error, GrowError, MeshError};
-use crate::grow::{GrowReport, Grower, SeparationReport, separate_drawn};
+use crate::grow::{GrowReport, Grower, SeparationReport, prune_touching_twigs, separate_drawn};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
@@ -130,9 +130,18 @@ fn grow_skeleton_with(
     let mut skeleton = drawn_skeleton(lifted);
     let mut report = grower.grow(&mut skeleton, doc, hull)?;
     let s = &doc.settings;
-    assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+    let radii = |skeleton: &mut Skeleton| {
+        assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+        // Twigs that touch another branch go, and the radii follow what is left.
+        let dropped = prune_touching_twigs(skeleton);
+        if dropped > 0 {
+            assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+        }
+        dropped
+    };
+    let dropped = radii(&mut skeleton);
     let eyes: Vec<Vec3> = lifted.iter().map(|b| b.camera.eye()).collect();
-    let first = separate_drawn(&mut skeleton, &eyes);
+    let first = SeparationReport { twigs_dropped: dropped, ..separate_drawn(&mut skeleton, &eyes) };
     report.separation = first;
     if regrow && first.reseated + first.bends > 0 {
         // Limbs moved: grow again on them where they are now, so that twigs and brush
@@ -144,11 +153,12 @@ fn grow_skeleton_with(
             b.radii.clear();
         }
         report = grower.grow(&mut skeleton, doc, hull)?;
-        assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+        let dropped = radii(&mut skeleton);
         let again = separate_drawn(&mut skeleton, &eyes);
         report.separation = SeparationReport {
             reseated: first.reseated + again.reseated,
             bends: first.bends + again.bends,
+            twigs_dropped: dropped,
             touching: again.touching,
         };
     }

@@ -150,7 +150,8 @@ fn a_tree_over_its_budget_is_refused_naming_what_to_lower_within_the_budget() {
     let doc = oak();
     let full = build_within(&doc, Budget::default()).unwrap();
     let vertices = full.mesh.positions.len();
-    let branches = full.skeleton.branches.len();
+    // Grown, counting the twigs dropped afterwards for touching another branch.
+    let branches = full.skeleton.branches.len() + full.grow.separation.twigs_dropped;
 
     // Vertices: a budget that pays for half of the oak's mesh.
     let bytes = vertices / 2 * BYTES_PER_VERTEX;

@@ -63,8 +63,12 @@ fn welded_bark_has_few_crossing_triangles() {
     // 1,328 pieces (92,144 triangles); welded it has 401 in 4 (123,204). What is left
     // is mostly siblings and twigs crossing each other, which the junctions do not
     // resolve.
-    // This bounds it so it cannot grow back: at most 12 crossing pairs per thousand
-    // bark triangles on drawn trees (measured 2.6–10.8).
+    // Twigs that touch another branch are now dropped (`prune_touching_twigs`), which
+    // took the oak from 323 pairs to 118, the birches from 619 to 42 and the 105-stroke
+    // sketch from 1,047 to 552; what is left is not two twig axes closer than their radii
+    // (a tighter test drops more twigs and removes no more pairs).
+    // This bounds it so it cannot grow back: at most 6 crossing pairs per thousand bark
+    // triangles on drawn trees (measured 0.3–5.3; 2.6–10.8 before the pruning).
     for (name, drawn, doc) in documents() {
         if !drawn {
             continue;
@@ -78,7 +82,7 @@ fn welded_bark_has_few_crossing_triangles() {
             "{name}: {crossings} crossing pairs in {} triangles ({per_thousand:.1} per 1000)",
             tris.len() / 3
         );
-        assert!(per_thousand <= 12.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
+        assert!(per_thousand <= 6.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
     }
 }
 

@@ -144,7 +144,11 @@ impl UvStorage {
             UvStorage::Transformed { offset, scale } => (offset, scale),
             _ => ([0.0; 2], [1.0; 2]),
         };
-        std::array::from_fn(|k| ((uv[k] - offset[k]) / scale[k] * 65535.0 + 0.5) as u16)
+        // In f64: in f32 the product near 65535 carries about 0.004 of a step of
+        // rounding error, enough to round a value lying at a half step the wrong way.
+        std::array::from_fn(|k| {
+            ((f64::from(uv[k]) - f64::from(offset[k])) / f64::from(scale[k]) * 65535.0 + 0.5) as u16
+        })
     }
 }
 

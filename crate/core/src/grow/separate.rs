@@ -1,4 +1,11 @@
-//! Keeping drawn limbs apart in depth.
+//! Keeping drawn limbs apart in depth, and dropping twigs that touch other branches.
+//!
+//! [`prune_touching_twigs`] runs first, after the radii: a twig whose tube touches a limb
+//! or an earlier twig is dropped, with what grows on it (the growth rules place twigs
+//! by their axes, before any radius is known, so neighbouring twigs can still pass
+//! through each other; on the oak 10 of its 1,315 twigs touched something, and dropping
+//! them took its crossing bark triangle pairs from 323 to 118). The rest of this module
+//! is about the drawn limbs.
 //!
 //! Two limbs drawn crossing each other on screen are lifted to different depths by the
 //! distance field (`core::lift`, after Okabe, Owada & Igarashi 2005: each branch is placed
@@ -55,9 +62,10 @@
 //! runs this pass once more; that second pass moves what it bends with its twigs. A bend
 //! lengthens a branch by a fraction of a per cent.
 //!
-//! Thin: only drawn branches are tested against each other. Twigs and brush growth are
-//! kept inside the hull and off the limbs by their own rules (`core::grow::twigs`), and
-//! copies made by multiplication are not separated.
+//! Thin: only drawn branches are bent. Twigs are dropped rather than moved (so a crowded
+//! crown loses a few: 63 of about 1,100 on the 105-stroke sketch); brush growth is neither
+//! tested nor moved; copies made by multiplication are tested against twigs but not
+//! separated from each other.
 
 use glam::Vec3;
 
@@ -67,6 +75,10 @@ use crate::skeleton::{Skeleton, Source, radius_at};
 /// The clearance asked between two drawn limbs' axes, in units of the sum of their radii:
 /// 1.5 leaves a gap of half a radius sum between the bark.
 pub const CLEARANCE: f32 = 1.5;
+
+/// A twig is dropped when its axis comes within this many times the two radii of another
+/// branch's axis.
+pub const TWIG_CLEARANCE: f32 = 1.0;
 
 /// At most this many passes over the pairs.
 pub const ROUNDS: usize = 8;
@@ -89,6 +101,9 @@ pub struct SeparationReport {
     pub reseated: usize,
     /// Bends made.
     pub bends: usize,
+    /// Twigs (and what grew on them) dropped because they touched another branch
+    /// ([`prune_touching_twigs`]).
+    pub twigs_dropped: usize,
     /// Pairs of drawn branches whose tubes still touch after the last round (neither
     /// could be bent: a contact at both bases, or more rounds needed than allowed).
     pub touching: usize,
@@ -606,6 +621,182 @@ fn locate(arcs: &[f32], s: f32) -> (usize, f32) {
     (k, if len > 0.0 { ((s - arcs[k]) / len).clamp(0.0, 1.0) } else { 0.0 })
 }
 
+/// A segment of a branch in [`prune_touching_twigs`]'s grid.
+#[derive(Clone, Copy, Debug)]
+struct Seg {
+    branch: u32,
+    index: u32,
+    /// Arc length from the branch's base to the segment's start.
+    arc: f32,
+}
+
+/// Drops each twig ([`Source::Twig`]) whose tube touches another branch's: a drawn or
+/// multiplied limb, or an earlier twig. It is the later of two twigs that goes, with all
+/// that grows on it. Touching is an axis distance under `r_a + r_b` between two segments
+/// (radii interpolated at the nearest points); parent and child are not tested, nor a
+/// twig's first stretch (its guard: twice its parent's radius plus its own) against its
+/// ancestors and siblings, where the junction welds it. Brush growth is not tested.
+/// Returns how many branches were dropped; the skeleton is compacted and parent
+/// indices remapped. Call it after the radii and give radii again when it drops any.
+///
+/// The segments are put in a uniform grid (cells as large as the longest twig segment
+/// plus twice the largest twig radius), kept as a sorted list of `(cell, segment)` so the
+/// pass needs no hashing and gives the same result everywhere.
+pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
+    let n = skeleton.branches.len();
+    let usable = |b: &crate::skeleton::Branch| {
+        b.points.len() >= 2
+            && b.radii.len() == b.points.len()
+            && b.points.iter().all(|p| p.is_finite())
+            && b.radii.iter().all(|r| r.is_finite())
+    };
+    let tested: Vec<bool> = skeleton
+        .branches
+        .iter()
+        .map(|b| matches!(b.source, Source::Twig | Source::Drawn | Source::Multiplied) && usable(b))
+        .collect();
+    let mut cell = 0.0f32;
+    let mut twigs = false;
+    for (b, _) in skeleton.branches.iter().zip(&tested).filter(|(b, t)| **t && b.source == Source::Twig) {
+        twigs = true;
+        let r = b.radii.iter().fold(0.0f32, |m, &r| m.max(r));
+        for w in b.points.windows(2) {
+            cell = cell.max(w[0].distance(w[1]) + 2.0 * r);
+        }
+    }
+    if !(twigs && cell > 0.0 && cell.is_finite()) {
+        return 0;
+    }
+    let key = |p: Vec3| -> [i32; 3] {
+        let c = (p / cell).floor();
+        [c.x as i32, c.y as i32, c.z as i32]
+    };
+    // Every tested segment in each cell its box (grown by its radius) touches.
+    let mut grid: Vec<([i32; 3], Seg)> = Vec::new();
+    for (bi, b) in skeleton.branches.iter().enumerate() {
+        if !tested[bi] {
+            continue;
+        }
+        let mut arc = 0.0f32;
+        for (k, w) in b.points.windows(2).enumerate() {
+            let r = b.radii[k].max(b.radii[k + 1]);
+            let (lo, hi) = (key(w[0].min(w[1]) - Vec3::splat(r)), key(w[0].max(w[1]) + Vec3::splat(r)));
+            // A limb segment far larger than a cell is rare (drawn strokes are resampled
+            // every few pixels); bound the cells one segment may fill anyway.
+            let span = (0..3).map(|a| i64::from(hi[a]) - i64::from(lo[a]) + 1).product::<i64>();
+            if span <= 4096 {
+                for x in lo[0]..=hi[0] {
+                    for y in lo[1]..=hi[1] {
+                        for z in lo[2]..=hi[2] {
+                            grid.push(([x, y, z], Seg { branch: bi as u32, index: k as u32, arc }));
+                        }
+                    }
+                }
+            }
+            arc += w[0].distance(w[1]);
+        }
+    }
+    grid.sort_unstable_by_key(|e| (e.0, e.1.branch, e.1.index));
+    let guard = |bi: usize| -> f32 {
+        let b = &skeleton.branches[bi];
+        match b.parent.and_then(|p| skeleton.branches.get(p)) {
+            Some(parent) => 2.0 * (radius_at(parent, b.attach.t) + b.radii.first().copied().unwrap_or(0.0)),
+            None => 0.0,
+        }
+    };
+    let mut dropped = vec![false; n];
+    let mut count = 0;
+    for t in 0..n {
+        if skeleton.branches[t].parent.is_some_and(|p| p < n && dropped[p]) {
+            dropped[t] = true;
+            count += 1;
+            continue;
+        }
+        if !tested[t] || skeleton.branches[t].source != Source::Twig {
+            continue;
+        }
+        let bt = &skeleton.branches[t];
+        let gt = guard(t);
+        let mut arc = 0.0f32;
+        let mut touch = false;
+        'segs: for (k, w) in bt.points.windows(2).enumerate() {
+            let r = bt.radii[k].max(bt.radii[k + 1]);
+            let (lo, hi) = (key(w[0].min(w[1]) - Vec3::splat(r)), key(w[0].max(w[1]) + Vec3::splat(r)));
+            let span = (0..3).map(|a| i64::from(hi[a]) - i64::from(lo[a]) + 1).product::<i64>();
+            if span > 4096 {
+                arc += w[0].distance(w[1]);
+                continue;
+            }
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        let c = [x, y, z];
+                        let from = grid.partition_point(|e| e.0 < c);
+                        for e in grid[from..].iter().take_while(|e| e.0 == c) {
+                            let b = e.1.branch as usize;
+                            if b == t || dropped[b] {
+                                continue;
+                            }
+                            let other = &skeleton.branches[b];
+                            // Later twigs are tested when their turn comes.
+                            if other.source == Source::Twig && b > t {
+                                continue;
+                            }
+                            if bt.parent == Some(b) || other.parent == Some(t) {
+                                continue;
+                            }
+                            let kb = e.1.index as usize;
+                            let (q0, q1) = (other.points[kb], other.points[kb + 1]);
+                            let (s, u) = segment_segment_params(w[0], w[1], q0, q1);
+                            let ra = bt.radii[k] + (bt.radii[k + 1] - bt.radii[k]) * s;
+                            let rb = other.radii[kb] + (other.radii[kb + 1] - other.radii[kb]) * u;
+                            if w[0].lerp(w[1], s).distance(q0.lerp(q1, u)) >= TWIG_CLEARANCE * (ra + rb) {
+                                continue;
+                            }
+                            let kin = is_ancestor(skeleton, b, t) || other.parent == bt.parent;
+                            let here_t = arc + s * w[0].distance(w[1]);
+                            if kin && here_t < gt {
+                                continue;
+                            }
+                            let here_b = e.1.arc + u * q0.distance(q1);
+                            if other.parent == bt.parent && here_b < guard(b) {
+                                continue;
+                            }
+                            touch = true;
+                            break 'segs;
+                        }
+                    }
+                }
+            }
+            arc += w[0].distance(w[1]);
+        }
+        if touch {
+            dropped[t] = true;
+            count += 1;
+        }
+    }
+    if count > 0 {
+        let mut map = vec![usize::MAX; n];
+        let mut next = 0;
+        for (i, d) in dropped.iter().enumerate() {
+            if !d {
+                map[i] = next;
+                next += 1;
+            }
+        }
+        let mut i = 0;
+        skeleton.branches.retain(|_| {
+            let keep = !dropped[i];
+            i += 1;
+            keep
+        });
+        for b in &mut skeleton.branches {
+            b.parent = b.parent.map(|p| map.get(p).copied().unwrap_or(usize::MAX));
+        }
+    }
+    count
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -694,5 +885,33 @@ mod tests {
         let mut s2 = s.clone();
         assert_eq!(separate_drawn(&mut s2, &[]), SeparationReport::default());
         assert_eq!(s2, s);
+    }
+
+    #[test]
+    fn the_later_of_two_touching_twigs_goes_with_what_grows_on_it() {
+        let trunk = branch(line(Vec3::ZERO, Vec3::Y * 3.0, 12), 0.1, None, 0.0);
+        let twig = |a: Vec3, b: Vec3, parent: usize, t: f32| Branch {
+            source: Source::Twig,
+            stroke: None,
+            ..branch(line(a, b, 4), 0.01, Some(parent), t)
+        };
+        // Twigs 1 and 2 cross each other in front of the trunk; 3 grows on 2; 4 is clear.
+        let branches = vec![
+            trunk,
+            twig(Vec3::Y * 1.0, Vec3::new(1.0, 2.0, 0.0), 0, 1.0 / 3.0),
+            twig(Vec3::Y * 2.0, Vec3::new(1.0, 1.0, 0.0), 0, 2.0 / 3.0),
+            twig(Vec3::new(0.75, 1.25, 0.0), Vec3::new(0.8, 1.6, 0.3), 2, 0.75),
+            twig(Vec3::Y * 2.5, Vec3::new(-1.0, 2.8, 0.0), 0, 2.5 / 3.0),
+        ];
+        let mut s = Skeleton { branches };
+        let kept = [s.branches[0].clone(), s.branches[1].clone(), s.branches[4].clone()];
+        assert_eq!(prune_touching_twigs(&mut s), 2);
+        assert_eq!(s.branches.len(), 3);
+        assert_eq!(s.branches[..2], kept[..2]);
+        assert_eq!(s.branches[2].points, kept[2].points);
+        assert_eq!(s.branches[2].parent, Some(0), "parents are remapped");
+        // Nothing left touches: a second pass drops nothing, and a twig touching only its
+        // parent (all of them do at their base) is kept.
+        assert_eq!(prune_touching_twigs(&mut s), 0);
     }
 }
