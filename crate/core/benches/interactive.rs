@@ -133,6 +133,33 @@ fn interactive(c: &mut Criterion) {
     });
 
     let built = build_incremental(&with_brush, &mut BuildCache::default()).unwrap();
+    // Dropping touching twigs, one of the commit's stages, on the scene's skeleton (its
+    // twigs put back: the built skeleton has them dropped already; the copy is not timed).
+    let mut unpruned = built.skeleton.clone();
+    let eyes: Vec<_> = built.lifted.iter().map(|l| l.camera.eye()).collect();
+    unpruned.branches.truncate(built.lifted.len());
+    for b in &mut unpruned.branches {
+        b.radii.clear();
+    }
+    cache.grower.grow(&mut unpruned, &with_brush, cache.lifter.as_ref().map(|l| l.hull())).unwrap();
+    let s = &with_brush.settings;
+    treesketch_core::skeleton::assign_radii_grown(
+        &mut unpruned,
+        treesketch_core::pipeline::radius_settings(s),
+        s.allometry,
+        Some(s.twig_radius),
+    );
+    treesketch_core::grow::separate_drawn(&mut unpruned, &eyes);
+    g.bench_function("prune_touching_twigs", |b| {
+        b.iter_batched(
+            || unpruned.clone(),
+            |mut sk| {
+                let dropped = treesketch_core::grow::prune_touching_twigs(&mut sk);
+                (dropped, sk)
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
     let textures = Textures::generate().unwrap();
     g.bench_function("export_click", |b| {
         b.iter(|| black_box(export::to_glb_with_textures(black_box(&built.mesh), &textures).unwrap()))

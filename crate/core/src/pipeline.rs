@@ -13,7 +13,7 @@ use glam::Vec3;
 
 use crate::document::{Document, Settings};
 use crate::error::{Error, GrowError, MeshError};
-use crate::grow::{GrowReport, Grower, SeparationReport, prune_touching_twigs, separate_drawn};
+use crate::grow::{GrowReport, Grower, SeparationReport, grow_twigs, prune_touching_twigs, separate_drawn};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
@@ -119,7 +119,8 @@ pub fn grow_skeleton(
 }
 
 /// [`grow_skeleton`]; with `regrow` off, limbs moved apart carry their growth rigidly
-/// and it is not grown again on them (the live preview: the commit grows it again).
+/// and it is not grown again on them, and twigs touching other branches are kept (the
+/// live preview: the commit does both).
 fn grow_skeleton_with(
     doc: &Document,
     lifted: &[LiftedBranch],
@@ -132,35 +133,51 @@ fn grow_skeleton_with(
     let s = &doc.settings;
     let radii = |skeleton: &mut Skeleton| {
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
-        // Twigs that touch another branch go, and the radii follow what is left.
-        let dropped = prune_touching_twigs(skeleton);
-        if dropped > 0 {
-            assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
-        }
-        dropped
     };
-    let dropped = radii(&mut skeleton);
+    radii(&mut skeleton);
     let eyes: Vec<Vec3> = lifted.iter().map(|b| b.camera.eye()).collect();
-    let first = SeparationReport { twigs_dropped: dropped, ..separate_drawn(&mut skeleton, &eyes) };
+    let first = separate_drawn(&mut skeleton, &eyes);
     report.separation = first;
     if regrow && first.reseated + first.bends > 0 {
-        // Limbs moved: grow again on them where they are now, so that twigs and brush
-        // growth keep clear of the limbs' new places (the growth rules read them), and
-        // give radii again. What a second separation still finds (the radii changed a
+        // Limbs moved: grow the twigs again on them where they are now, so that they keep
+        // clear of the limbs' new places (the twig rules read them), and give radii
+        // again. Brush growth and copies, grown before the twigs, keep the rigid move
+        // they were given. What a second separation still finds (the radii changed a
         // little) is bent with its twigs carried along.
-        skeleton.branches.truncate(lifted.len());
-        for b in &mut skeleton.branches {
-            b.radii.clear();
+        let twigs_from = skeleton.branches.len() - report.twigs.total();
+        if skeleton.branches[twigs_from..].iter().all(|b| b.source == Source::Twig) {
+            skeleton.branches.truncate(twigs_from);
+            report.twigs = grow_twigs(&mut skeleton, doc, hull)?;
+            if let Some(limit) = grower.max_branches
+                && skeleton.branches.len() > limit
+            {
+                let count = skeleton.branches.len();
+                return Err(GrowError::OverBudget { what: "the twigs".to_owned(), count, limit });
+            }
+        } else {
+            skeleton.branches.truncate(lifted.len());
+            for b in &mut skeleton.branches {
+                b.radii.clear();
+            }
+            report = grower.grow(&mut skeleton, doc, hull)?;
         }
-        report = grower.grow(&mut skeleton, doc, hull)?;
-        let dropped = radii(&mut skeleton);
+        radii(&mut skeleton);
         let again = separate_drawn(&mut skeleton, &eyes);
         report.separation = SeparationReport {
             reseated: first.reseated + again.reseated,
             bends: first.bends + again.bends,
-            twigs_dropped: dropped,
             touching: again.touching,
+            ..again
         };
+    }
+    if regrow {
+        // Twigs that touch another branch go, and the radii follow what is left (not in
+        // the live preview: the commit does it). Dropping twigs only thins the limbs, so
+        // the separation above still holds.
+        report.separation.twigs_dropped = prune_touching_twigs(&mut skeleton);
+        if report.separation.twigs_dropped > 0 {
+            radii(&mut skeleton);
+        }
     }
     shape_generated(&mut skeleton, &doc.settings);
     Ok((skeleton, report))
@@ -307,9 +324,10 @@ pub fn build_lifted_into(
 /// the branches are not welded into one another ([`MeshSettings::weld`] off) and the
 /// leaves are only listed, not written out as triangles ([`MeshSettings::leaf_vertices`]
 /// off: the app's renderer draws them as instances), so it meshes in about a third of
-/// the time; and limbs kept apart ([`separate_drawn`]) carry their twigs with them
-/// instead of having them grown again. The build that follows the pointer's release welds
-/// the branches, writes the leaves, grows the twigs again on moved limbs and lifts held
+/// the time; limbs kept apart ([`separate_drawn`]) carry their twigs with them instead of
+/// having them grown again, and twigs that touch another branch are not dropped
+/// ([`prune_touching_twigs`]). The build that follows the pointer's release welds
+/// the branches, writes the leaves, grows the twigs again on moved limbs, drops touching twigs and lifts held
 /// branches again.
 pub fn build_preview_into(
     doc: &Document,

@@ -621,27 +621,150 @@ fn locate(arcs: &[f32], s: f32) -> (usize, f32) {
     (k, if len > 0.0 { ((s - arcs[k]) / len).clamp(0.0, 1.0) } else { 0.0 })
 }
 
-/// A segment of a branch in [`prune_touching_twigs`]'s grid.
+/// A segment of a branch in one of [`prune_touching_twigs`]'s grids.
 #[derive(Clone, Copy, Debug)]
 struct Seg {
     branch: u32,
-    index: u32,
     /// Arc length from the branch's base to the segment's start.
     arc: f32,
+    /// End points.
+    p: [Vec3; 2],
+    /// Radii at the end points.
+    r: [f32; 2],
+}
+
+/// Segments in a uniform grid, hashed into buckets stored as compressed rows (a counting
+/// sort: no comparison sort, no hash map, the same result everywhere). Cells that share
+/// a bucket only add candidates, which the box test rejects.
+struct Grid {
+    cell: f32,
+    /// Buckets minus one (a power of two minus one).
+    mask: usize,
+    /// `start[h]..start[h + 1]` indexes `items` for bucket `h`.
+    start: Vec<u32>,
+    /// Indices into `segs`.
+    items: Vec<u32>,
+    segs: Vec<Seg>,
+}
+
+/// Most cells one segment may fill (a segment far larger than the cells is skipped: a
+/// drawn stroke is resampled every few pixels, so none is in practice).
+const MAX_CELLS: i64 = 4096;
+
+impl Grid {
+    fn key(&self, p: Vec3) -> [i32; 3] {
+        // `floor` by hand: without SSE4.1 it is a libm call, a tenth of this pass.
+        let floor = |v: f32| {
+            let i = v as i32;
+            if (i as f32) > v { i - 1 } else { i }
+        };
+        let c = p / self.cell;
+        [floor(c.x), floor(c.y), floor(c.z)]
+    }
+
+    fn bucket(&self, c: [i32; 3]) -> usize {
+        let h = (c[0] as u32).wrapping_mul(73_856_093)
+            ^ (c[1] as u32).wrapping_mul(19_349_663)
+            ^ (c[2] as u32).wrapping_mul(83_492_791);
+        h as usize & self.mask
+    }
+
+    /// The cells of the box `lo..hi`, or `None` when there are too many.
+    fn cells(&self, lo: Vec3, hi: Vec3) -> Option<([i32; 3], [i32; 3])> {
+        let (a, b) = (self.key(lo), self.key(hi));
+        let span = (0..3).map(|k| i64::from(b[k]) - i64::from(a[k]) + 1).product::<i64>();
+        (span <= MAX_CELLS).then_some((a, b))
+    }
+
+    /// Calls `f` with the bucket of every cell of the box `lo..hi`.
+    fn for_cells(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(usize)) {
+        if let Some((a, b)) = self.cells(lo, hi) {
+            for x in a[0]..=b[0] {
+                for y in a[1]..=b[1] {
+                    for z in a[2]..=b[2] {
+                        f(self.bucket([x, y, z]));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Every segment of the branches `pick` takes, in each cell its box grown by its
+    /// radius touches.
+    fn of(skeleton: &Skeleton, pick: &[bool], cell: f32) -> Self {
+        let mut segs = Vec::new();
+        for (bi, b) in skeleton.branches.iter().enumerate().filter(|(bi, _)| pick[*bi]) {
+            let mut arc = 0.0f32;
+            for (k, w) in b.points.windows(2).enumerate() {
+                segs.push(Seg { branch: bi as u32, arc, p: [w[0], w[1]], r: [b.radii[k], b.radii[k + 1]] });
+                arc += w[0].distance(w[1]);
+            }
+        }
+        let buckets = (segs.len() * 4).next_power_of_two().max(16);
+        let mut grid = Grid { cell, mask: buckets - 1, start: Vec::new(), items: Vec::new(), segs };
+        let bounds = |s: &Seg| {
+            let r = Vec3::splat(s.r[0].max(s.r[1]));
+            (s.p[0].min(s.p[1]) - r, s.p[0].max(s.p[1]) + r)
+        };
+        let mut start = vec![0u32; buckets + 1];
+        for s in &grid.segs {
+            let (lo, hi) = bounds(s);
+            grid.for_cells(lo, hi, |h| start[h + 1] += 1);
+        }
+        for h in 0..buckets {
+            start[h + 1] += start[h];
+        }
+        let mut fill: Vec<u32> = start[..buckets].to_vec();
+        let mut items = vec![0u32; start[buckets] as usize];
+        for (i, s) in grid.segs.iter().enumerate() {
+            let (lo, hi) = bounds(s);
+            grid.for_cells(lo, hi, |h| {
+                items[fill[h] as usize] = i as u32;
+                fill[h] += 1;
+            });
+        }
+        grid.start = start;
+        grid.items = items;
+        grid
+    }
+
+    /// Whether `f` holds for any segment listed in the buckets of the box `lo..hi`.
+    fn any_near(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(&Seg) -> bool) -> bool {
+        let mut found = false;
+        self.for_cells(lo, hi, |h| {
+            if !found {
+                let (a, b) = (self.start[h] as usize, self.start[h + 1] as usize);
+                found = self.items[a..b].iter().any(|&i| f(&self.segs[i as usize]));
+            }
+        });
+        found
+    }
+}
+
+/// The largest of `values` and the median, or `None` when there are none.
+fn max_and_median(mut values: Vec<f32>) -> Option<(f32, f32)> {
+    if values.is_empty() {
+        return None;
+    }
+    let max = values.iter().fold(0.0f32, |m, &v| m.max(v));
+    let mid = values.len() / 2;
+    Some((max, *values.select_nth_unstable_by(mid, f32::total_cmp).1))
 }
 
 /// Drops each twig ([`Source::Twig`]) whose tube touches another branch's: a drawn or
 /// multiplied limb, or an earlier twig. It is the later of two twigs that goes, with all
-/// that grows on it. Touching is an axis distance under `r_a + r_b` between two segments
-/// (radii interpolated at the nearest points); parent and child are not tested, nor a
-/// twig's first stretch (its guard: twice its parent's radius plus its own) against its
-/// ancestors and siblings, where the junction welds it. Brush growth is not tested.
-/// Returns how many branches were dropped; the skeleton is compacted and parent
-/// indices remapped. Call it after the radii and give radii again when it drops any.
+/// that grows on it. Touching is an axis distance under `TWIG_CLEARANCE × (r_a + r_b)`
+/// between two segments (radii interpolated at the nearest points); parent and child are
+/// not tested, nor a twig's first stretch (its guard: twice its parent's radius plus its
+/// own) against its ancestors and siblings, where the junction welds it. Brush growth is
+/// not tested. Returns how many branches were dropped; the skeleton is compacted and
+/// parent indices remapped. Call it after the radii and give radii again when it drops
+/// any.
 ///
-/// The segments are put in a uniform grid (cells as large as the longest twig segment
-/// plus twice the largest twig radius), kept as a sorted list of `(cell, segment)` so the
-/// pass needs no hashing and gives the same result everywhere.
+/// Twigs and limbs are put in two uniform grids (hashed into buckets by cell): the twigs' cells as large as their
+/// median segment plus twice the largest twig radius, the limbs' as large as their
+/// median segment plus twice the largest limb radius (a limb's box spans many of the
+/// twigs' small cells). Each twig segment looks up the cells of both around it.
 pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
     let n = skeleton.branches.len();
     let usable = |b: &crate::skeleton::Branch| {
@@ -650,53 +773,27 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
             && b.points.iter().all(|p| p.is_finite())
             && b.radii.iter().all(|r| r.is_finite())
     };
-    let tested: Vec<bool> = skeleton
+    let is_twig: Vec<bool> =
+        skeleton.branches.iter().map(|b| b.source == Source::Twig && usable(b)).collect();
+    let is_limb: Vec<bool> = skeleton
         .branches
         .iter()
-        .map(|b| matches!(b.source, Source::Twig | Source::Drawn | Source::Multiplied) && usable(b))
+        .map(|b| matches!(b.source, Source::Drawn | Source::Multiplied) && usable(b))
         .collect();
-    let mut cell = 0.0f32;
-    let mut twigs = false;
-    for (b, _) in skeleton.branches.iter().zip(&tested).filter(|(b, t)| **t && b.source == Source::Twig) {
-        twigs = true;
-        let r = b.radii.iter().fold(0.0f32, |m, &r| m.max(r));
-        for w in b.points.windows(2) {
-            cell = cell.max(w[0].distance(w[1]) + 2.0 * r);
+    let sizes = |pick: &[bool]| {
+        let (mut lengths, mut radii) = (Vec::new(), Vec::new());
+        for (b, _) in skeleton.branches.iter().zip(pick).filter(|(_, t)| **t) {
+            lengths.extend(b.points.windows(2).map(|w| w[0].distance(w[1])));
+            radii.push(b.radii.iter().fold(0.0f32, |m, &r| m.max(r)));
         }
-    }
-    if !(twigs && cell > 0.0 && cell.is_finite()) {
-        return 0;
-    }
-    let key = |p: Vec3| -> [i32; 3] {
-        let c = (p / cell).floor();
-        [c.x as i32, c.y as i32, c.z as i32]
+        let (_, length) = max_and_median(lengths)?;
+        let (radius, _) = max_and_median(radii)?;
+        let cell = length + 2.0 * radius;
+        (cell > 0.0 && cell.is_finite()).then_some(cell)
     };
-    // Every tested segment in each cell its box (grown by its radius) touches.
-    let mut grid: Vec<([i32; 3], Seg)> = Vec::new();
-    for (bi, b) in skeleton.branches.iter().enumerate() {
-        if !tested[bi] {
-            continue;
-        }
-        let mut arc = 0.0f32;
-        for (k, w) in b.points.windows(2).enumerate() {
-            let r = b.radii[k].max(b.radii[k + 1]);
-            let (lo, hi) = (key(w[0].min(w[1]) - Vec3::splat(r)), key(w[0].max(w[1]) + Vec3::splat(r)));
-            // A limb segment far larger than a cell is rare (drawn strokes are resampled
-            // every few pixels); bound the cells one segment may fill anyway.
-            let span = (0..3).map(|a| i64::from(hi[a]) - i64::from(lo[a]) + 1).product::<i64>();
-            if span <= 4096 {
-                for x in lo[0]..=hi[0] {
-                    for y in lo[1]..=hi[1] {
-                        for z in lo[2]..=hi[2] {
-                            grid.push(([x, y, z], Seg { branch: bi as u32, index: k as u32, arc }));
-                        }
-                    }
-                }
-            }
-            arc += w[0].distance(w[1]);
-        }
-    }
-    grid.sort_unstable_by_key(|e| (e.0, e.1.branch, e.1.index));
+    let Some(twig_cell) = sizes(&is_twig) else { return 0 };
+    let twigs = Grid::of(skeleton, &is_twig, twig_cell);
+    let limbs = sizes(&is_limb).map(|cell| Grid::of(skeleton, &is_limb, cell));
     let guard = |bi: usize| -> f32 {
         let b = &skeleton.branches[bi];
         match b.parent.and_then(|p| skeleton.branches.get(p)) {
@@ -712,61 +809,50 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
             count += 1;
             continue;
         }
-        if !tested[t] || skeleton.branches[t].source != Source::Twig {
+        if !is_twig[t] {
             continue;
         }
         let bt = &skeleton.branches[t];
         let gt = guard(t);
+        // Whether segment `k` of twig `t` (starting at arc length `arc`) touches `e`.
+        let touches = |k: usize, arc: f32, e: &Seg| -> bool {
+            let b = e.branch as usize;
+            // Later twigs are tested when their turn comes.
+            if b >= t && is_twig[b] || b == t || dropped[b] || bt.parent == Some(b) {
+                return false;
+            }
+            let (p0, p1) = (bt.points[k], bt.points[k + 1]);
+            let [q0, q1] = e.p;
+            let r = bt.radii[k].max(bt.radii[k + 1]);
+            let reach = Vec3::splat(TWIG_CLEARANCE * (r + e.r[0].max(e.r[1])));
+            if !overlap((p0.min(p1) - reach, p0.max(p1) + reach), (q0.min(q1), q0.max(q1))) {
+                return false;
+            }
+            let other = &skeleton.branches[b];
+            if other.parent == Some(t) {
+                return false;
+            }
+            let (s, u) = segment_segment_params(p0, p1, q0, q1);
+            let ra = bt.radii[k] + (bt.radii[k + 1] - bt.radii[k]) * s;
+            let rb = e.r[0] + (e.r[1] - e.r[0]) * u;
+            if p0.lerp(p1, s).distance(q0.lerp(q1, u)) >= TWIG_CLEARANCE * (ra + rb) {
+                return false;
+            }
+            let kin = is_ancestor(skeleton, b, t) || other.parent == bt.parent;
+            if kin && arc + s * p0.distance(p1) < gt {
+                return false;
+            }
+            !(other.parent == bt.parent && e.arc + u * q0.distance(q1) < guard(b))
+        };
         let mut arc = 0.0f32;
         let mut touch = false;
-        'segs: for (k, w) in bt.points.windows(2).enumerate() {
-            let r = bt.radii[k].max(bt.radii[k + 1]);
-            let (lo, hi) = (key(w[0].min(w[1]) - Vec3::splat(r)), key(w[0].max(w[1]) + Vec3::splat(r)));
-            let span = (0..3).map(|a| i64::from(hi[a]) - i64::from(lo[a]) + 1).product::<i64>();
-            if span > 4096 {
-                arc += w[0].distance(w[1]);
-                continue;
-            }
-            for x in lo[0]..=hi[0] {
-                for y in lo[1]..=hi[1] {
-                    for z in lo[2]..=hi[2] {
-                        let c = [x, y, z];
-                        let from = grid.partition_point(|e| e.0 < c);
-                        for e in grid[from..].iter().take_while(|e| e.0 == c) {
-                            let b = e.1.branch as usize;
-                            if b == t || dropped[b] {
-                                continue;
-                            }
-                            let other = &skeleton.branches[b];
-                            // Later twigs are tested when their turn comes.
-                            if other.source == Source::Twig && b > t {
-                                continue;
-                            }
-                            if bt.parent == Some(b) || other.parent == Some(t) {
-                                continue;
-                            }
-                            let kb = e.1.index as usize;
-                            let (q0, q1) = (other.points[kb], other.points[kb + 1]);
-                            let (s, u) = segment_segment_params(w[0], w[1], q0, q1);
-                            let ra = bt.radii[k] + (bt.radii[k + 1] - bt.radii[k]) * s;
-                            let rb = other.radii[kb] + (other.radii[kb + 1] - other.radii[kb]) * u;
-                            if w[0].lerp(w[1], s).distance(q0.lerp(q1, u)) >= TWIG_CLEARANCE * (ra + rb) {
-                                continue;
-                            }
-                            let kin = is_ancestor(skeleton, b, t) || other.parent == bt.parent;
-                            let here_t = arc + s * w[0].distance(w[1]);
-                            if kin && here_t < gt {
-                                continue;
-                            }
-                            let here_b = e.1.arc + u * q0.distance(q1);
-                            if other.parent == bt.parent && here_b < guard(b) {
-                                continue;
-                            }
-                            touch = true;
-                            break 'segs;
-                        }
-                    }
-                }
+        for (k, w) in bt.points.windows(2).enumerate() {
+            let r = Vec3::splat(bt.radii[k].max(bt.radii[k + 1]));
+            let (lo, hi) = (w[0].min(w[1]) - r, w[0].max(w[1]) + r);
+            touch = twigs.any_near(lo, hi, |e| touches(k, arc, e))
+                || limbs.as_ref().is_some_and(|g| g.any_near(lo, hi, |e| touches(k, arc, e)));
+            if touch {
+                break;
             }
             arc += w[0].distance(w[1]);
         }
