@@ -9,24 +9,14 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { readFileSync, writeFileSync, existsSync } from "node:fs";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
-import { start } from "../../scripts/serve.mjs";
 import { validateBytes } from "../validate-gltf.mjs";
-import { BACKENDS, BASE_FLAGS, click, dist, draw, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
+import { BACKENDS, click, dist, draw, launch, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
 
-for (const [backend, flags] of Object.entries(BACKENDS)) {
+for (const backend of Object.keys(BACKENDS)) {
   test(`draw, orbit, draw from the side, undo and export on ${backend}`, { timeout: 600_000 }, async () => {
     assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
-    const server = await start(dist, 0);
-    const url = `http://127.0.0.1:${server.address().port}/`;
-    const browser = await chromium.launch({
-      executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-      // playwright gives every launch a new empty profile directory.
-      args: [...BASE_FLAGS, ...flags],
-    }).catch((e) => {
-      server.close();
-      throw e;
-    });
+    const { browser, base, close } = await launch(backend);
+    const url = `${base}/`;
     try {
       const page = await browser.newPage({ viewport: { width: 1200, height: 800 }, acceptDownloads: true });
       const errors = [];
@@ -202,8 +192,7 @@ for (const [backend, flags] of Object.entries(BACKENDS)) {
       writeFileSync(join(out, `document-${backend}.json`), await page.evaluate(() => window.treesketch.save()));
       assert.deepEqual(errors, [], "no uncaught page errors");
     } finally {
-      await browser.close();
-      server.close();
+      await close();
     }
   });
 }

@@ -13,9 +13,7 @@ import assert from "node:assert/strict";
 import { execFileSync } from "node:child_process";
 import { existsSync, readFileSync } from "node:fs";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
-import { start } from "../../scripts/serve.mjs";
-import { BACKENDS, BASE_FLAGS, dist, log, repo } from "./lib.mjs";
+import { dist, launch, log, repo } from "./lib.mjs";
 
 const small = join(repo, "tests", "hostile");
 const large = join(repo, "target", "hostile");
@@ -24,15 +22,7 @@ for (const backend of ["WebGPU", "WebGL2"]) test(`every hostile case is built or
   assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
   execFileSync("python3", [join(small, "make.py"), large], { stdio: "inherit" });
   // One origin for the app and the corpus: the repository served whole.
-  const server = await start(repo, 0);
-  const base = `http://127.0.0.1:${server.address().port}`;
-  const browser = await chromium.launch({
-    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-    args: [...BASE_FLAGS, ...BACKENDS[backend]],
-  }).catch((e) => {
-    server.close();
-    throw e;
-  });
+  const { browser, base, close } = await launch(backend, repo);
   try {
     const page = await browser.newPage({ viewport: { width: 1000, height: 700 } });
     const errors = [];
@@ -88,7 +78,6 @@ for (const backend of ["WebGPU", "WebGL2"]) test(`every hostile case is built or
     assert.deepEqual(failures, []);
     assert.deepEqual(errors, [], "no uncaught page errors");
   } finally {
-    await browser.close();
-    server.close();
+    await close();
   }
 });

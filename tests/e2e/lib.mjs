@@ -3,6 +3,8 @@
 import assert from "node:assert/strict";
 import { mkdirSync, writeFileSync } from "node:fs";
 import { join, resolve } from "node:path";
+import { chromium } from "playwright-core";
+import { start } from "../../scripts/serve.mjs";
 
 export const repo = resolve(import.meta.dirname, "../..");
 export const dist = join(repo, "dist");
@@ -17,6 +19,33 @@ export const BACKENDS = {
   WebGPU: ["--enable-unsafe-webgpu", "--enable-features=Vulkan", "--use-vulkan=swiftshader", "--use-angle=swiftshader"],
   WebGL2: [],
 };
+
+/**
+ * Serves `root` (the built app by default) on a free port and launches headless
+ * Chromium (`$CHROMIUM`, else Debian's) with `backend`'s flags; playwright gives every
+ * launch a new empty profile directory. Returns the server, the browser, the served
+ * origin (`http://127.0.0.1:PORT`, no trailing slash) and `close`, which closes both.
+ * The server is closed when the browser cannot start.
+ */
+export async function launch(backend, root = dist) {
+  const server = await start(root, 0);
+  const base = `http://127.0.0.1:${server.address().port}`;
+  let browser;
+  try {
+    browser = await chromium.launch({
+      executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+      args: [...BASE_FLAGS, ...BACKENDS[backend]],
+    });
+  } catch (e) {
+    server.close();
+    throw e;
+  }
+  const close = async () => {
+    await browser.close();
+    server.close();
+  };
+  return { server, browser, base, close };
+}
 
 /**
  * Measures screenshots in the page (decoding PNGs there is fast; shipping pixels to

@@ -11,9 +11,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { existsSync, writeFileSync } from "node:fs";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
-import { start } from "../../scripts/serve.mjs";
-import { BACKENDS, BASE_FLAGS, click, dist, draw, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
+import { click, dist, draw, launch, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
 
 /** The page's autosave key: the app is mounted on `<div id="app">`. */
 const KEY = "treesketch:app";
@@ -71,15 +69,8 @@ function heavyDocument() {
 
 test("a page that dies while it builds reopens the drawing in safe mode", { timeout: 600_000 }, async () => {
   assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
-  const server = await start(dist, 0);
-  const url = `http://127.0.0.1:${server.address().port}/`;
-  const browser = await chromium.launch({
-    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-    args: [...BASE_FLAGS, ...BACKENDS.WebGPU],
-  }).catch((e) => {
-    server.close();
-    throw e;
-  });
+  const { browser, base, close } = await launch("WebGPU");
+  const url = `${base}/`;
   try {
     // One context: its pages share localStorage, as visits to the same site do.
     const context = await browser.newContext({ viewport: { width: 1200, height: 800 } });
@@ -213,22 +204,14 @@ test("a page that dies while it builds reopens the drawing in safe mode", { time
     writeFileSync(join(out, "recovery-document.json"), await page.evaluate(() => window.treesketch.save()));
     assert.deepEqual(errors, [], "no uncaught page errors");
   } finally {
-    await browser.close();
-    server.close();
+    await close();
   }
 });
 
 test("a GPU validation error is shown, the buffers are made again, and drawing goes on", { timeout: 600_000 }, async () => {
   assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
-  const server = await start(dist, 0);
-  const url = `http://127.0.0.1:${server.address().port}/`;
-  const browser = await chromium.launch({
-    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-    args: [...BASE_FLAGS, ...BACKENDS.WebGPU],
-  }).catch((e) => {
-    server.close();
-    throw e;
-  });
+  const { browser, base, close } = await launch("WebGPU");
+  const url = `${base}/`;
   try {
     const context = await browser.newContext({ viewport: { width: 1200, height: 800 } });
     // While `window.breakBuffers` is above zero, that many of the app's next mesh
@@ -282,7 +265,6 @@ test("a GPU validation error is shown, the buffers are made again, and drawing g
     assert.deepEqual(errors, [], "no uncaught page errors");
     log("the next edit drew the tree again");
   } finally {
-    await browser.close();
-    server.close();
+    await close();
   }
 });
