@@ -54,10 +54,11 @@ fn interactive(c: &mut Criterion) {
     let branches = built.skeleton.branches.len();
     assert!(branches > 9_500, "{branches} branches");
     println!(
-        "interactive scene: {branches} branches, {} triangles, {} leaves; limbs kept apart: {:?}",
+        "interactive scene: {branches} branches, {} triangles, {} leaves; limbs kept apart: {:?}; joints {:?}",
         built.mesh.triangle_count(),
         built.mesh.leaf_instances.len(),
-        built.grow.separation
+        built.grow.separation,
+        built.mesh.joints
     );
     cache.recycle(built);
 

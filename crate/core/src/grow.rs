@@ -52,7 +52,7 @@ pub mod separate;
 pub mod twigs;
 
 pub use multiply::{MultiplyReport, apply_operations};
-pub use separate::{SeparationReport, prune_touching_twigs, separate_drawn};
+pub use separate::{SeparationReport, prune_touching_twigs, separate_drawn, stagger_forks};
 pub use twigs::{TwigReport, grow_twigs};
 
 /// The presets a brush stroke may name instead of writing rules: name and rules text.

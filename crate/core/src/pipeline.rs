@@ -3,8 +3,9 @@
 //! [`build`] runs document validation → [`lift`](crate::lift::Lifter) →
 //! [`grow_skeleton`] (the drawn branches, then the brush strokes' growth and the
 //! operations of [`crate::grow`], then radii by the allometry, drawn limbs kept apart in
-//! depth ([`crate::grow::separate`]) and the shaping of generated branches) → [`mesh_document`]. Callers that time
-//! stages (the CLI) call the stage functions themselves in the same order.
+//! depth and touching twigs dropped ([`crate::grow::separate`]), and the shaping of
+//! generated branches) → [`mesh_document`]. Callers that time stages (the CLI) call the
+//! stage functions themselves in the same order.
 //! [`build_incremental`] does the same with a kept [`BuildCache`], so an interactive
 //! caller that appends strokes re-lifts only the new ones and re-grows brush strokes
 //! from cached derivations (same result as [`build`]).
@@ -13,7 +14,9 @@ use glam::Vec3;
 
 use crate::document::{Document, Settings};
 use crate::error::{Error, GrowError, MeshError};
-use crate::grow::{GrowReport, Grower, SeparationReport, grow_twigs, prune_touching_twigs, separate_drawn};
+use crate::grow::{
+    GrowReport, Grower, SeparationReport, grow_twigs, prune_touching_twigs, separate_drawn, stagger_forks,
+};
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
@@ -107,8 +110,10 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
 /// its operations copy (with `grower`'s cached derivations), then radii for all of it by
 /// the allometry ([`assign_radii_grown`]: generated tips get `twig_radius`), then drawn
 /// limbs that come too close bent apart along their view rays ([`separate_drawn`]: they
-/// still project onto their strokes), then the Murray angle and gravity on the generated
-/// branches ([`shape_generated`]).
+/// still project onto their strokes; the twigs are grown again on moved limbs), then
+/// twigs that touch another branch dropped ([`prune_touching_twigs`]) and the radii
+/// given again, then the Murray angle and gravity on the generated branches
+/// ([`shape_generated`]).
 pub fn grow_skeleton(
     doc: &Document,
     lifted: &[LiftedBranch],
@@ -135,6 +140,10 @@ fn grow_skeleton_with(
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     };
     radii(&mut skeleton);
+    // L-system forks: all but one child at a tip leave from the parent's side, so the
+    // mesher can weld each (the radii above a moved child stay as they were: a little
+    // thick, never thin). Not in the live preview, which does not weld.
+    let mut forks = if regrow { stagger_forks(&mut skeleton) } else { 0 };
     let eyes: Vec<Vec3> = lifted.iter().map(|b| b.camera.eye()).collect();
     let first = separate_drawn(&mut skeleton, &eyes);
     report.separation = first;
@@ -144,8 +153,9 @@ fn grow_skeleton_with(
         // again. Brush growth and copies, grown before the twigs, keep the rigid move
         // they were given. What a second separation still finds (the radii changed a
         // little) is bent with its twigs carried along.
-        let twigs_from = skeleton.branches.len() - report.twigs.total();
-        if skeleton.branches[twigs_from..].iter().all(|b| b.source == Source::Twig) {
+        let twigs_from = skeleton.branches.len().saturating_sub(report.twigs.total());
+        let twigs_only = skeleton.branches[twigs_from..].iter().all(|b| b.source == Source::Twig);
+        if twigs_only {
             skeleton.branches.truncate(twigs_from);
             report.twigs = grow_twigs(&mut skeleton, doc, hull)?;
             if let Some(limit) = grower.max_branches
@@ -162,6 +172,9 @@ fn grow_skeleton_with(
             report = grower.grow(&mut skeleton, doc, hull)?;
         }
         radii(&mut skeleton);
+        // The forks grown again (all of them when everything was grown again).
+        let restaggered = stagger_forks(&mut skeleton);
+        forks = if twigs_only { forks + restaggered } else { restaggered };
         let again = separate_drawn(&mut skeleton, &eyes);
         report.separation = SeparationReport {
             reseated: first.reseated + again.reseated,
@@ -179,6 +192,7 @@ fn grow_skeleton_with(
             radii(&mut skeleton);
         }
     }
+    report.separation.forks_staggered = forks;
     shape_generated(&mut skeleton, &doc.settings);
     Ok((skeleton, report))
 }
@@ -326,9 +340,9 @@ pub fn build_lifted_into(
 /// off: the app's renderer draws them as instances), so it meshes in about a third of
 /// the time; limbs kept apart ([`separate_drawn`]) carry their twigs with them instead of
 /// having them grown again, and twigs that touch another branch are not dropped
-/// ([`prune_touching_twigs`]). The build that follows the pointer's release welds
-/// the branches, writes the leaves, grows the twigs again on moved limbs, drops touching twigs and lifts held
-/// branches again.
+/// ([`prune_touching_twigs`]). The build that follows the pointer's release welds the
+/// branches, writes the leaves, grows the twigs again on moved limbs, drops touching
+/// twigs and lifts held branches again.
 pub fn build_preview_into(
     doc: &Document,
     preview: LiftPreview,

@@ -45,9 +45,11 @@ fn bark_is_closed_two_manifold_and_one_piece_per_trunk() {
         assert_eq!(m.joints.welded + m.joints.capped, children as u32, "{name}");
         assert_eq!(topo.components, trunks + m.joints.capped as usize, "{name}");
         // Drawn trees weld all but one child in a hundred. An L-system's forks put two
-        // or three children at one tip, and only one can take it: the others stay
-        // capped (measured: 240 of 985 on the grown example).
-        let limit = if drawn { 0.01 } else { 0.3 };
+        // or three children at one tip, and only one can take it: the others are slid
+        // down to leave from the side (`stagger_forks`), and those nearly as thick as
+        // the parent still cannot be welded there and stay capped (measured: 178 of 985
+        // on the grown example; 240 before the staggering).
+        let limit = if drawn { 0.01 } else { 0.2 };
         assert!(
             (m.joints.capped as f32) <= limit * children as f32,
             "{name}: {} of {children} children not welded",

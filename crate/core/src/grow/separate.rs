@@ -57,10 +57,11 @@
 //! Bends are made pair by pair in index order and the pass repeats (at most [`ROUNDS`]
 //! times, later rounds only over pairs with a branch that moved) until no pair is too
 //! close, so a bend that brings a branch near a third is caught. When anything moved,
-//! `pipeline::grow_skeleton` grows the twigs and brush strokes again on the limbs where
-//! they now are (so twigs keep clear of the limbs' new places), gives radii again and
-//! runs this pass once more; that second pass moves what it bends with its twigs. A bend
-//! lengthens a branch by a fraction of a per cent.
+//! `pipeline::grow_skeleton` grows the twigs again on the limbs where they now are (so
+//! they keep clear of the limbs' new places; brush growth and copies keep the rigid move
+//! they were given), gives radii again and runs this pass once more; that second pass
+//! moves what it bends with its twigs. A bend lengthens a branch by a fraction of a per
+//! cent.
 //!
 //! Thin: only drawn branches are bent. Twigs are dropped rather than moved (so a crowded
 //! crown loses a few: 63 of about 1,100 on the 105-stroke sketch); brush growth is neither
@@ -101,6 +102,8 @@ pub struct SeparationReport {
     pub reseated: usize,
     /// Bends made.
     pub bends: usize,
+    /// Generated children slid from their parent's tip to its side ([`stagger_forks`]).
+    pub forks_staggered: usize,
     /// Twigs (and what grew on them) dropped because they touched another branch
     /// ([`prune_touching_twigs`]).
     pub twigs_dropped: usize,
@@ -189,7 +192,7 @@ pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationRepor
     for &c in &drawn {
         report.reseated += usize::from(seat(skeleton, &layout, c));
     }
-    let mut boxes: Vec<(Vec3, Vec3)> = vec![(Vec3::ZERO, Vec3::ZERO); n];
+    let mut boxes: Vec<Reach> = vec![Reach::default(); n];
     for &i in &drawn {
         boxes[i] = reach(skeleton, i);
     }
@@ -206,12 +209,12 @@ pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationRepor
         for (k, &i) in drawn.iter().enumerate() {
             for &j in &drawn[k + 1..] {
                 if !(moved[i] || moved[j] || moved_now[i] || moved_now[j])
-                    || !overlap(boxes[i], boxes[j])
+                    || !overlap(boxes[i].whole, boxes[j].whole)
                     || is_family(skeleton, i, j)
                 {
                     continue;
                 }
-                let Some(c) = worst_contact(skeleton, &layout, i, j) else { continue };
+                let Some(c) = worst_contact(skeleton, &layout, &boxes, i, j) else { continue };
                 if c.distance >= (1.0 - TOLERANCE) * c.clearance {
                     continue;
                 }
@@ -241,9 +244,9 @@ pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationRepor
         moved = moved_now;
     }
     let touching = |(i, j): (usize, usize)| {
-        overlap(boxes[i], boxes[j])
+        overlap(boxes[i].whole, boxes[j].whole)
             && !is_family(skeleton, i, j)
-            && worst_contact(skeleton, &layout, i, j).is_some_and(|c| c.touching)
+            && worst_contact(skeleton, &layout, &boxes, i, j).is_some_and(|c| c.touching)
     };
     report.touching = if settled {
         // Every pair not stuck was left clear by the last round that tested it.
@@ -362,13 +365,44 @@ fn seat(skeleton: &mut Skeleton, layout: &Layout, c: usize) -> bool {
     true
 }
 
-/// The box of a branch's axis grown by its largest radius times the clearance.
-fn reach(skeleton: &Skeleton, i: usize) -> (Vec3, Vec3) {
+/// Segments per group in a branch's [`Reach`].
+const GROUP: usize = 8;
+
+/// A branch's boxes, each grown by the clearance times the largest radius in it: the
+/// whole axis, and groups of [`GROUP`] segments (a pair of branches is tested group by
+/// group, segment pairs only where two groups' boxes overlap); and the arc length at
+/// each point.
+#[derive(Clone, Debug, Default)]
+struct Reach {
+    whole: (Vec3, Vec3),
+    groups: Vec<(Vec3, Vec3)>,
+    arcs: Vec<f32>,
+}
+
+fn reach(skeleton: &Skeleton, i: usize) -> Reach {
     let b = &skeleton.branches[i];
-    let r = b.radii.iter().fold(0.0f32, |m, &r| m.max(r)) * CLEARANCE;
-    let (lo, hi) =
-        b.points.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
-    (lo - Vec3::splat(r), hi + Vec3::splat(r))
+    let mut arcs = Vec::with_capacity(b.points.len());
+    let mut acc = 0.0f32;
+    for (k, p) in b.points.iter().enumerate() {
+        if k > 0 {
+            acc += b.points[k - 1].distance(*p);
+        }
+        arcs.push(acc);
+    }
+    let segments = b.points.len().saturating_sub(1);
+    let groups: Vec<(Vec3, Vec3)> = (0..segments.div_ceil(GROUP))
+        .map(|g| {
+            let (from, to) = (g * GROUP, ((g + 1) * GROUP).min(segments));
+            let pts = &b.points[from..=to];
+            let r = b.radii[from..=to].iter().fold(0.0f32, |m, &r| m.max(r)) * CLEARANCE;
+            let (lo, hi) =
+                pts.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+            (lo - Vec3::splat(r), hi + Vec3::splat(r))
+        })
+        .collect();
+    let whole =
+        groups.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), g| (lo.min(g.0), hi.max(g.1)));
+    Reach { whole, groups, arcs }
 }
 
 fn overlap(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> bool {
@@ -395,54 +429,68 @@ fn is_ancestor(skeleton: &Skeleton, a: usize, b: usize) -> bool {
 
 /// Where `i` and `j` fall shortest of the clearance, skipping the stretch where two
 /// branches leaving one spot are still within their guards. `None` when no segment pair
-/// comes within reach of the clearance.
-fn worst_contact(skeleton: &Skeleton, layout: &Layout, i: usize, j: usize) -> Option<Contact> {
+/// comes within the clearance. `reach` holds both branches' [`Reach`].
+fn worst_contact(
+    skeleton: &Skeleton,
+    layout: &Layout,
+    reach: &[Reach],
+    i: usize,
+    j: usize,
+) -> Option<Contact> {
     let (a, b) = (&skeleton.branches[i], &skeleton.branches[j]);
+    let (ra, rb) = (&reach[i], &reach[j]);
     let (ga, gb) = (layout.guard[i], layout.guard[j]);
     let one_spot = a.points[0].distance(b.points[0]) < ga + gb;
-    let rb_max = b.radii.iter().fold(0.0f32, |m, &r| m.max(r));
-    let (b_lo, b_hi) = reach(skeleton, j);
     let mut best: Option<Contact> = None;
-    let mut sa0 = 0.0f32;
-    for ka in 0..a.points.len() - 1 {
-        let (p0, p1) = (a.points[ka], a.points[ka + 1]);
-        let la = p0.distance(p1);
-        let grow = Vec3::splat(CLEARANCE * (a.radii[ka].max(a.radii[ka + 1]) + rb_max));
-        let (lo, hi) = (p0.min(p1) - grow, p0.max(p1) + grow);
-        if overlap((lo, hi), (b_lo, b_hi)) {
-            let mut sb0 = 0.0f32;
-            for kb in 0..b.points.len() - 1 {
-                let (q0, q1) = (b.points[kb], b.points[kb + 1]);
-                let lb = q0.distance(q1);
-                if !overlap((lo, hi), (q0.min(q1), q0.max(q1))) {
-                    sb0 += lb;
-                    continue;
-                }
-                let (s, t) = segment_segment_params(p0, p1, q0, q1);
-                let (pa, pb) = (p0.lerp(p1, s), q0.lerp(q1, t));
-                let (arc_a, arc_b) = (sa0 + s * la, sb0 + t * lb);
-                sb0 += lb;
-                if one_spot && arc_a < ga && arc_b < gb {
-                    continue;
-                }
-                let ra = a.radii[ka] + (a.radii[ka + 1] - a.radii[ka]) * s;
-                let rb = b.radii[kb] + (b.radii[kb + 1] - b.radii[kb]) * t;
-                let clearance = CLEARANCE * (ra + rb);
-                let distance = pa.distance(pb);
-                let short = distance / clearance.max(1e-12);
-                if best.is_none_or(|c| short < c.distance / c.clearance.max(1e-12)) {
-                    best = Some(Contact {
-                        arc: [arc_a, arc_b],
-                        point: [pa, pb],
-                        tangent: [(p1 - p0).normalize_or_zero(), (q1 - q0).normalize_or_zero()],
-                        clearance,
-                        distance,
-                        touching: distance < ra + rb,
-                    });
+    let segments = |n: usize, g: usize| (g * GROUP)..((g + 1) * GROUP).min(n.saturating_sub(1));
+    for (group_a, box_a) in ra.groups.iter().enumerate() {
+        if !overlap(*box_a, rb.whole) {
+            continue;
+        }
+        for (group_b, box_b) in rb.groups.iter().enumerate() {
+            if !overlap(*box_a, *box_b) {
+                continue;
+            }
+            for ka in segments(a.points.len(), group_a) {
+                let (p0, p1) = (a.points[ka], a.points[ka + 1]);
+                let r_a_max = a.radii[ka].max(a.radii[ka + 1]);
+                for kb in segments(b.points.len(), group_b) {
+                    // Both within the guards of one spot, or too far apart: nothing to find.
+                    if one_spot && ra.arcs[ka + 1] < ga && rb.arcs[kb + 1] < gb {
+                        continue;
+                    }
+                    let (q0, q1) = (b.points[kb], b.points[kb + 1]);
+                    let grow = Vec3::splat(CLEARANCE * (r_a_max + b.radii[kb].max(b.radii[kb + 1])));
+                    if !overlap((p0.min(p1) - grow, p0.max(p1) + grow), (q0.min(q1), q0.max(q1))) {
+                        continue;
+                    }
+                    let (s, t) = segment_segment_params(p0, p1, q0, q1);
+                    let (arc_a, arc_b) = (
+                        ra.arcs[ka] + s * (ra.arcs[ka + 1] - ra.arcs[ka]),
+                        rb.arcs[kb] + t * (rb.arcs[kb + 1] - rb.arcs[kb]),
+                    );
+                    if one_spot && arc_a < ga && arc_b < gb {
+                        continue;
+                    }
+                    let (pa, pb) = (p0.lerp(p1, s), q0.lerp(q1, t));
+                    let r_a = a.radii[ka] + (a.radii[ka + 1] - a.radii[ka]) * s;
+                    let r_b = b.radii[kb] + (b.radii[kb + 1] - b.radii[kb]) * t;
+                    let clearance = CLEARANCE * (r_a + r_b);
+                    let distance = pa.distance(pb);
+                    let short = distance / clearance.max(1e-12);
+                    if best.is_none_or(|c| short < c.distance / c.clearance.max(1e-12)) {
+                        best = Some(Contact {
+                            arc: [arc_a, arc_b],
+                            point: [pa, pb],
+                            tangent: [(p1 - p0).normalize_or_zero(), (q1 - q0).normalize_or_zero()],
+                            clearance,
+                            distance,
+                            touching: distance < r_a + r_b,
+                        });
+                    }
                 }
             }
         }
-        sa0 += la;
     }
     best.filter(|c| c.distance < c.clearance)
 }
@@ -619,6 +667,79 @@ fn locate(arcs: &[f32], s: f32) -> (usize, f32) {
     let k = arcs.partition_point(|&a| a <= s).clamp(1, arcs.len() - 1) - 1;
     let len = arcs[k + 1] - arcs[k];
     (k, if len > 0.0 { ((s - arcs[k]) / len).clamp(0.0, 1.0) } else { 0.0 })
+}
+
+/// Children leave from the very tip of their parent when their attachment parameter is
+/// at least this.
+pub const TIP_T: f32 = 0.999;
+
+/// Generated children that leave from their parent's very tip (an L-system fork: two or
+/// three branches from one apex) all want the tip, and the mesher welds only one there
+/// (the rest kept a sunk, capped tube). The child most in line with the parent keeps the
+/// tip; each other one, `k = 1, 2, …` in order of alignment, is slid back down the parent
+/// by `k × 2 (r_parent + r_child)` of arc length (at most 40 % of the parent's length),
+/// rigidly with what grows on it, so that it leaves from the parent's side and the
+/// openings part. Drawn children are not moved: they lie on their strokes. Returns how
+/// many children moved.
+pub fn stagger_forks(skeleton: &mut Skeleton) -> usize {
+    let n = skeleton.branches.len();
+    let layout = layout(skeleton, 0);
+    let mut moved = 0;
+    let mut fork: Vec<(f32, usize)> = Vec::new();
+    for p in 0..n {
+        let kids = &layout.children[layout.first[p]..layout.first[p + 1]];
+        if kids.len() < 2 {
+            continue;
+        }
+        let parent = &skeleton.branches[p];
+        let total = crate::skeleton::polyline_length(&parent.points);
+        if parent.radii.len() != parent.points.len() || !(total > 0.0 && total.is_finite()) {
+            continue;
+        }
+        let tangent = crate::skeleton::tangent_at(&parent.points, 1.0);
+        let r_tip = radius_at(parent, 1.0);
+        fork.clear();
+        for &c in kids {
+            let b = &skeleton.branches[c];
+            if b.attach.t >= TIP_T && b.source.is_generated() && b.points.len() >= 2 {
+                let dir = (b.points[1] - b.points[0]).normalize_or_zero();
+                fork.push((-dir.dot(tangent), c));
+            }
+        }
+        // A drawn child at the tip holds it: every generated one there moves.
+        let drawn_at_tip = kids.iter().any(|&c| {
+            let b = &skeleton.branches[c];
+            b.attach.t >= TIP_T && !b.source.is_generated()
+        });
+        let keep = usize::from(!drawn_at_tip);
+        if fork.len() <= keep {
+            continue;
+        }
+        fork.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (k, &(_, c)) in fork.iter().enumerate().skip(keep) {
+            let rc = skeleton.branches[c].radii.first().copied().unwrap_or(0.0);
+            let step = (k + 1 - keep) as f32 * 2.0 * (r_tip + rc);
+            let back = step.min(0.4 * total);
+            if !(back > 0.0 && back.is_finite()) {
+                continue;
+            }
+            let t = 1.0 - back / total;
+            let parent = &skeleton.branches[p];
+            let shift = crate::skeleton::point_at(&parent.points, t) - skeleton.branches[c].attach.point;
+            skeleton.branches[c].attach.t = t;
+            let mut stack = vec![c];
+            while let Some(d) = stack.pop() {
+                let br = &mut skeleton.branches[d];
+                for q in &mut br.points {
+                    *q += shift;
+                }
+                br.attach.point += shift;
+                stack.extend_from_slice(&layout.children[layout.first[d]..layout.first[d + 1]]);
+            }
+            moved += 1;
+        }
+    }
+    moved
 }
 
 /// A segment of a branch in one of [`prune_touching_twigs`]'s grids.
@@ -937,7 +1058,8 @@ mod tests {
         }
         assert!(moved > 3);
         // Their axes are now the clearance apart.
-        let c = worst_contact(&s, &layout(&s, 4), 2, 3);
+        let reaches: Vec<Reach> = (0..s.branches.len()).map(|i| reach(&s, i)).collect();
+        let c = worst_contact(&s, &layout(&s, 4), &reaches, 2, 3);
         assert!(c.is_none_or(|c| c.distance >= (1.0 - TOLERANCE) * c.clearance), "{c:?}");
         // The twig moved rigidly with the limb where it attaches.
         let shift = s.branches[4].points[0] - before.branches[4].points[0];
@@ -999,5 +1121,50 @@ mod tests {
         // Nothing left touches: a second pass drops nothing, and a twig touching only its
         // parent (all of them do at their base) is kept.
         assert_eq!(prune_touching_twigs(&mut s), 0);
+    }
+
+    #[test]
+    fn an_l_system_fork_keeps_one_child_at_the_tip_and_staggers_the_rest() {
+        let grown = |b: Branch| Branch { source: Source::Brush, stroke: None, ..b };
+        let stem = grown(branch(line(Vec3::ZERO, Vec3::Y, 4), 0.05, None, 0.0));
+        let tip = Vec3::Y;
+        let left = grown(branch(line(tip, tip + Vec3::new(-0.5, 0.5, 0.0), 4), 0.03, Some(0), 1.0));
+        let ahead = grown(branch(line(tip, tip + Vec3::new(0.05, 0.7, 0.0), 4), 0.03, Some(0), 1.0));
+        let right = grown(branch(line(tip, tip + Vec3::new(0.5, 0.4, 0.0), 4), 0.03, Some(0), 1.0));
+        let on_right = grown(branch(
+            line(tip + Vec3::new(0.5, 0.4, 0.0), Vec3::new(0.8, 1.6, 0.0), 2),
+            0.01,
+            Some(3),
+            1.0,
+        ));
+        let mut s = Skeleton { branches: vec![stem, left, ahead, right, on_right] };
+        let before = s.clone();
+        assert_eq!(stagger_forks(&mut s), 2);
+        // The child most in line keeps the tip; the others leave from the side, each
+        // further down, moved rigidly with what grows on them.
+        assert_eq!(s.branches[2], before.branches[2]);
+        let (t1, t3) = (s.branches[1].attach.t, s.branches[3].attach.t);
+        assert!(t1 < TIP_T && t3 < TIP_T && t1 != t3, "{t1} {t3}");
+        for c in [1, 3, 4] {
+            let shift = s.branches[c].points[0] - before.branches[c].points[0];
+            assert!(shift.y < 0.0 && shift.x.abs() < 1e-6, "{shift}");
+            for (p, q) in before.branches[c].points.iter().zip(&s.branches[c].points) {
+                assert!((*q - *p - shift).length() < 1e-6);
+            }
+        }
+        for c in [1, 3] {
+            let on = crate::skeleton::point_at(&s.branches[0].points, s.branches[c].attach.t);
+            assert!(on.distance(s.branches[c].attach.point) < 1e-5);
+            assert!(on.distance(s.branches[c].points[0]) < 1e-5);
+        }
+        // A second pass finds no fork left.
+        assert_eq!(stagger_forks(&mut s), 0);
+        // A drawn child at the tip keeps it; the generated one there moves.
+        let drawn = branch(line(tip, tip + Vec3::Y, 4), 0.04, Some(0), 1.0);
+        let mut s = Skeleton {
+            branches: vec![before.branches[0].clone(), before.branches[1].clone(), drawn.clone()],
+        };
+        assert_eq!(stagger_forks(&mut s), 1);
+        assert_eq!(s.branches[2], drawn);
     }
 }
