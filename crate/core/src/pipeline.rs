@@ -172,9 +172,11 @@ fn grow_skeleton_with(
             report = grower.grow(&mut skeleton, doc, hull)?;
         }
         radii(&mut skeleton);
-        // The forks grown again (all of them when everything was grown again).
-        let restaggered = stagger_forks(&mut skeleton);
-        forks = if twigs_only { forks + restaggered } else { restaggered };
+        // The forks grown again, when everything was (twigs leave from their parents'
+        // sides, never from a tip).
+        if !twigs_only {
+            forks = stagger_forks(&mut skeleton);
+        }
         let again = separate_drawn(&mut skeleton, &eyes);
         report.separation = SeparationReport {
             reseated: first.reseated + again.reseated,
