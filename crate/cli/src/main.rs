@@ -206,17 +206,24 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let t = Instant::now();
     let mut grower = treesketch_core::grow::Grower::default();
     grower.max_branches = Some(budget.max_branches());
-    let (skeleton, grown) =
-        pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut grower)
-            .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
-    let skeleton_ms = ms(t);
-
-    let t = Instant::now();
     let settings = mesh::MeshSettings {
         max_vertices: budget.max_vertices(),
         ..pipeline::mesh_settings_seeded(&doc.settings, doc.seed)
     };
-    let mesh = mesh::mesh_skeleton_painted(&skeleton, settings, &mesh::LeafPaint::from_document(&doc))
+    let paint = mesh::LeafPaint::from_document(&doc);
+    let (skeleton, grown) = pipeline::grow_skeleton_within(
+        &doc,
+        lifter.branches(),
+        Some(lifter.hull()),
+        &mut grower,
+        &settings,
+        &paint,
+    )
+    .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let skeleton_ms = ms(t);
+
+    let t = Instant::now();
+    let mesh = mesh::mesh_skeleton_painted(&skeleton, settings, &paint)
         .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let mesh_ms = ms(t);
 

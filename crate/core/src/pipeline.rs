@@ -20,7 +20,8 @@ use crate::grow::{
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
-    LeafPaint, LeafSettings, Mesh, MeshSettings, mesh_skeleton_painted, mesh_skeleton_painted_into,
+    LeafPaint, LeafSettings, Mesh, MeshSettings, check_fits, mesh_skeleton_painted,
+    mesh_skeleton_painted_into,
 };
 use crate::skeleton::{
     Branch, RadiusSettings, Skeleton, Source, assign_radii_grown, assign_radii_with, shape_generated,
@@ -120,26 +121,59 @@ pub fn grow_skeleton(
     hull: Option<&Hull>,
     grower: &mut Grower,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
-    grow_skeleton_with(doc, lifted, hull, grower, true)
+    let (skeleton, report) = grow_raw(doc, lifted, hull, grower)?;
+    finish_skeleton(doc, lifted, hull, grower, skeleton, report, true)
 }
 
-/// [`grow_skeleton`]; with `regrow` off, limbs moved apart carry their growth rigidly
-/// and it is not grown again on them, and twigs touching other branches are kept (the
-/// live preview: the commit does both).
-fn grow_skeleton_with(
+/// [`grow_skeleton`], refusing before the passes that follow the radii a tree whose mesh
+/// under `mesh` must be far over its vertex limit ([`check_fits`] with [`EARLY_SLACK`]):
+/// those passes cost as much as the growth on a large tree. The mesher still checks the
+/// finished skeleton exactly.
+pub fn grow_skeleton_within(
     doc: &Document,
     lifted: &[LiftedBranch],
     hull: Option<&Hull>,
     grower: &mut Grower,
-    regrow: bool,
+    mesh: &MeshSettings,
+    paint: &LeafPaint,
+) -> Result<(Skeleton, GrowReport), Error> {
+    let (skeleton, report) = grow_raw(doc, lifted, hull, grower)?;
+    check_fits(&skeleton, mesh, paint, EARLY_SLACK)?;
+    Ok(finish_skeleton(doc, lifted, hull, grower, skeleton, report, true)?)
+}
+
+/// The first part of [`grow_skeleton`]: the drawn branches, what grows on them, and
+/// radii for all of it.
+fn grow_raw(
+    doc: &Document,
+    lifted: &[LiftedBranch],
+    hull: Option<&Hull>,
+    grower: &mut Grower,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
     let mut skeleton = drawn_skeleton(lifted);
-    let mut report = grower.grow(&mut skeleton, doc, hull)?;
+    let report = grower.grow(&mut skeleton, doc, hull)?;
+    let s = &doc.settings;
+    assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+    Ok((skeleton, report))
+}
+
+/// The rest of [`grow_skeleton`] after [`grow_raw`]. With `regrow` off, limbs moved
+/// apart carry their growth rigidly and it is not grown again on them, forks are not
+/// staggered and twigs touching other branches are kept (the live preview, which does
+/// not weld: the commit does all three).
+fn finish_skeleton(
+    doc: &Document,
+    lifted: &[LiftedBranch],
+    hull: Option<&Hull>,
+    grower: &mut Grower,
+    mut skeleton: Skeleton,
+    mut report: GrowReport,
+    regrow: bool,
+) -> Result<(Skeleton, GrowReport), GrowError> {
     let s = &doc.settings;
     let radii = |skeleton: &mut Skeleton| {
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     };
-    radii(&mut skeleton);
     // L-system forks: all but one child at a tip leave from the parent's side, so the
     // mesher can weld each (the radii above a moved child stay as they were: a little
     // thick, never thin). Not in the live preview, which does not weld.
@@ -203,6 +237,10 @@ fn grow_skeleton_with(
 pub fn radius_settings(settings: &Settings) -> RadiusSettings {
     RadiusSettings { tip_radius: settings.tip_radius, taper: settings.taper }
 }
+
+/// How far over the mesh limit a grown tree must certainly be to be refused before its
+/// skeleton is finished ([`check_fits`]).
+pub const EARLY_SLACK: f32 = 1.25;
 
 /// The drawn branches as a skeleton without radii.
 fn drawn_skeleton(lifted: &[LiftedBranch]) -> Skeleton {
@@ -368,8 +406,6 @@ fn build_from(
     budget: &Budget,
 ) -> Result<Built, Error> {
     grower.max_branches = Some(budget.max_branches());
-    // The preview does not grow again on limbs moved apart (see `grow_skeleton_with`).
-    let (skeleton, grow) = grow_skeleton_with(doc, &lifted, Some(hull), grower, weld)?;
     // The preview is drawn by the app, which places leaves as instances itself.
     let settings = MeshSettings {
         weld,
@@ -377,7 +413,15 @@ fn build_from(
         max_vertices: budget.max_vertices(),
         ..mesh_settings_seeded(&doc.settings, doc.seed)
     };
-    mesh_skeleton_painted_into(&skeleton, settings, &LeafPaint::from_document(doc), &mut mesh)?;
+    let paint = LeafPaint::from_document(doc);
+    let (skeleton, grow) = grow_raw(doc, &lifted, Some(hull), grower)?;
+    // A tree whose mesh must be far over the budget is refused before the passes after
+    // the radii, which cost as much as the growth on a large tree and change it by a few
+    // per cent at most: only one certainly over by a quarter.
+    check_fits(&skeleton, &settings, &paint, EARLY_SLACK)?;
+    // The preview does not grow again on limbs moved apart (see `finish_skeleton`).
+    let (skeleton, grow) = finish_skeleton(doc, &lifted, Some(hull), grower, skeleton, grow, weld)?;
+    mesh_skeleton_painted_into(&skeleton, settings, &paint, &mut mesh)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 

@@ -196,3 +196,24 @@ fn a_tree_over_its_budget_is_refused_naming_what_to_lower_within_the_budget() {
     let within = build_within(&doc, Budget::from_bytes((vertices + 1) * BYTES_PER_VERTEX)).unwrap();
     assert_eq!(within.mesh.positions, full.mesh.positions);
 }
+
+#[test]
+fn a_grown_tree_far_over_the_limit_is_refused_before_its_skeleton_is_finished() {
+    use treesketch_core::mesh::{LeafPaint, MeshSettings, check_fits};
+    use treesketch_core::pipeline::{EARLY_SLACK, grow_skeleton, mesh_settings_seeded};
+    let doc = oak();
+    let full = build_within(&doc, Budget::default()).unwrap();
+    let vertices = full.mesh.positions.len();
+    let lifter = treesketch_core::lift::Lifter::from_document(&doc).unwrap();
+    let mut grower = treesketch_core::grow::Grower::default();
+    let (skeleton, _) = grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut grower).unwrap();
+    let paint = LeafPaint::from_document(&doc);
+    let within =
+        |max_vertices: usize| MeshSettings { max_vertices, ..mesh_settings_seeded(&doc.settings, doc.seed) };
+    // The tree's own size passes, even without slack; a quarter of it is refused, with
+    // the slack the pipeline uses, and the mesher refuses it too.
+    assert!(check_fits(&skeleton, &within(vertices), &paint, 1.0).is_ok());
+    let err = check_fits(&skeleton, &within(vertices / 4), &paint, EARLY_SLACK).expect_err("refused");
+    assert!(err.to_string().contains("lower"), "{err}");
+    assert!(build_within(&doc, Budget { vertices: vertices / 4, ..Budget::default() }).is_err());
+}

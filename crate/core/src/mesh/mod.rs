@@ -731,6 +731,34 @@ fn reserve_estimate(
     max_r: f32,
     starts: &[Option<f32>],
 ) -> Result<bool, MeshError> {
+    let e = estimate(skeleton, settings, detail, max_r, starts, 1.0)?;
+    mesh.leaf_instances.reserve(e.leaves);
+    reserve_empty(&mut mesh.positions, e.verts);
+    reserve_empty(&mut mesh.normals, e.verts);
+    reserve_empty(&mut mesh.tangents, e.verts);
+    reserve_empty(&mut mesh.uvs, e.verts);
+    reserve_empty(&mut mesh.indices, e.tris * 3);
+    Ok(e.may_overflow)
+}
+
+/// What [`reserve_estimate`] reserves, and whether the leaves may not fit.
+struct Estimate {
+    verts: usize,
+    tris: usize,
+    leaves: usize,
+    may_overflow: bool,
+}
+
+/// The estimate of [`reserve_estimate`], refusing a mesh whose rings alone must pass the
+/// limit times `slack`.
+fn estimate(
+    skeleton: &Skeleton,
+    settings: &MeshSettings,
+    detail: f32,
+    max_r: f32,
+    starts: &[Option<f32>],
+    slack: f32,
+) -> Result<Estimate, MeshError> {
     let limit = settings.max_vertices.min(MAX_VERTICES);
     let per_node = leaves_per_node(settings.leaves.arrangement) as f32;
     let spacing = RING_SPACING / detail;
@@ -787,7 +815,7 @@ fn reserve_estimate(
                 (settings.leaves.density * zone * 1.1 + 1.0) * per_node + settings.leaves.cluster as f32;
         }
     }
-    if at_least > limit {
+    if at_least as f64 > limit as f64 * f64::from(slack) {
         return Err(MeshError::TooLarge { vertices: at_least, limit });
     }
     // Leaves past the limit are not reserved for: their placement refuses the mesh
@@ -798,19 +826,57 @@ fn reserve_estimate(
     // of short internodes): within a factor of two of the limit, they may not fit.
     let may_overflow = over(leaves.saturating_mul(2));
     let leaves = if over(leaves) { 0 } else { leaves };
-    mesh.leaf_instances.reserve(leaves);
     if settings.leaf_vertices {
         verts = verts.saturating_add(leaves.saturating_mul(LEAF_VERTICES));
         tris = tris.saturating_add(leaves.saturating_mul(LEAF_TRIANGLES));
     }
-    let verts = verts.min(limit);
-    let tris = tris.min(2 * limit);
-    reserve_empty(&mut mesh.positions, verts);
-    reserve_empty(&mut mesh.normals, verts);
-    reserve_empty(&mut mesh.tangents, verts);
-    reserve_empty(&mut mesh.uvs, verts);
-    reserve_empty(&mut mesh.indices, tris * 3);
-    Ok(may_overflow)
+    Ok(Estimate { verts: verts.min(limit), tris: tris.min(2 * limit), leaves, may_overflow })
+}
+
+/// Refuses, before anything is meshed, a skeleton whose mesh must pass
+/// [`MeshSettings::max_vertices`] by more than a factor `slack` (≥ 1): its rings alone,
+/// counted from below as the mesher counts them, or the leaves its branches are certain
+/// to get. The pipeline calls it on the grown skeleton before the passes that follow the
+/// radii (which change the tree by a few per cent at most), so that a tree far too large
+/// is refused without paying for them; the mesher then checks the finished skeleton
+/// exactly. Non-finite skeletons pass here (the mesher reports them), and so do painted
+/// leaves (their count depends on the paint).
+pub fn check_fits(
+    skeleton: &Skeleton,
+    settings: &MeshSettings,
+    paint: &LeafPaint,
+    slack: f32,
+) -> Result<(), MeshError> {
+    if skeleton
+        .branches
+        .iter()
+        .any(|b| b.points.iter().any(|p| !p.is_finite()) || b.radii.iter().any(|r| !r.is_finite()))
+    {
+        return Ok(());
+    }
+    let slack = if slack.is_finite() { slack.max(1.0) } else { 1.0 };
+    let detail = clamp_detail(settings.detail);
+    let max_r =
+        skeleton.branches.iter().flat_map(|b| b.radii.iter().copied()).fold(0.0f32, f32::max).max(1e-6);
+    let leaves = settings.leaves;
+    let starts = if leaves.active() { leaf_starts(skeleton, leaves.orders) } else { Vec::new() };
+    let e = estimate(skeleton, settings, detail, max_r, &starts, slack)?;
+    if leaves.active() && e.may_overflow && paint.is_empty() {
+        let limit = settings.max_vertices.min(MAX_VERTICES);
+        let room = ((limit / LEAF_VERTICES) as f64 * f64::from(slack)) as usize;
+        let mut s = Scratch::default();
+        let mut certain = 0usize;
+        for (bi, b) in skeleton.branches.iter().enumerate() {
+            let Some(&Some(from)) = starts.get(bi) else { continue };
+            if branch_curve(skeleton, bi, detail, &mut s) {
+                certain = certain.saturating_add(leaves::certain_leaves(&s, b, bi, from, &leaves));
+                if certain > room {
+                    return Err(MeshError::TooManyLeaves { branch: bi, limit: limit / LEAF_VERTICES });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Reserves room for `n` elements in an array that was just cleared: when its capacity
