@@ -126,7 +126,8 @@ pub fn grow_skeleton(
 }
 
 /// [`grow_skeleton`], refusing before the passes that follow the radii a tree whose mesh
-/// under `mesh` must be far over its vertex limit ([`check_fits`] with [`EARLY_SLACK`]):
+/// under `mesh` must be far over its vertex limit ([`check_fits`] with [`EARLY_SLACK`],
+/// when the tree has more than a tenth of the branches `grower.max_branches` allows):
 /// those passes cost as much as the growth on a large tree. The mesher still checks the
 /// finished skeleton exactly.
 pub fn grow_skeleton_within(
@@ -138,8 +139,25 @@ pub fn grow_skeleton_within(
     paint: &LeafPaint,
 ) -> Result<(Skeleton, GrowReport), Error> {
     let (skeleton, report) = grow_raw(doc, lifted, hull, grower)?;
-    check_fits(&skeleton, mesh, paint, EARLY_SLACK)?;
+    check_early(&skeleton, grower, mesh, paint)?;
     Ok(finish_skeleton(doc, lifted, hull, grower, skeleton, report, true)?)
+}
+
+/// [`check_fits`] with [`EARLY_SLACK`], on a tree of more than a tenth of the branches
+/// `grower` may grow: on smaller ones the passes it would spare cost a few milliseconds,
+/// about what the check itself costs, and the mesher's own check follows anyway.
+fn check_early(
+    skeleton: &Skeleton,
+    grower: &Grower,
+    mesh: &MeshSettings,
+    paint: &LeafPaint,
+) -> Result<(), MeshError> {
+    match grower.max_branches {
+        Some(limit) if skeleton.branches.len().saturating_mul(10) > limit => {
+            check_fits(skeleton, mesh, paint, EARLY_SLACK)
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The first part of [`grow_skeleton`]: the drawn branches, what grows on them, and
@@ -415,10 +433,13 @@ fn build_from(
     };
     let paint = LeafPaint::from_document(doc);
     let (skeleton, grow) = grow_raw(doc, &lifted, Some(hull), grower)?;
-    // A tree whose mesh must be far over the budget is refused before the passes after
-    // the radii, which cost as much as the growth on a large tree and change it by a few
-    // per cent at most: only one certainly over by a quarter.
-    check_fits(&skeleton, &settings, &paint, EARLY_SLACK)?;
+    // A large tree whose mesh must be far over the budget is refused before the passes
+    // after the radii, which cost as much as the growth on a large tree and change it by
+    // a few per cent at most: only one certainly over by a quarter. (Not the live
+    // preview: it makes none of the costly passes.)
+    if weld {
+        check_early(&skeleton, grower, &settings, &paint)?;
+    }
     // The preview does not grow again on limbs moved apart (see `finish_skeleton`).
     let (skeleton, grow) = finish_skeleton(doc, &lifted, Some(hull), grower, skeleton, grow, weld)?;
     mesh_skeleton_painted_into(&skeleton, settings, &paint, &mut mesh)?;
