@@ -1,4 +1,6 @@
-//! Keeping drawn limbs apart in depth, and dropping twigs that touch other branches.
+//! Keeping drawn limbs apart in depth, dropping twigs that touch other branches, and
+//! staggering L-system forks ([`stagger_forks`]: all but one child at a tip slid down to
+//! leave from the parent's side, where the mesher can weld them).
 //!
 //! [`prune_touching_twigs`] runs first, after the radii: a twig whose tube touches a limb
 //! or an earlier twig is dropped, with what grows on it (the growth rules place twigs
