@@ -7,14 +7,13 @@
 // usage: node --test tests/e2e/   (after scripts/build-web.sh)
 import { test } from "node:test";
 import assert from "node:assert/strict";
-import { readFileSync, writeFileSync, existsSync } from "node:fs";
+import { readFileSync, writeFileSync } from "node:fs";
 import { join } from "node:path";
 import { validateBytes } from "../validate-gltf.mjs";
-import { BACKENDS, click, dist, draw, launch, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
+import { BACKENDS, click, draw, launch, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
 
 for (const backend of Object.keys(BACKENDS)) {
   test(`draw, orbit, draw from the side, undo and export on ${backend}`, { timeout: 600_000 }, async () => {
-    assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
     const { browser, base, close } = await launch(backend);
     const url = `${base}/`;
     try {

@@ -11,15 +11,14 @@
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { execFileSync } from "node:child_process";
-import { existsSync, readFileSync } from "node:fs";
+import { readFileSync } from "node:fs";
 import { join } from "node:path";
-import { dist, launch, log, repo } from "./lib.mjs";
+import { launch, log, repo } from "./lib.mjs";
 
 const small = join(repo, "tests", "hostile");
 const large = join(repo, "target", "hostile");
 
 for (const backend of ["WebGPU", "WebGL2"]) test(`every hostile case is built or refused through the wasm API on ${backend}`, { timeout: 900_000 }, async () => {
-  assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
   execFileSync("python3", [join(small, "make.py"), large], { stdio: "inherit" });
   // One origin for the app and the corpus: the repository served whole.
   const { browser, base, close } = await launch(backend, repo);

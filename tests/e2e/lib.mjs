@@ -1,7 +1,7 @@
 // Helpers for the end-to-end tests: the served app in headless Chromium, driven with
 // real pointer events, and its screenshots measured in the page.
 import assert from "node:assert/strict";
-import { mkdirSync, writeFileSync } from "node:fs";
+import { existsSync, mkdirSync, writeFileSync } from "node:fs";
 import { join, resolve } from "node:path";
 import { chromium } from "playwright-core";
 import { start } from "../../scripts/serve.mjs";
@@ -25,9 +25,11 @@ export const BACKENDS = {
  * Chromium (`$CHROMIUM`, else Debian's) with `backend`'s flags; playwright gives every
  * launch a new empty profile directory. Returns the server, the browser, the served
  * origin (`http://127.0.0.1:PORT`, no trailing slash) and `close`, which closes both.
- * The server is closed when the browser cannot start.
+ * The server is closed when the browser cannot start. Fails first when the app is not
+ * built.
  */
 export async function launch(backend, root = dist) {
+  assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
   const server = await start(root, 0);
   const base = `http://127.0.0.1:${server.address().port}`;
   let browser;

@@ -9,9 +9,9 @@
 // usage: node --test tests/e2e/   (after scripts/build-web.sh)
 import { test } from "node:test";
 import assert from "node:assert/strict";
-import { existsSync, writeFileSync } from "node:fs";
+import { writeFileSync } from "node:fs";
 import { join } from "node:path";
-import { click, dist, draw, launch, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
+import { click, draw, launch, log, measure, out, rect, shoot, stats, until } from "./lib.mjs";
 
 /** The page's autosave key: the app is mounted on `<div id="app">`. */
 const KEY = "treesketch:app";
@@ -68,7 +68,6 @@ function heavyDocument() {
 }
 
 test("a page that dies while it builds reopens the drawing in safe mode", { timeout: 600_000 }, async () => {
-  assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
   const { browser, base, close } = await launch("WebGPU");
   const url = `${base}/`;
   try {
@@ -209,7 +208,6 @@ test("a page that dies while it builds reopens the drawing in safe mode", { time
 });
 
 test("a GPU validation error is shown, the buffers are made again, and drawing goes on", { timeout: 600_000 }, async () => {
-  assert.ok(existsSync(join(dist, "index.html")), "dist/ is built (scripts/build-web.sh)");
   const { browser, base, close } = await launch("WebGPU");
   const url = `${base}/`;
   try {

@@ -105,6 +105,45 @@ impl Skeleton {
     }
 }
 
+/// Each branch's children in index order, as compressed rows. Only a parent that comes
+/// before its child counts (the skeleton's invariant), so a walk down a subtree always
+/// ends.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Children {
+    first: Vec<usize>,
+    children: Vec<usize>,
+}
+
+impl Children {
+    pub(crate) fn of(skeleton: &Skeleton) -> Self {
+        let n = skeleton.branches.len();
+        let parent = |i: usize, b: &Branch| b.parent.filter(|&p| p < i);
+        let mut first = vec![0usize; n + 1];
+        for (i, b) in skeleton.branches.iter().enumerate() {
+            if let Some(p) = parent(i, b) {
+                first[p + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            first[i + 1] += first[i];
+        }
+        let mut fill = first.clone();
+        let mut children = vec![0usize; first[n]];
+        for (i, b) in skeleton.branches.iter().enumerate() {
+            if let Some(p) = parent(i, b) {
+                children[fill[p]] = i;
+                fill[p] += 1;
+            }
+        }
+        Children { first, children }
+    }
+
+    /// The children of branch `i`.
+    pub(crate) fn of_branch(&self, i: usize) -> &[usize] {
+        &self.children[self.first[i]..self.first[i + 1]]
+    }
+}
+
 /// Radius settings for [`assign_radii`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RadiusSettings {
@@ -453,24 +492,7 @@ pub fn shape_generated(skeleton: &mut Skeleton, settings: &Settings) {
     if !skeleton.branches.iter().any(|b| b.source.is_generated()) {
         return;
     }
-    // Children of each branch, in index order (compressed rows).
-    let mut first = vec![0usize; n + 1];
-    for b in &skeleton.branches {
-        if let Some(p) = b.parent.filter(|&p| p < n) {
-            first[p + 1] += 1;
-        }
-    }
-    for i in 0..n {
-        first[i + 1] += first[i];
-    }
-    let mut fill = first.clone();
-    let mut children = vec![0usize; first[n]];
-    for (i, b) in skeleton.branches.iter().enumerate() {
-        if let Some(p) = b.parent.filter(|&p| p < i) {
-            children[fill[p]] = i;
-            fill[p] += 1;
-        }
-    }
+    let children = Children::of(skeleton);
     let tropism = if gravity > 0.0 { Vec3::NEG_Y } else { Vec3::Y };
     let rate = gravity.abs() * TROPISM_PER_METRE;
     let mut pending: Vec<Option<Rigid>> = vec![None; n];
@@ -540,7 +562,7 @@ pub fn shape_generated(skeleton: &mut Skeleton, settings: &Settings) {
                 prev_old = old;
             }
         }
-        for &c in &children[first[i]..first[i + 1]] {
+        for &c in children.of_branch(i) {
             let bend = if seg.is_empty() {
                 Rigid::IDENTITY
             } else {

@@ -73,7 +73,7 @@
 use glam::Vec3;
 
 use crate::geom::segment_segment_params;
-use crate::skeleton::{Skeleton, Source, radius_at};
+use crate::skeleton::{Children, Skeleton, Source, radius_at};
 
 /// The clearance asked between two drawn limbs' axes, in units of the sum of their radii:
 /// 1.5 leaves a gap of half a radius sum between the bark.
@@ -163,9 +163,7 @@ fn smoothstep(x: f32) -> f32 {
 
 /// The skeleton's topology and the per-branch facts the pass reads.
 struct Layout {
-    /// Children of each branch (compressed rows: `children[first[i]..first[i + 1]]`).
-    first: Vec<usize>,
-    children: Vec<usize>,
+    children: Children,
     /// Arc length from the base within which a branch is not bent (0 for trunks).
     guard: Vec<f32>,
 }
@@ -269,34 +267,15 @@ pub fn separate_drawn(skeleton: &mut Skeleton, eyes: &[Vec3]) -> SeparationRepor
 /// which are never bent).
 fn layout(skeleton: &Skeleton, drawn: usize) -> Layout {
     let n = skeleton.branches.len();
-    let mut first = vec![0usize; n + 1];
-    for b in &skeleton.branches {
-        if let Some(p) = b.parent.filter(|&p| p < n) {
-            first[p + 1] += 1;
-        }
-    }
-    for i in 0..n {
-        first[i + 1] += first[i];
-    }
-    let mut fill = first.clone();
-    let mut children = vec![0usize; first[n]];
-    for (i, b) in skeleton.branches.iter().enumerate() {
-        if let Some(p) = b.parent.filter(|&p| p < n) {
-            children[fill[p]] = i;
-            fill[p] += 1;
-        }
-    }
     let guard = skeleton
         .branches
         .iter()
         .take(drawn)
-        .map(|b| match b.parent.and_then(|p| skeleton.branches.get(p)) {
-            Some(parent) => 2.0 * (radius_at(parent, b.attach.t) + b.radii.first().copied().unwrap_or(0.0)),
-            None => 0.0,
-        })
+        .enumerate()
+        .map(|(i, _)| guard_of(skeleton, i))
         .chain(std::iter::repeat_n(0.0, n.saturating_sub(drawn)))
         .collect();
-    Layout { first, children, guard }
+    Layout { children: Children::of(skeleton), guard }
 }
 
 /// Slides drawn branch `c` out along its parent `p` when it is seated where `p` is still
@@ -355,6 +334,22 @@ fn seat(skeleton: &mut Skeleton, layout: &Layout, c: usize) -> bool {
     let t = target / total;
     let shift = crate::skeleton::point_at(&bp.points, t) - crate::skeleton::point_at(&bp.points, bc.attach.t);
     skeleton.branches[c].attach.t = t;
+    translate_subtree(skeleton, &layout.children, c, shift);
+    true
+}
+
+/// A branch's guard: the arc length from its base, twice its parent's radius there plus
+/// its own, within which the junction welds it (0 for a trunk).
+fn guard_of(skeleton: &Skeleton, i: usize) -> f32 {
+    let b = &skeleton.branches[i];
+    match b.parent.and_then(|p| skeleton.branches.get(p)) {
+        Some(parent) => 2.0 * (radius_at(parent, b.attach.t) + b.radii.first().copied().unwrap_or(0.0)),
+        None => 0.0,
+    }
+}
+
+/// Moves branch `c` and everything that grows on it by `shift`.
+fn translate_subtree(skeleton: &mut Skeleton, children: &Children, c: usize, shift: Vec3) {
     let mut stack = vec![c];
     while let Some(d) = stack.pop() {
         let br = &mut skeleton.branches[d];
@@ -362,9 +357,8 @@ fn seat(skeleton: &mut Skeleton, layout: &Layout, c: usize) -> bool {
             *q += shift;
         }
         br.attach.point += shift;
-        stack.extend_from_slice(&layout.children[layout.first[d]..layout.first[d + 1]]);
+        stack.extend_from_slice(children.of_branch(d));
     }
-    true
 }
 
 /// Segments per group in a branch's [`Reach`].
@@ -636,8 +630,7 @@ fn apply(skeleton: &mut Skeleton, layout: &Layout, eye: Vec3, m: usize, bend: &B
     };
     let new_total = new_arcs.last().copied().unwrap_or(0.0);
     // Each child moves by the displacement where it attaches, and takes its subtree.
-    let mut stack = Vec::new();
-    for &c in &layout.children[layout.first[m]..layout.first[m + 1]] {
+    for &c in layout.children.of_branch(m) {
         let t = skeleton.branches[c].attach.t;
         let (k, f) = locate(&old_arcs, t * old_total);
         let next = (k + 1).min(offsets.len() - 1);
@@ -646,17 +639,8 @@ fn apply(skeleton: &mut Skeleton, layout: &Layout, eye: Vec3, m: usize, bend: &B
             let arc = new_arcs[k] + (new_arcs[next] - new_arcs[k]) * f;
             skeleton.branches[c].attach.t = (arc / new_total).clamp(0.0, 1.0);
         }
-        if shift == Vec3::ZERO {
-            continue;
-        }
-        stack.push(c);
-        while let Some(d) = stack.pop() {
-            let br = &mut skeleton.branches[d];
-            for p in &mut br.points {
-                *p += shift;
-            }
-            br.attach.point += shift;
-            stack.extend_from_slice(&layout.children[layout.first[d]..layout.first[d + 1]]);
+        if shift != Vec3::ZERO {
+            translate_subtree(skeleton, &layout.children, c, shift);
         }
     }
 }
@@ -689,7 +673,7 @@ pub fn stagger_forks(skeleton: &mut Skeleton) -> usize {
     let mut moved = 0;
     let mut fork: Vec<(f32, usize)> = Vec::new();
     for p in 0..n {
-        let kids = &layout.children[layout.first[p]..layout.first[p + 1]];
+        let kids = layout.children.of_branch(p);
         if kids.len() < 2 {
             continue;
         }
@@ -729,15 +713,7 @@ pub fn stagger_forks(skeleton: &mut Skeleton) -> usize {
             let parent = &skeleton.branches[p];
             let shift = crate::skeleton::point_at(&parent.points, t) - skeleton.branches[c].attach.point;
             skeleton.branches[c].attach.t = t;
-            let mut stack = vec![c];
-            while let Some(d) = stack.pop() {
-                let br = &mut skeleton.branches[d];
-                for q in &mut br.points {
-                    *q += shift;
-                }
-                br.attach.point += shift;
-                stack.extend_from_slice(&layout.children[layout.first[d]..layout.first[d + 1]]);
-            }
+            translate_subtree(skeleton, &layout.children, c, shift);
             moved += 1;
         }
     }
@@ -917,13 +893,7 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
     let Some(twig_cell) = sizes(&is_twig) else { return 0 };
     let twigs = Grid::of(skeleton, &is_twig, twig_cell);
     let limbs = sizes(&is_limb).map(|cell| Grid::of(skeleton, &is_limb, cell));
-    let guard = |bi: usize| -> f32 {
-        let b = &skeleton.branches[bi];
-        match b.parent.and_then(|p| skeleton.branches.get(p)) {
-            Some(parent) => 2.0 * (radius_at(parent, b.attach.t) + b.radii.first().copied().unwrap_or(0.0)),
-            None => 0.0,
-        }
-    };
+    let guard = |bi: usize| guard_of(skeleton, bi);
     let mut dropped = vec![false; n];
     let mut count = 0;
     for t in 0..n {

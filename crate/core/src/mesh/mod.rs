@@ -405,16 +405,7 @@ pub fn mesh_skeleton_painted_into(
         // certainly gets, so that a tree whose leaves cannot fit is refused before any
         // tube is built (its curves are made twice only in this case).
         let room = limit / LEAF_VERTICES;
-        let mut certain = 0usize;
-        for (bi, b) in skeleton.branches.iter().enumerate() {
-            let Some(&Some(from)) = starts.get(bi) else { continue };
-            if branch_curve(skeleton, bi, detail, &mut s) {
-                certain = certain.saturating_add(leaves::certain_leaves(&s, b, bi, from, &leaves));
-                if certain > room {
-                    return Err(MeshError::TooManyLeaves { branch: bi, limit: room });
-                }
-            }
-        }
+        refuse_certain_leaves(skeleton, &starts, detail, &leaves, room, room, &mut s)?;
     }
 
     // 1. Every branch's curve as the skeleton gives it (leaves are placed on it), and
@@ -864,15 +855,38 @@ pub fn check_fits(
     if leaves.active() && e.may_overflow && paint.is_empty() {
         let limit = settings.max_vertices.min(MAX_VERTICES);
         let room = ((limit / LEAF_VERTICES) as f64 * f64::from(slack)) as usize;
-        let mut s = Scratch::default();
-        let mut certain = 0usize;
-        for (bi, b) in skeleton.branches.iter().enumerate() {
-            let Some(&Some(from)) = starts.get(bi) else { continue };
-            if branch_curve(skeleton, bi, detail, &mut s) {
-                certain = certain.saturating_add(leaves::certain_leaves(&s, b, bi, from, &leaves));
-                if certain > room {
-                    return Err(MeshError::TooManyLeaves { branch: bi, limit: limit / LEAF_VERTICES });
-                }
+        refuse_certain_leaves(
+            skeleton,
+            &starts,
+            detail,
+            &leaves,
+            room,
+            limit / LEAF_VERTICES,
+            &mut Scratch::default(),
+        )?;
+    }
+    Ok(())
+}
+
+/// Refuses, naming the branch where the count passes `room`, when the leaves the
+/// branches are certain to get ([`leaves::certain_leaves`]) are more than `room`; the
+/// error reports `limit`.
+fn refuse_certain_leaves(
+    skeleton: &Skeleton,
+    starts: &[Option<f32>],
+    detail: f32,
+    leaves: &LeafSettings,
+    room: usize,
+    limit: usize,
+    s: &mut Scratch,
+) -> Result<(), MeshError> {
+    let mut certain = 0usize;
+    for (bi, b) in skeleton.branches.iter().enumerate() {
+        let Some(&Some(from)) = starts.get(bi) else { continue };
+        if branch_curve(skeleton, bi, detail, s) {
+            certain = certain.saturating_add(leaves::certain_leaves(s, b, bi, from, leaves));
+            if certain > room {
+                return Err(MeshError::TooManyLeaves { branch: bi, limit });
             }
         }
     }
