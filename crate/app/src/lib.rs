@@ -352,7 +352,13 @@ impl TreesketchApp {
             history: History::default(),
             built: None,
             build_error: None,
-            cache: treesketch_core::pipeline::BuildCache { budget, ..Default::default() },
+            // The renderer draws the leaves as instances, and the exporter writes their
+            // triangles out when a file is asked for: no build needs them written.
+            cache: treesketch_core::pipeline::BuildCache {
+                budget,
+                leaves_listed: true,
+                ..Default::default()
+            },
             mesh_dirty: true,
             orbit: Orbit::default(),
             lighting: treesketch_render::Lighting::default(),
@@ -532,18 +538,9 @@ impl TreesketchApp {
         let built = self.built.as_ref().ok_or_else(|| {
             self.build_error.clone().unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned())
         })?;
-        // A live preview lists its leaves without their triangles (the renderer places
-        // them); a file needs them written out.
-        let written;
-        let mesh = if built.mesh.leaves_unwritten() {
-            let mut m = built.mesh.clone();
-            m.write_leaves().map_err(|e| e.to_string())?;
-            written = m;
-            &written
-        } else {
-            &built.mesh
-        };
-        export::to_glb_with_options(mesh, self.textures()?, kind.options()).map_err(|e| e.to_string())
+        // The builds list their leaves without their triangles (the renderer places them);
+        // the exporter writes them out.
+        export::to_glb_with_options(&built.mesh, self.textures()?, kind.options()).map_err(|e| e.to_string())
     }
 
     /// The export textures, generated on first use.
@@ -1571,8 +1568,14 @@ mod tests {
         let a = app();
         assert!(!a.history.can_undo(), "opening the first document is not an edit");
         assert_eq!(a.document().strokes.len(), 3);
-        assert!(a.built().is_some());
-        assert!(a.export_glb().unwrap().starts_with(b"glTF"));
+        let built = a.built().unwrap();
+        // The app's builds only list their leaves (the renderer places them); its export
+        // writes them out, the same bytes as a build that wrote them.
+        assert!(built.mesh.leaves_unwritten(), "{} leaves", built.mesh.leaf_instances.len());
+        let glb = a.export_glb().unwrap();
+        assert!(glb.starts_with(b"glTF"));
+        let full = treesketch_core::pipeline::build(a.document()).unwrap();
+        assert!(glb == export::to_glb_with_textures(&full.mesh, a.textures().unwrap()).unwrap());
     }
 
     #[test]

@@ -253,7 +253,9 @@ fn main() {
     out.push(format!("\"brush_move_welded\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
     let mut committed = with_brush.clone();
     committed.strokes.push(ilimb);
-    let mut before = treesketch_core::pipeline::BuildCache::default();
+    // The app's cache: its builds list the leaves (the renderer places them), and the
+    // exporter writes them out.
+    let mut before = treesketch_core::pipeline::BuildCache { leaves_listed: true, ..Default::default() };
     for d in [&idoc, &with_brush] {
         let b0 = treesketch_core::pipeline::build_incremental(d, &mut before).unwrap();
         before.recycle(b0);

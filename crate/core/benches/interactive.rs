@@ -14,9 +14,11 @@
 //! - `interactive/commit_stroke`: committing a drawn branch stroke onto that tree: the
 //!   incremental lift of the new stroke, growth (cached), twigs, radii and the welded
 //!   mesh (the app's rebuild after a stroke), into the buffers of the build before it
-//!   as the app does. Target ≤ 50 ms.
-//! - `interactive/export_click`: the built mesh to .glb bytes with the textures made once
-//!   (the app's Export). Target ≤ 100 ms.
+//!   as the app does, the leaves listed for the renderer to place
+//!   ([`BuildCache::leaves_listed`]). Target ≤ 50 ms.
+//! - `interactive/export_click`: that build's mesh to .glb bytes with the textures made
+//!   once (the app's Export), the leaves' triangles written out on the way. Target
+//!   ≤ 100 ms.
 //!
 //! Run: `cargo bench -p treesketch-core --bench interactive -- --warm-up-time 1 --measurement-time 4`
 
@@ -109,7 +111,7 @@ fn interactive(c: &mut Criterion) {
     // The cache as it stands before the stroke, as the app holds it after the sketch was
     // built and then the brush stroke committed onto it: the lift and the derivations up
     // to date, and the mesh buffers those builds left.
-    let mut before = BuildCache::default();
+    let mut before = BuildCache { leaves_listed: true, ..BuildCache::default() };
     for d in [&doc, &with_brush] {
         let b0 = build_incremental(d, &mut before).unwrap();
         before.recycle(b0);
@@ -133,7 +135,10 @@ fn interactive(c: &mut Criterion) {
         )
     });
 
-    let built = build_incremental(&with_brush, &mut BuildCache::default()).unwrap();
+    let built =
+        build_incremental(&with_brush, &mut BuildCache { leaves_listed: true, ..BuildCache::default() })
+            .unwrap();
+    assert!(built.mesh.leaves_unwritten());
     // Dropping touching twigs, one of the commit's stages, on the scene's skeleton (its
     // twigs put back: the built skeleton has them dropped already; the copy is not timed).
     let mut unpruned = built.skeleton.clone();

@@ -334,6 +334,10 @@ pub enum ExportError {
         /// The offending index.
         index: u32,
     },
+    /// Writing out the leaves of a mesh that only lists them failed (a mesh built for a
+    /// renderer that draws them as instances: see `Mesh::leaves_unwritten`).
+    #[error("could not write out the leaves: {0}")]
+    Leaves(MeshError),
     /// Instanced export of a mesh whose leaf part does not match its leaf instances.
     #[error("{instances} leaf instances do not describe a leaf part of {vertices} vertices")]
     LeafInstances {

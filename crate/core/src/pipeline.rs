@@ -342,6 +342,12 @@ pub struct BuildCache {
     pub spare: Mesh,
     /// What each build may use.
     pub budget: Budget,
+    /// Whether builds only list their leaves ([`MeshSettings::leaf_vertices`] off), for a
+    /// renderer that draws them as instances of the leaf template, as the app's does: a
+    /// sixth of the meshing time on a leafy tree is spared where nothing reads the leaves'
+    /// triangles, and the exporter writes them out when a file is asked for. Off (the
+    /// default), every build writes them.
+    pub leaves_listed: bool,
 }
 
 impl BuildCache {
@@ -356,7 +362,8 @@ impl BuildCache {
 /// [`build`] with a kept [`BuildCache`]: validates, brings the lifter up to date with
 /// [`Lifter::sync`] (appending strokes when only strokes were appended, lifting everything
 /// otherwise, or creating it when `None`), grows from cached derivations, then builds the
-/// skeleton and the mesh. The result equals [`build`]'s. On a lift error the lifter is
+/// skeleton and the mesh. The result equals [`build`]'s (with the leaves only listed when
+/// [`BuildCache::leaves_listed`] is on). On a lift error the lifter is
 /// reset to `None`.
 pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built, Error> {
     doc.validate()?;
@@ -371,7 +378,17 @@ pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built
     }
     let l = lifter.as_ref().ok_or(crate::error::LiftError::NoStrokes)?;
     let spare = std::mem::take(&mut cache.spare);
-    build_lifted_into(doc, l, &mut cache.grower, spare, &cache.budget)
+    let welded = Meshing { weld: true, leaf_vertices: !cache.leaves_listed };
+    build_from(
+        doc,
+        l.branches().to_vec(),
+        l.report(),
+        l.hull(),
+        &mut cache.grower,
+        spare,
+        welded,
+        &cache.budget,
+    )
 }
 
 /// The stages after lifting: grow, radii, mesh, from a lifter that is up to date with `doc`.
@@ -387,7 +404,8 @@ pub fn build_lifted_into(
     mesh: Mesh,
     budget: &Budget,
 ) -> Result<Built, Error> {
-    build_from(doc, lifter.branches().to_vec(), lifter.report(), lifter.hull(), grower, mesh, true, budget)
+    let welded = Meshing { weld: true, leaf_vertices: true };
+    build_from(doc, lifter.branches().to_vec(), lifter.report(), lifter.hull(), grower, mesh, welded, budget)
 }
 
 /// The build of a preview that is rebuilt on every pointer move while a stroke is drawn:
@@ -409,7 +427,16 @@ pub fn build_preview_into(
     budget: &Budget,
 ) -> Result<Built, Error> {
     let LiftPreview { branches, hull, report, .. } = preview;
-    build_from(doc, branches, report, &hull, grower, mesh, false, budget)
+    let preview = Meshing { weld: false, leaf_vertices: false };
+    build_from(doc, branches, report, &hull, grower, mesh, preview, budget)
+}
+
+/// How [`build_from`] meshes: [`MeshSettings::weld`] (off only for the live preview, which
+/// also skips the passes that prepare the welds) and [`MeshSettings::leaf_vertices`].
+#[derive(Clone, Copy)]
+struct Meshing {
+    weld: bool,
+    leaf_vertices: bool,
 }
 
 #[allow(clippy::too_many_arguments)] // private: the stages' inputs, passed through
@@ -420,14 +447,14 @@ fn build_from(
     hull: &Hull,
     grower: &mut Grower,
     mut mesh: Mesh,
-    weld: bool,
+    meshing: Meshing,
     budget: &Budget,
 ) -> Result<Built, Error> {
     grower.max_branches = Some(budget.max_branches());
-    // The preview is drawn by the app, which places leaves as instances itself.
+    let Meshing { weld, leaf_vertices } = meshing;
     let settings = MeshSettings {
         weld,
-        leaf_vertices: weld,
+        leaf_vertices,
         max_vertices: budget.max_vertices(),
         ..mesh_settings_seeded(&doc.settings, doc.seed)
     };
@@ -480,5 +507,37 @@ mod tests {
         doc.strokes.truncate(2);
         let a = build_incremental(&doc, &mut cache).unwrap();
         assert_eq!(a.skeleton, build(&doc).unwrap().skeleton);
+    }
+
+    #[test]
+    fn listed_leaves_export_the_same_bytes() {
+        let doc = Document::from_json(
+            r#"{"strokes":[{"points":[[400,560],[402,400],[398,200]]},{"points":[[400,380],[520,260],[600,220]]}]}"#,
+        )
+        .unwrap();
+        let mut cache = BuildCache { leaves_listed: true, ..BuildCache::default() };
+        let listed = build_incremental(&doc, &mut cache).unwrap().mesh;
+        let written = build(&doc).unwrap().mesh;
+        assert!(
+            listed.leaves_unwritten() && !written.leaves_unwritten(),
+            "{} leaves",
+            written.leaf_instances.len()
+        );
+        assert_eq!(listed.drawn_triangle_count(), written.triangle_count());
+        let mut by_hand = listed.clone();
+        by_hand.write_leaves().unwrap();
+        assert_eq!(by_hand, written);
+        assert_eq!(listed.with_leaves_written().unwrap(), written);
+        assert_eq!(written.with_leaves_written().unwrap(), written);
+        let textures = crate::texture::Textures::generate().unwrap();
+        for (instancing, quantize) in [(false, false), (true, false), (false, true), (true, true)] {
+            let options = crate::export::ExportOptions { instancing, quantize };
+            let glb = |m: &Mesh| crate::export::to_glb_with_options(m, &textures, options).unwrap();
+            assert!(glb(&listed) == glb(&written), "instancing {instancing}, quantize {quantize}");
+        }
+        assert_eq!(
+            crate::export::to_glb_quantized(&listed, &textures).unwrap(),
+            crate::export::to_glb_quantized(&written, &textures).unwrap()
+        );
     }
 }

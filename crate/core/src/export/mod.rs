@@ -103,6 +103,16 @@ pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
     to_glb_with_textures(mesh, &Textures::generate()?)
 }
 
+/// A copy of `mesh` with its leaves written out, when it lists leaves without their
+/// triangles ([`Mesh::leaves_unwritten`]: a mesh built for a renderer that draws them as
+/// instances); `None` when it needs none. A file holds every leaf.
+fn with_leaves_written(mesh: &Mesh) -> Result<Option<Mesh>, ExportError> {
+    if !mesh.leaves_unwritten() {
+        return Ok(None);
+    }
+    mesh.with_leaves_written().map(Some).map_err(ExportError::Leaves)
+}
+
 /// A part's positions, normals, UVs, indices and the vertex its indices count from.
 type PartData<'a> = (&'a [[f32; 3]], &'a [[f32; 3]], &'a [[f32; 2]], &'a [u32], u32);
 
@@ -170,6 +180,9 @@ pub fn to_glb_with_options(
     textures: &Textures,
     options: ExportOptions,
 ) -> Result<Vec<u8>, ExportError> {
+    if let Some(written) = with_leaves_written(mesh)? {
+        return to_glb_with_options(&written, textures, options);
+    }
     if options.quantize {
         return quantized(mesh, textures, options.instancing);
     }

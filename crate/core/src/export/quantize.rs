@@ -259,7 +259,10 @@ pub(super) fn encode_part(mesh: &Mesh, part: &MeshPart, grid: &PositionGrid, uv:
 /// `round(f · 65535)`); accessor `min`/`max` hold the stored integers. Same mesh ⇒ same
 /// bytes.
 pub fn to_glb_quantized(mesh: &Mesh, textures: &Textures) -> Result<Vec<u8>, ExportError> {
-    quantized(mesh, textures, false)
+    match with_leaves_written(mesh)? {
+        Some(written) => quantized(&written, textures, false),
+        None => quantized(mesh, textures, false),
+    }
 }
 
 /// The quantized export ([`to_glb_quantized`]), with instanced leaves when `instancing`.

@@ -255,6 +255,33 @@ impl Mesh {
         Ok(())
     }
 
+    /// A copy of the mesh with its listed leaves written out ([`Mesh::write_leaves`]), each
+    /// array allocated once at its final length.
+    pub fn with_leaves_written(&self) -> Result<Mesh, MeshError> {
+        let (verts, tris) = if self.leaves_unwritten() {
+            (self.leaf_instances.len() * LEAF_VERTICES, self.leaf_instances.len() * LEAF_TRIANGLES)
+        } else {
+            (0, 0)
+        };
+        fn copy<T: Copy>(v: &[T], extra: usize) -> Vec<T> {
+            let mut out = Vec::with_capacity(v.len() + extra);
+            out.extend_from_slice(v);
+            out
+        }
+        let mut out = Mesh {
+            positions: copy(&self.positions, verts),
+            normals: copy(&self.normals, verts),
+            uvs: copy(&self.uvs, verts),
+            tangents: copy(&self.tangents, verts),
+            indices: copy(&self.indices, tris * 3),
+            parts: self.parts.clone(),
+            leaf_instances: self.leaf_instances.clone(),
+            joints: self.joints.clone(),
+        };
+        out.write_leaves()?;
+        Ok(out)
+    }
+
     /// Empties every array and the parts, keeping the arrays' capacity.
     pub fn clear(&mut self) {
         self.positions.clear();
