@@ -362,6 +362,8 @@ mod tests {
         mesh.uvs.truncate(bark.vertices.end as usize);
         mesh.tangents.truncate(bark.vertices.end as usize);
         mesh.indices.truncate(bark.indices.end as usize);
+        // (Leaves listed without their part would be written out: a bark-only mesh lists none.)
+        mesh.leaf_instances.clear();
         let (doc, _, _) = gltf::import_slice(to_glb(&mesh).unwrap()).unwrap();
         assert_eq!(doc.materials().count(), 1);
         assert_eq!(doc.images().count(), 3);
