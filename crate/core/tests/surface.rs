@@ -69,8 +69,16 @@ fn welded_bark_has_few_crossing_triangles() {
     // took the oak from 323 pairs to 118, the birches from 619 to 42 and the 105-stroke
     // sketch from 1,047 to 552; what is left is not two twig axes closer than their radii
     // (a tighter test drops more twigs and removes no more pairs).
-    // This bounds it so it cannot grow back: at most 6 crossing pairs per thousand bark
-    // triangles on drawn trees (measured 0.3–5.3; 2.6–10.8 before the pruning).
+    // Then two fixes in the mesher took the 105-stroke sketch from 554 to 16 and the
+    // 29-stroke one from 243 to 88: a limb that starts beyond its parent's far side
+    // leaves from its attachment towards its first point ahead instead of turning back
+    // through the parent (its four limbs could not be welded and crossed the trunk), and
+    // rings are added to a parent at the edges of a footprint whose nearest ring lies
+    // more than two footprint lengths away (the band reached it in slivers that the
+    // child's own tube passed through: 223 of the 286 pairs left).
+    // This bounds it so it cannot grow back: at most 2 crossing pairs per thousand bark
+    // triangles on drawn trees (measured 0.1–1.4; 0.3–5.3 before those fixes, 2.6–10.8
+    // before the pruning).
     for (name, drawn, doc) in documents() {
         if !drawn {
             continue;
@@ -84,7 +92,7 @@ fn welded_bark_has_few_crossing_triangles() {
             "{name}: {crossings} crossing pairs in {} triangles ({per_thousand:.1} per 1000)",
             tris.len() / 3
         );
-        assert!(per_thousand <= 6.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
+        assert!(per_thousand <= 2.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
     }
 }
 

@@ -656,11 +656,25 @@ fn ring_table(s: &mut Scratch, tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) {
     s.ring.extend_from_slice(table(tables, ring));
 }
 
-/// Where to add rings to each parent (`(parent, arc length)`, sorted) so that children
-/// whose openings could touch are parted by a row of cells: two children of one parent
-/// whose footprints lie within two of the parent's longest segment along it and whose
-/// angular extents (one column wider each way) overlap each get a ring just below and
-/// just above their footprint. A child that takes the parent's tip gets one below.
+/// How many footprint lengths a parent's ring may lie beyond a child's footprint, along
+/// the parent, before [`separating_rings`] adds one at the footprint's edge. Further, the
+/// band reaches out to it in long slivers that the child's own tube passes through where
+/// it leaves at a slant (measured on the 105-stroke sketch: 286 crossing bark triangle
+/// pairs, 223 of them band against child, with no ring added for this; 16 with a ring
+/// added at every footprint, +8.6 % triangles; 16 at this threshold, +7.6 %; 19 at four
+/// lengths, 49 at eight).
+const FAR_RING: f32 = 2.0;
+
+/// Where to add rings to each parent (`(parent, arc length)`, sorted):
+///
+/// - so that children whose openings could touch are parted by a row of cells: two
+///   children of one parent whose footprints lie within two of the parent's longest
+///   segment along it and whose angular extents (one column wider each way) overlap
+///   each get a ring just below and just above their footprint (a child that takes the
+///   parent's tip gets one below);
+/// - so that a band stays close to its footprint: a ring just below or just above any
+///   child's footprint where the parent's nearest ring on that side lies more than
+///   [`FAR_RING`] footprint lengths away.
 fn separating_rings(
     skeleton: &Skeleton,
     curves: &Curves,
@@ -705,10 +719,18 @@ fn separating_rings(
             }
         }
         for &(_, _, c) in group {
-            let Some(t) = trims[c as usize].filter(|_| mark[c as usize]) else { continue };
-            let pad = 0.02 * (t.s_hi - t.s_lo) + 1e-4;
-            out.push((p, t.s_lo - pad));
-            if !t.end {
+            let Some(t) = trims[c as usize] else { continue };
+            let len = t.s_hi - t.s_lo;
+            let pad = 0.02 * len + 1e-4;
+            // How far the parent's rings lie beyond the footprint, below and above.
+            let arc = curve.arc;
+            let below = arc.partition_point(|&a| a < t.s_lo).checked_sub(1).map_or(0.0, |i| t.s_lo - arc[i]);
+            let above = arc.get(arc.partition_point(|&a| a <= t.s_hi)).map_or(0.0, |&a| a - t.s_hi);
+            let parted = mark[c as usize];
+            if parted || below > FAR_RING * len {
+                out.push((p, t.s_lo - pad));
+            }
+            if !t.end && (parted || above > FAR_RING * len) {
                 out.push((p, t.s_hi + pad));
             }
         }
@@ -1026,6 +1048,36 @@ mod tests {
             }
         }
         assert!(edges.values().all(|&c| c == 2), "open edges found");
+    }
+
+    #[test]
+    fn a_child_starting_beyond_its_parent_leaves_towards_its_way_out() {
+        // A limb lifted to start beyond the trunk's far side and drawn across it: its
+        // first point lies behind its attachment on the trunk's axis, seen along its way
+        // out. Its tube leaves from the attachment towards its first point ahead (it used
+        // to turn back on itself there, could not be welded and crossed the trunk). The
+        // trunk's rings are 0.4 apart, several footprints: rings are added at the
+        // footprint's edges, or the band would reach them in slivers the limb crosses.
+        let mut s = sample();
+        s.branches[0].points = (0..10).map(|i| Vec3::new(0.0, i as f32 * 0.4, 0.0)).collect();
+        assign_radii(&mut s, RadiusSettings::default());
+        let r = crate::skeleton::radius_at(&s.branches[0], 0.45);
+        let n = s.branches[1].points.len();
+        s.branches[1].attach = Attachment { t: 0.45, point: Vec3::new(0.0, 1.62, 0.0) };
+        for behind in [0.0, 0.5, 1.5, 2.5] {
+            s.branches[1].points = (0..n)
+                .map(|i| Vec3::new((i as f32 * 0.3) - behind * r, 1.62 + i as f32 * 0.2, 0.1 * r))
+                .collect();
+            let m = mesh_skeleton(&s, MeshSettings::default()).unwrap();
+            assert_eq!((m.joints.welded, m.joints.capped), (1, 0), "{behind}: {:?}", m.joints);
+            let welded = check::weld(&m.positions);
+            assert!(check::topology(&welded, bark_triangles(&m)).is_closed_manifold(), "{behind}");
+            assert_eq!(
+                check::crossings(&m.positions, &welded, bark_triangles(&m)),
+                0,
+                "{behind} radii behind"
+            );
+        }
     }
 
     #[test]

@@ -119,8 +119,25 @@ pub(super) fn tube_axis(b: &Branch, r0: f32) -> impl Iterator<Item = (Vec3, f32)
     let lead = (b.parent.is_some()
         && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25))
     .then_some((b.attach.point, r0));
-    let points =
-        b.points.iter().enumerate().map(move |(k, &p)| (p, b.radii.get(k).copied().unwrap_or(r0).max(1e-5)));
+    // A child whose first points lie behind its attachment, seen along its own way out
+    // (a limb lifted to start beyond its parent's far side and drawn across it), would
+    // turn back on itself there: the tube leaves from the attachment towards the first
+    // point ahead of it.
+    let behind = match lead {
+        Some((at, _)) => b
+            .points
+            .windows(2)
+            .take(b.points.len().saturating_sub(2))
+            .take_while(|w| (w[0] - at).dot(w[1] - w[0]) < 0.0)
+            .count(),
+        None => 0,
+    };
+    let points = b
+        .points
+        .iter()
+        .enumerate()
+        .skip(behind)
+        .map(move |(k, &p)| (p, b.radii.get(k).copied().unwrap_or(r0).max(1e-5)));
     let mut last: Option<Vec3> = None;
     lead.into_iter().chain(points).filter(move |&(p, _)| {
         let keep = last.is_none_or(|l| l.distance(p) > 1e-5);
