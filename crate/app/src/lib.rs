@@ -529,18 +529,27 @@ impl TreesketchApp {
     }
 
     /// The .glb of the current tree, in the chosen [`ExportKind`].
-    pub fn export_glb(&self) -> Result<Vec<u8>, String> {
+    pub fn export_glb(&mut self) -> Result<Vec<u8>, String> {
         self.export_glb_as(self.export_kind)
     }
 
     /// The .glb of the current tree, written as `kind`.
-    pub fn export_glb_as(&self, kind: ExportKind) -> Result<Vec<u8>, String> {
-        let built = self.built.as_ref().ok_or_else(|| {
-            self.build_error.clone().unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned())
-        })?;
-        // The builds list their leaves without their triangles (the renderer places them);
-        // the exporter writes them out.
-        export::to_glb_with_options(&built.mesh, self.textures()?, kind.options()).map_err(|e| e.to_string())
+    pub fn export_glb_as(&mut self, kind: ExportKind) -> Result<Vec<u8>, String> {
+        let Some(built) = self.built.as_mut() else {
+            return Err(self
+                .build_error
+                .clone()
+                .unwrap_or_else(|| "nothing to export yet: draw a tree first".to_owned()));
+        };
+        // The builds list their leaves for the renderer to place; a file needs their
+        // triangles. They are written into the build's own buffers, once: the renderer
+        // does not upload a listed mesh's leaf vertices, the next build refills these
+        // buffers, and a second export of the same build reuses them (the exporter would
+        // otherwise write them into a copy of the whole mesh, every time).
+        built.mesh.write_leaves().map_err(|e| e.to_string())?;
+        let textures = self.textures()?;
+        let built = self.built.as_ref().ok_or("nothing to export yet: draw a tree first")?;
+        export::to_glb_with_options(&built.mesh, textures, kind.options()).map_err(|e| e.to_string())
     }
 
     /// The export textures, generated on first use.
@@ -1565,17 +1574,20 @@ mod tests {
 
     #[test]
     fn starts_with_the_given_document_built() {
-        let a = app();
+        let mut a = app();
         assert!(!a.history.can_undo(), "opening the first document is not an edit");
         assert_eq!(a.document().strokes.len(), 3);
         let built = a.built().unwrap();
         // The app's builds only list their leaves (the renderer places them); its export
-        // writes them out, the same bytes as a build that wrote them.
+        // writes them out, the same bytes as a build that wrote them, and a second
+        // export gives the same bytes again.
         assert!(built.mesh.leaves_unwritten(), "{} leaves", built.mesh.leaf_instances.len());
         let glb = a.export_glb().unwrap();
         assert!(glb.starts_with(b"glTF"));
+        assert!(!a.built().unwrap().mesh.leaves_unwritten());
         let full = treesketch_core::pipeline::build(a.document()).unwrap();
         assert!(glb == export::to_glb_with_textures(&full.mesh, a.textures().unwrap()).unwrap());
+        assert!(glb == a.export_glb().unwrap());
     }
 
     #[test]
@@ -1654,7 +1666,7 @@ mod tests {
 
     #[test]
     fn empty_document_has_nothing_to_export_but_no_error() {
-        let a = TreesketchApp::headless(Options::default());
+        let mut a = TreesketchApp::headless(Options::default());
         assert!(a.build_error.is_none());
         assert!(a.export_glb().is_err());
     }

@@ -272,9 +272,15 @@ fn main() {
     out.push(format!("\"commit_stroke\":{{\"ms\":{ms:.3}}}"));
     let built = treesketch_core::pipeline::build_incremental(&with_brush, &mut before).unwrap();
     let textures = treesketch_core::texture::Textures::generate().unwrap();
-    let ms = median_ms(11, || {
-        black_box(treesketch_core::export::to_glb_with_textures(&built.mesh, &textures).unwrap());
-    });
+    // The app's Export: the build's listed leaves written into its buffers, then the file.
+    let ms = median_ms_batched(
+        11,
+        || built.mesh.clone(),
+        |mut m| {
+            m.write_leaves().unwrap();
+            (treesketch_core::export::to_glb_with_textures(&m, &textures).unwrap(), m)
+        },
+    );
     let glb = treesketch_core::export::to_glb_with_textures(&built.mesh, &textures).unwrap();
     out.push(format!("\"export_click\":{{\"ms\":{ms:.3},\"hash\":\"{:016x}\"}}", fnv(glb)));
 

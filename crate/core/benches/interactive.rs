@@ -17,8 +17,8 @@
 //!   as the app does, the leaves listed for the renderer to place
 //!   ([`BuildCache::leaves_listed`]). Target ≤ 50 ms.
 //! - `interactive/export_click`: that build's mesh to .glb bytes with the textures made
-//!   once (the app's Export), the leaves' triangles written out on the way. Target
-//!   ≤ 100 ms.
+//!   once (the app's Export), its listed leaves written into its buffers first as the
+//!   app does. Target ≤ 100 ms.
 //!
 //! Run: `cargo bench -p treesketch-core --bench interactive -- --warm-up-time 1 --measurement-time 4`
 
@@ -167,8 +167,17 @@ fn interactive(c: &mut Criterion) {
         )
     });
     let textures = Textures::generate().unwrap();
+    // The app's Export: the build's listed leaves written into its own buffers (a copy
+    // of them, not timed), then the file.
     g.bench_function("export_click", |b| {
-        b.iter(|| black_box(export::to_glb_with_textures(black_box(&built.mesh), &textures).unwrap()))
+        b.iter_batched(
+            || built.mesh.clone(),
+            |mut m| {
+                m.write_leaves().unwrap();
+                (export::to_glb_with_textures(black_box(&m), &textures).unwrap(), m)
+            },
+            criterion::BatchSize::LargeInput,
+        )
     });
     g.finish();
 }
