@@ -592,6 +592,19 @@ impl TreesketchApp {
         self.unconfirmed = Some(self.frames);
     }
 
+    /// The page is being left normally (closed, reloaded or navigated away from: the web
+    /// host calls this on `pagehide`, which a page that died does not get). A build that
+    /// finished but was not drawn yet, as in a hidden tab that draws no frames, did not
+    /// kill the page: its building mark is cleared, so the next mount opens normally and
+    /// builds and draws it again (marked again, so a crash while drawing it still opens
+    /// safe mode after). It is not kept as the last good drawing until it is drawn, as it
+    /// still is if the page comes back (the browser's back-forward cache).
+    pub fn page_leaving(&mut self) {
+        if self.unconfirmed.is_some() {
+            self.host.mark_building(false);
+        }
+    }
+
     /// Clears the building mark once a frame after the build has been drawn, and keeps
     /// the document as the last good one if it built.
     fn confirm_drawn(&mut self) {
@@ -1434,6 +1447,29 @@ mod tests {
         frame(&mut a, &ctx);
         frame(&mut a, &ctx);
         assert_eq!(journal.take(), [format!("save {}", n + 1), "building".to_owned(), "drawn".to_owned()]);
+    }
+
+    #[test]
+    fn a_page_left_before_it_drew_its_build_clears_the_mark() {
+        // A hidden tab draws no frames: the build finished, the page is then closed.
+        let journal = Journal::default();
+        let ctx = egui::Context::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("oak").map(str::to_owned),
+            host: Box::new(journal.clone()),
+            ..Options::default()
+        });
+        assert_eq!(journal.take(), ["building"]);
+        a.page_leaving();
+        assert_eq!(journal.take(), ["drawn"], "cleared, not kept as good: it was never drawn");
+        // The page comes back (back-forward cache) and draws it: kept as good then.
+        frame(&mut a, &ctx);
+        frame(&mut a, &ctx);
+        let n = a.document().strokes.len();
+        assert_eq!(journal.take(), [format!("good {n}"), "drawn".to_owned()]);
+        // Nothing when a page that drew its build is left.
+        a.page_leaving();
+        assert_eq!(journal.take(), Vec::<String>::new());
     }
 
     #[test]

@@ -122,6 +122,15 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         )
         .await
         .map_err(|e| js_err(format!("could not start: {e:?}")))?;
+    // A page left normally did not die while building: a build not drawn yet (a hidden
+    // tab draws no frames) clears its mark. The runner drops this listener when the app
+    // panics, so a build that panicked keeps its mark and the next mount opens safe mode.
+    let target: &web_sys::EventTarget = window.as_ref();
+    runner
+        .add_event_listener(target, "pagehide", |_: web_sys::Event, app_runner| {
+            app_runner.app_mut::<TreesketchApp>().page_leaving();
+        })
+        .map_err(|e| js_err(format!("could not listen for pagehide: {e:?}")))?;
     Ok(Handle { runner, widget_rects, canvas, owns_canvas })
 }
 
