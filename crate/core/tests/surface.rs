@@ -7,21 +7,21 @@
 use treesketch_core::document::Document;
 use treesketch_core::mesh::{Material, Mesh, check};
 
-/// The bundled examples and the sketches of 7, 29 and 105 strokes; `true` where every
-/// branch was drawn or grown from drawn ones (no L-system).
-fn documents() -> Vec<(&'static str, bool, Document)> {
+/// The bundled examples (the grown one by L-system brushes) and the sketches of 7, 29
+/// and 105 strokes.
+fn documents() -> Vec<(&'static str, Document)> {
     [
-        ("oak", true, include_str!("../../../static/examples/oak.json")),
-        ("grown", false, include_str!("../../../static/examples/grown.json")),
-        ("twin-birches", true, include_str!("../../../static/examples/twin-birches.json")),
-        ("side-view", true, include_str!("../../../static/examples/side-view.json")),
-        ("minimal", true, include_str!("../../../static/examples/minimal.json")),
-        ("sketch-7", true, include_str!("../../../tests/sketches/sketch-7.json")),
-        ("sketch-29", true, include_str!("../../../tests/sketches/sketch-29.json")),
-        ("sketch-105", true, include_str!("../../../tests/sketches/sketch-105.json")),
+        ("oak", include_str!("../../../static/examples/oak.json")),
+        ("grown", include_str!("../../../static/examples/grown.json")),
+        ("twin-birches", include_str!("../../../static/examples/twin-birches.json")),
+        ("side-view", include_str!("../../../static/examples/side-view.json")),
+        ("minimal", include_str!("../../../static/examples/minimal.json")),
+        ("sketch-7", include_str!("../../../tests/sketches/sketch-7.json")),
+        ("sketch-29", include_str!("../../../tests/sketches/sketch-29.json")),
+        ("sketch-105", include_str!("../../../tests/sketches/sketch-105.json")),
     ]
     .into_iter()
-    .map(|(name, drawn, text)| (name, drawn, Document::from_json(text).unwrap()))
+    .map(|(name, text)| (name, Document::from_json(text).unwrap()))
     .collect()
 }
 
@@ -32,7 +32,7 @@ fn bark(m: &Mesh) -> &[u32] {
 
 #[test]
 fn bark_is_closed_two_manifold_and_one_piece_per_trunk() {
-    for (name, drawn, doc) in documents() {
+    for (name, doc) in documents() {
         let out = treesketch_core::build(&doc).unwrap();
         let m = &out.mesh;
         let trunks = out.skeleton.branches.iter().filter(|b| b.parent.is_none()).count();
@@ -44,14 +44,13 @@ fn bark_is_closed_two_manifold_and_one_piece_per_trunk() {
         // Every child either welded or left as its own closed piece: nothing else.
         assert_eq!(m.joints.welded + m.joints.capped, children as u32, "{name}");
         assert_eq!(topo.components, trunks + m.joints.capped as usize, "{name}");
-        // Drawn trees weld all but one child in a hundred. An L-system's forks put two
+        // Every tree welds all but one child in a hundred. An L-system's forks put two
         // or three children at one tip, and only one can take it: the others are slid
-        // down to leave from the side (`stagger_forks`), and those nearly as thick as
-        // the parent still cannot be welded there and stay capped (measured: 178 of 985
-        // on the grown example; 240 before the staggering).
-        let limit = if drawn { 0.01 } else { 0.2 };
+        // down to leave from the side (`stagger_forks`), far enough that their openings
+        // clear the tip's (measured: none of 985 capped on the grown example; 178 when
+        // the slide did not depend on the child's angle, 240 before the staggering).
         assert!(
-            (m.joints.capped as f32) <= limit * children as f32,
+            (m.joints.capped as f32) <= 0.01 * children as f32,
             "{name}: {} of {children} children not welded",
             m.joints.capped
         );
@@ -76,13 +75,12 @@ fn welded_bark_has_few_crossing_triangles() {
     // rings are added to a parent at the edges of a footprint whose nearest ring lies
     // more than two footprint lengths away (the band reached it in slivers that the
     // child's own tube passed through: 223 of the 286 pairs left).
+    // The L-system example's forks, whose second and third children stayed capped and
+    // sunk into their parents (3,198 pairs, 60 per 1000), now weld (72 pairs).
     // This bounds it so it cannot grow back: at most 2 crossing pairs per thousand bark
-    // triangles on drawn trees (measured 0.1–1.4; 0.3–5.3 before those fixes, 2.6–10.8
-    // before the pruning).
-    for (name, drawn, doc) in documents() {
-        if !drawn {
-            continue;
-        }
+    // triangles on every tree (measured 0.1–1.4; on drawn trees 0.3–5.3 before those
+    // fixes, 2.6–10.8 before the pruning).
+    for (name, doc) in documents() {
         let m = treesketch_core::build(&doc).unwrap().mesh;
         let tris = bark(&m);
         let welded = check::weld(&m.positions);
@@ -140,7 +138,7 @@ fn limbs_drawn_crossing_on_screen_stay_apart_in_depth() {
     // siblings leaving from one spot) never touch. The lift's distance field alone left
     // 1 of 369 pairs touching on the 29-stroke sketch and 8 of 5,228 on the 105-stroke
     // one; `core::grow::separate` seats and bends them apart.
-    for (name, _, doc) in documents() {
+    for (name, doc) in documents() {
         let built = treesketch_core::build(&doc).unwrap();
         assert_eq!(built.grow.separation.touching, 0, "{name}: {:?}", built.grow.separation);
         // The limbs still lie on their strokes: a bend moves points along their own view

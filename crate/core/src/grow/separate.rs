@@ -663,9 +663,12 @@ pub const TIP_T: f32 = 0.999;
 /// three branches from one apex) all want the tip, and the mesher welds only one there
 /// (the rest kept a sunk, capped tube). The child most in line with the parent keeps the
 /// tip; each other one, `k = 1, 2, …` in order of alignment, is slid back down the parent
-/// by `k × 2 (r_parent + r_child)` of arc length (at most 40 % of the parent's length),
+/// by `k × 2 (r_parent + r_child) + (r_parent + r_child cos θ) cot θ` of arc length (θ
+/// its angle to the parent's axis, at least 10°; at most 40 % of the parent's length),
 /// rigidly with what grows on it, so that it leaves from the parent's side and the
-/// openings part. Drawn children are not moved: they lie on their strokes. Returns how
+/// openings part: the last term is how far along the parent a child leaving at θ clears
+/// the parent's tube, without which a child nearly in line with the parent still opened
+/// past the tip (3,285 of the interactive brush tree's children stayed capped; 69 now). Drawn children are not moved: they lie on their strokes. Returns how
 /// many children moved.
 pub fn stagger_forks(skeleton: &mut Skeleton) -> usize {
     let n = skeleton.branches.len();
@@ -702,9 +705,14 @@ pub fn stagger_forks(skeleton: &mut Skeleton) -> usize {
             continue;
         }
         fork.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for (k, &(_, c)) in fork.iter().enumerate().skip(keep) {
+        for (k, &(along, c)) in fork.iter().enumerate().skip(keep) {
             let rc = skeleton.branches[c].radii.first().copied().unwrap_or(0.0);
-            let step = (k + 1 - keep) as f32 * 2.0 * (r_tip + rc);
+            // A child leaving at θ from the parent's axis clears the parent's tube about
+            // (r_p + r_c cos θ) cot θ further along the parent (θ taken as at least 10°):
+            // slid back less, its opening would still reach the tip.
+            let cos = (-along).clamp(-1.0, libm::cosf(10f32.to_radians()));
+            let clear = (r_tip + rc * cos.max(0.0)) * cos.max(0.0) / (1.0 - cos * cos).sqrt();
+            let step = (k + 1 - keep) as f32 * 2.0 * (r_tip + rc) + clear;
             let back = step.min(0.4 * total);
             if !(back > 0.0 && back.is_finite()) {
                 continue;

@@ -319,13 +319,25 @@ fn wrap(a: f32) -> f32 {
     if w <= -PI { w + TAU } else { w }
 }
 
-/// Whether a loop turns once counter-clockwise around the origin (its polar angle
-/// gains 2π going round, each step taken the short way).
+/// Whether a loop turns at least once counter-clockwise around the origin: its winding
+/// number, counted as the signed crossings of the positive x axis by its edges (Sunday,
+/// "Inclusion of a point in a polygon", 2001), is at least 1. The same as its polar
+/// angle gaining 2π going round, each step taken the short way, without an arctangent
+/// per vertex.
 fn winds_once(points: &[(u32, Vec2)]) -> bool {
     let n = points.len();
-    let polar = |p: Vec2| atan2(p.y, p.x);
-    let turn: f32 = (0..n).map(|i| wrap(polar(points[(i + 1) % n].1) - polar(points[i].1))).sum();
-    turn > PI
+    let mut winding = 0i32;
+    for i in 0..n {
+        let (a, b) = (points[i].1, points[(i + 1) % n].1);
+        // Which side of the edge the origin lies on: > 0 left of a → b.
+        let left = (b - a).perp_dot(-a);
+        if a.y <= 0.0 && b.y > 0.0 && left > 0.0 {
+            winding += 1;
+        } else if a.y > 0.0 && b.y <= 0.0 && left < 0.0 {
+            winding -= 1;
+        }
+    }
+    winding >= 1
 }
 
 /// Twice the signed area of a loop (positive counter-clockwise).
@@ -794,6 +806,41 @@ mod tests {
         }
         assert!(worst < 1e-5, "worst error {worst}");
         assert_eq!(atan2(0.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn winding_counts_turns_as_the_angle_sum_does() {
+        // Loops around, beside and twice around the origin, both ways: the crossing count
+        // agrees with the polar angle's gain (each step the short way, in f64).
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for case in 0..400 {
+            let n = 3 + case % 9;
+            let turns = [1.0f32, -1.0, 2.0, 0.0][case % 4];
+            let centre =
+                Vec2::new(rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0) * if case % 5 == 0 { 3.0 } else { 0.3 };
+            let points: Vec<(u32, Vec2)> = (0..n)
+                .map(|i| {
+                    let a = TAU * turns * (i as f32 + 0.3 * rnd()) / n as f32;
+                    let r = if turns == 0.0 { 0.2 } else { 0.5 + rnd() };
+                    (
+                        i as u32,
+                        centre + r * Vec2::new(libm::cosf(a), libm::sinf(a)) + Vec2::splat(1e-3 * rnd()),
+                    )
+                })
+                .collect();
+            let gain: f64 = (0..n)
+                .map(|i| {
+                    let (a, b) = (points[i].1, points[(i + 1) % n].1);
+                    let d = f64::from(b.y).atan2(f64::from(b.x)) - f64::from(a.y).atan2(f64::from(a.x));
+                    d - std::f64::consts::TAU * ((d + std::f64::consts::PI) / std::f64::consts::TAU).floor()
+                })
+                .sum();
+            assert_eq!(winds_once(&points), gain > std::f64::consts::PI, "case {case}: gain {gain}");
+        }
     }
 
     #[test]

@@ -671,7 +671,7 @@ const FAR_RING: f32 = 2.0;
 ///   children of one parent whose footprints lie within two of the parent's longest
 ///   segment along it and whose angular extents (one column wider each way) overlap
 ///   each get a ring just below and just above their footprint (a child that takes the
-///   parent's tip gets one below);
+///   parent's tip gets one below, a quarter of the tip's radius further down);
 /// - so that a band stays close to its footprint: a ring just below or just above any
 ///   child's footprint where the parent's nearest ring on that side lies more than
 ///   [`FAR_RING`] footprint lengths away.
@@ -728,7 +728,12 @@ fn separating_rings(
             let above = arc.get(arc.partition_point(|&a| a <= t.s_hi)).map_or(0.0, |&a| a - t.s_hi);
             let parted = mark[c as usize];
             if parted || below > FAR_RING * len {
-                out.push((p, t.s_lo - pad));
+                // Below a footprint at the tip (a point there, for a child in line with
+                // the parent), a quarter of the parent's tip radius more: within the
+                // rings' tolerance of the tip the ring would not be added, and the tip's
+                // claim would reach down to the ring above the next child's opening.
+                let tip = if t.end { 0.25 * curve.radii.last().copied().unwrap_or(0.0) } else { 0.0 };
+                out.push((p, t.s_lo - pad - tip));
             }
             if !t.end && (parted || above > FAR_RING * len) {
                 out.push((p, t.s_hi + pad));
