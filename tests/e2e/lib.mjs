@@ -116,10 +116,32 @@ export async function rect(page, name) {
   return { x: box.x + r[0], y: box.y + r[1], w: r[2], h: r[3], cx: box.x + r[0] + r[2] / 2, cy: box.y + r[1] + r[3] / 2 };
 }
 
+/** Clicks a widget and waits until the app has drawn the frame that handled the click.
+ * The UI reads its input once a frame, and two clicks that arrive within one frame (a
+ * software-rendered frame of a dense crown takes seconds on a loaded machine) would be
+ * read as one, the first lost. The frame running when the click arrives may not see it,
+ * so this waits for two more frames, or 3 s when the app goes idle after one. */
 export async function click(page, name) {
   const r = await rect(page, name);
+  const frames = async () => {
+    try {
+      return (await stats(page)).frames;
+    } catch {
+      return null; // the app is gone (a test that crashes it): nothing to wait for
+    }
+  };
+  const before = await frames();
   await page.mouse.click(r.cx, r.cy);
   await page.waitForTimeout(150);
+  if (before === null) return;
+  const start = Date.now();
+  for (;;) {
+    const now = await frames();
+    if (now === null || now >= before + 2) return;
+    if (now >= before + 1 && Date.now() - start > 3000) return;
+    if (Date.now() - start > 60_000) return;
+    await page.waitForTimeout(50);
+  }
 }
 
 /** Draws a stroke through `points` (view-relative pixels) with real mouse events. */
