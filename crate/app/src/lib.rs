@@ -1413,15 +1413,20 @@ mod tests {
         out.textures_delta.clear();
     }
 
-    #[test]
-    fn an_edit_is_stored_before_it_is_built_and_kept_as_good_once_drawn() {
+    /// The oak example opened headless on a host that journals what it stores.
+    fn oak_journaled() -> (TreesketchApp, Journal, egui::Context) {
         let journal = Journal::default();
-        let ctx = egui::Context::default();
-        let mut a = TreesketchApp::headless(Options {
+        let a = TreesketchApp::headless(Options {
             document: examples::example("oak").map(str::to_owned),
             host: Box::new(journal.clone()),
             ..Options::default()
         });
+        (a, journal, egui::Context::default())
+    }
+
+    #[test]
+    fn an_edit_is_stored_before_it_is_built_and_kept_as_good_once_drawn() {
+        let (mut a, journal, ctx) = oak_journaled();
         let n = a.document().strokes.len();
         assert_eq!(journal.take(), ["building"], "the opening build is marked");
         frame(&mut a, &ctx);
@@ -1452,13 +1457,7 @@ mod tests {
     #[test]
     fn a_page_left_before_it_drew_its_build_clears_the_mark() {
         // A hidden tab draws no frames: the build finished, the page is then closed.
-        let journal = Journal::default();
-        let ctx = egui::Context::default();
-        let mut a = TreesketchApp::headless(Options {
-            document: examples::example("oak").map(str::to_owned),
-            host: Box::new(journal.clone()),
-            ..Options::default()
-        });
+        let (mut a, journal, ctx) = oak_journaled();
         assert_eq!(journal.take(), ["building"]);
         a.page_leaving();
         assert_eq!(journal.take(), ["drawn"], "cleared, not kept as good: it was never drawn");

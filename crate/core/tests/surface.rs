@@ -7,23 +7,9 @@
 use treesketch_core::document::Document;
 use treesketch_core::mesh::{Material, Mesh, check};
 
-/// The bundled examples (the grown one by L-system brushes) and the sketches of 7, 29
-/// and 105 strokes.
-fn documents() -> Vec<(&'static str, Document)> {
-    [
-        ("oak", include_str!("../../../static/examples/oak.json")),
-        ("grown", include_str!("../../../static/examples/grown.json")),
-        ("twin-birches", include_str!("../../../static/examples/twin-birches.json")),
-        ("side-view", include_str!("../../../static/examples/side-view.json")),
-        ("minimal", include_str!("../../../static/examples/minimal.json")),
-        ("sketch-7", include_str!("../../../tests/sketches/sketch-7.json")),
-        ("sketch-29", include_str!("../../../tests/sketches/sketch-29.json")),
-        ("sketch-105", include_str!("../../../tests/sketches/sketch-105.json")),
-    ]
-    .into_iter()
-    .map(|(name, text)| (name, Document::from_json(text).unwrap()))
-    .collect()
-}
+#[path = "support/documents.rs"]
+mod documents;
+use documents::documents;
 
 fn bark(m: &Mesh) -> &[u32] {
     let part = m.part(Material::Bark).expect("a bark part");

@@ -12,22 +12,9 @@ use treesketch_core::grow::twigs::{CLEARANCE, MAX_TWIGS};
 use treesketch_core::lift::{Lifter, MARGIN_FRACTION};
 use treesketch_core::skeleton::{Skeleton, Source, polyline_length, radius_at};
 
-/// The bundled examples and the hand-drawn-like sketches of 7, 29 and 105 strokes.
-fn documents() -> Vec<(&'static str, Document)> {
-    [
-        ("oak", include_str!("../../../static/examples/oak.json")),
-        ("grown", include_str!("../../../static/examples/grown.json")),
-        ("twin-birches", include_str!("../../../static/examples/twin-birches.json")),
-        ("side-view", include_str!("../../../static/examples/side-view.json")),
-        ("minimal", include_str!("../../../static/examples/minimal.json")),
-        ("sketch-7", include_str!("../../../tests/sketches/sketch-7.json")),
-        ("sketch-29", include_str!("../../../tests/sketches/sketch-29.json")),
-        ("sketch-105", include_str!("../../../tests/sketches/sketch-105.json")),
-    ]
-    .into_iter()
-    .map(|(name, text)| (name, Document::from_json(text).unwrap()))
-    .collect()
-}
+#[path = "support/documents.rs"]
+mod documents;
+use documents::documents;
 
 fn skeleton(doc: &Document) -> Skeleton {
     treesketch_core::build(doc).unwrap().skeleton
