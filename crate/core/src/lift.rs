@@ -81,6 +81,7 @@ use crate::skeleton::{Attachment, point_at, polyline_length};
 pub mod field;
 pub mod hull;
 pub mod metrics;
+mod screen;
 
 pub use metrics::Metrics;
 
@@ -206,6 +207,8 @@ pub struct Lifter {
     min_slack: f32,
     skipped: Vec<usize>,
     relifts: usize,
+    /// The placed branches' images under the last camera a stroke was placed with.
+    screen: screen::ScreenIndex,
 }
 
 /// Lifts every stroke of the document, parents first (drawing order).
@@ -234,6 +237,7 @@ impl Lifter {
             min_slack: f32::INFINITY,
             skipped: Vec::new(),
             relifts: 0,
+            screen: screen::ScreenIndex::default(),
         };
         if doc.strokes.is_empty() {
             return Err(LiftError::NoStrokes);
@@ -289,7 +293,8 @@ impl Lifter {
         };
         let grown = self.hull.with_points(&profile_points(&self.hull, &camera, &pts));
         let exact = self.appends_exactly(&grown, frame);
-        let placed = self.placement(si, camera, &pts, &grown)?;
+        let attach = attach_with_bounds(&self.branches, &self.bounds, &camera, pts[0], self.snap_px);
+        let placed = self.placement(si, camera, &pts, &grown, attach)?;
         let mut branches = Vec::with_capacity(self.branches.len() + 1);
         branches.extend_from_slice(&self.branches);
         branches.push(placed.branch);
@@ -396,6 +401,7 @@ impl Lifter {
     /// Lifts every stored stroke from scratch.
     fn relift(&mut self) -> Result<(), LiftError> {
         self.relifts += 1;
+        self.screen.clear();
         self.branches.clear();
         self.bounds.clear();
         self.placements.clear();
@@ -444,7 +450,10 @@ impl Lifter {
 
     /// Attaches, searches and places stroke `si` on top of the branches placed so far.
     fn place(&mut self, si: usize) -> Result<(), LiftError> {
-        let placed = self.placement(si, self.cameras[si], &self.cleaned[si], &self.hull)?;
+        let camera = self.cameras[si];
+        let start = self.cleaned[si].first().copied().ok_or(LiftError::Unprojectable { stroke: si })?;
+        let attach = self.screen.attach(&self.branches, &self.bounds, &camera, start, self.snap_px);
+        let placed = self.placement(si, camera, &self.cleaned[si], &self.hull, attach)?;
         let Placed { branch, placement, ground } = placed;
         self.field.add_polyline(&ground);
         self.bounds.push(bounding_sphere(&branch.points));
@@ -454,17 +463,18 @@ impl Lifter {
         Ok(())
     }
 
-    /// Where stroke `si` (cleaned points `pts` under `camera`) goes on top of the
-    /// branches placed so far, in `hull`; nothing is changed.
+    /// Where stroke `si` (cleaned points `pts` under `camera`, attaching at `attach` as
+    /// [`find_attachment`] finds it) goes on top of the branches placed so far, in
+    /// `hull`; nothing is changed.
     fn placement(
         &self,
         si: usize,
         camera: Camera,
         pts: &[Vec2],
         hull: &hull::Hull,
+        attach: Option<(usize, f32, f32)>,
     ) -> Result<Placed, LiftError> {
         let frame = self.frame.ok_or(LiftError::Unprojectable { stroke: si })?;
-        let attach = attach_with_bounds(&self.branches, &self.bounds, &camera, pts[0], self.snap_px);
         // |excess| of the hull test below, part of this placement's slack
         let mut base_slack = f32::INFINITY;
         let (parent, t, anchor, d0) = match attach {

@@ -264,6 +264,48 @@ fn strokes_from_several_views() {
     }
 }
 
+/// Every stroke attaches where the plain scan over the branches placed before it
+/// ([`lift::find_attachment`], bounding spheres and all) says, bit for bit: the lifter
+/// finds it through a grid of the branches' images. A crowd of limbs from one trunk, with
+/// starts on and off the branches, near the canvas edge and beyond it, under two cameras
+/// taken in turn (the grid is made again for each) and a snap radius of 25 px.
+#[test]
+fn attachments_are_the_plain_scans() {
+    let mut rng = synth::Rng::new(7);
+    let cams = [Camera::default(), Camera { yaw: 40.0, pitch: 15.0, ..Camera::default() }];
+    let mut strokes =
+        vec![Stroke { points: vec![[400.0, 545.0], [400.0, 330.0], [401.0, 115.0]], ..Stroke::default() }];
+    for i in 0..400 {
+        let (x, y) = match i % 10 {
+            // near the canvas edge and beyond it
+            0 => (rng.range(-40.0, 840.0), rng.range(-40.0, 20.0)),
+            1 => (rng.range(780.0, 860.0), rng.range(0.0, 600.0)),
+            _ => (400.0 + rng.range(-60.0, 60.0), rng.range(120.0, 540.0)),
+        };
+        let (dx, dy) = (rng.range(-90.0, 90.0), rng.range(-70.0, 10.0));
+        let camera = (i % 50 >= 40).then_some(cams[1]);
+        strokes.push(Stroke {
+            points: vec![[x, y], [x + dx * 0.5, y + dy * 0.6], [x + dx, y + dy]],
+            camera,
+            ..Stroke::default()
+        });
+    }
+    let mut doc = Document { strokes, ..Document::default() };
+    doc.settings.snap_radius_px = 25.0;
+    let (b, _) = lift::lift_document(&doc).unwrap();
+    let mut attached = 0;
+    for (i, br) in b.iter().enumerate() {
+        let plain = lift::find_attachment(&b[..i], &br.camera, br.points_2d[0], 25.0);
+        assert_eq!(br.parent, plain.map(|a| a.0), "branch {i}");
+        if let Some((_, t, _)) = plain {
+            assert_eq!(br.attach.t.to_bits(), t.to_bits(), "branch {i}");
+            attached += 1;
+        }
+    }
+    assert!(attached > 300, "the crowd should attach: {attached} of {}", b.len());
+    assert!(b.len() > 350, "{} branches", b.len());
+}
+
 #[test]
 fn bad_input_gives_errors_or_sane_results() {
     let trunk = vec![[400.0, 540.0], [401.0, 400.0], [399.0, 250.0]];

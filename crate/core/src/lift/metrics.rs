@@ -186,8 +186,13 @@ pub fn near_collisions_of(branches: &[&[Vec3]], thr: f32, exclude: f32) -> usize
             fill[c] += 1;
         }
     }
+    // Each branch's partners are found once (`found[j] == i + 1`), so the list to sort
+    // holds every pair at most twice (once from each side), not once per point and
+    // segment within reach: in a dense crown that was most of the lift's time.
     let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut found = vec![0u32; branches.len()];
     for (i, b) in branches.iter().enumerate() {
+        let mark = i as u32 + 1;
         for p in b.iter().copied().filter(|p| far(*p, i)) {
             let c = idx(p);
             for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
@@ -196,12 +201,12 @@ pub fn near_collisions_of(branches: &[&[Vec3]], thr: f32, exclude: f32) -> usize
                         let ci = flat([x, y, z]);
                         for &s in &items[start[ci] as usize..start[ci + 1] as usize] {
                             let (a, bb, j) = segs[s as usize];
-                            if j as usize == i || !far(p, j as usize) {
+                            if j as usize == i || found[j as usize] == mark || !far(p, j as usize) {
                                 continue;
                             }
                             if crate::geom::point_segment_distance_3d(p, a, bb) < thr {
-                                let key = ((i as u32).min(j), (i as u32).max(j));
-                                pairs.push(key);
+                                found[j as usize] = mark;
+                                pairs.push(((i as u32).min(j), (i as u32).max(j)));
                             }
                         }
                     }
@@ -222,6 +227,43 @@ pub fn total_length(branches: &[LiftedBranch]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn near_collisions_match_brute_force() {
+        let mut rng = crate::lsystem::rng::SplitMix64::new(11);
+        let mut r = || rng.next_f64() as f32;
+        // A crowd: 120 short polylines in a unit box, so most cells hold many segments
+        // and most pairs are found from both sides.
+        let lines: Vec<Vec<Vec3>> = (0..120)
+            .map(|_| {
+                let mut p = Vec3::new(r(), r(), r());
+                (0..6)
+                    .map(|_| {
+                        p += Vec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * 0.1;
+                        p
+                    })
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<&[Vec3]> = lines.iter().map(Vec::as_slice).collect();
+        let (thr, exclude) = (0.1, 0.02);
+        let far = |p: Vec3, i: usize| p.distance(lines[i][0]) >= exclude;
+        let near = |i: usize, j: usize| {
+            lines[i].iter().filter(|&&p| far(p, i) && far(p, j)).any(|&p| {
+                lines[j].windows(2).any(|w| {
+                    far(w[0], j)
+                        && far(w[1], j)
+                        && crate::geom::point_segment_distance_3d(p, w[0], w[1]) < thr
+                })
+            })
+        };
+        let brute = (0..lines.len())
+            .flat_map(|i| (i + 1..lines.len()).map(move |j| (i, j)))
+            .filter(|&(i, j)| near(i, j) || near(j, i))
+            .count();
+        assert!(brute > 50, "the crowd should collide: {brute}");
+        assert_eq!(near_collisions_of(&refs, thr, exclude), brute);
+    }
 
     #[test]
     fn nearest_sweep_matches_brute_force() {
