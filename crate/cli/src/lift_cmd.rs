@@ -1,5 +1,6 @@
-//! `treesketch lift DOC.json` and `treesketch skeleton DOC.json`: the lifted branches (or
-//! the skeleton with radii) as JSON, with each stroke's camera so other tools can project
+//! `treesketch lift DOC.json` and `treesketch skeleton DOC.json` (each with
+//! `--max-memory MB`, as for `build`): the lifted branches (or the skeleton with radii) as
+//! JSON, with each stroke's camera so other tools can project
 //! the points back onto the drawing.
 //!
 //! ```text
@@ -65,11 +66,41 @@ fn metrics_json(r: &LiftReport) -> Value {
     })
 }
 
-/// `treesketch lift DOC.json`.
-pub fn lift_main(args: &[String]) -> Result<String, CmdError> {
+/// Bytes counted for the JSON these commands print, per point and per branch: the
+/// values of the whole list are held at once, then its text. Measured: 300 long brush
+/// strokes' skeleton of 437,850 branches and 963,331 points peaked at 2.1 GB (this
+/// model says 2.3), the oak's of 1,318 branches and 8,147 points at 13 MB (12).
+const BYTES_PER_POINT: usize = 1000;
+/// See [`BYTES_PER_POINT`]: a branch's camera, ids and object.
+const BYTES_PER_BRANCH_OUT: usize = 3000;
+
+/// Refuses output of more than `budget`'s bytes pay for at [`BYTES_PER_POINT`] and
+/// [`BYTES_PER_BRANCH_OUT`].
+fn check_output(
+    branches: usize,
+    points: usize,
+    budget: &pipeline::Budget,
+    path: &std::path::Path,
+) -> Result<(), CmdError> {
+    let need =
+        points.saturating_mul(BYTES_PER_POINT).saturating_add(branches.saturating_mul(BYTES_PER_BRANCH_OUT));
+    if need > budget.bytes {
+        return Err(CmdError::Input(format!(
+            "{}: the output of {branches} branches and {points} points would take about {} MB, over this command's memory budget of {} MB (--max-memory)",
+            path.display(),
+            need.div_ceil(1 << 20),
+            budget.bytes >> 20
+        )));
+    }
+    Ok(())
+}
+
+/// `treesketch lift DOC.json [--max-memory MB]`.
+pub fn lift_main(args: &[String], budget: &pipeline::Budget) -> Result<String, CmdError> {
     let (path, doc) = one_document(args)?;
     let (branches, report) =
         lift::lift_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    check_output(branches.len(), branches.iter().map(|b| b.points.len()).sum(), budget, &path)?;
     let out: Vec<Value> = branches
         .iter()
         .enumerate()
@@ -88,15 +119,20 @@ pub fn lift_main(args: &[String]) -> Result<String, CmdError> {
     Ok(json!({ "branches": out, "metrics": metrics_json(&report) }).to_string())
 }
 
-/// `treesketch skeleton DOC.json`.
-pub fn skeleton_main(args: &[String]) -> Result<String, CmdError> {
+/// `treesketch skeleton DOC.json [--max-memory MB]`: grown within `budget`'s branches,
+/// and refused when the JSON of it would not fit in its bytes.
+pub fn skeleton_main(args: &[String], budget: &pipeline::Budget) -> Result<String, CmdError> {
     let (path, doc) = one_document(args)?;
     let lifter =
         lift::Lifter::from_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
     let report = lifter.report();
+    let mut grower = Grower::default();
+    grower.max_branches = Some(budget.max_branches());
     let (skeleton, grown) =
-        pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut Grower::default())
+        pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut grower)
             .map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    let points = skeleton.branches.iter().map(|b| b.points.len()).sum();
+    check_output(skeleton.branches.len(), points, budget, &path)?;
     let out: Vec<Value> = skeleton
         .branches
         .iter()

@@ -10,7 +10,9 @@
 //! treesketch lsystem FILE -o OUT.glb [--seed S] interpret an L-system, export a .glb
 //!                  [--max-memory MB]            (as for build)
 //! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
+//!                  [--max-memory MB]            (as for build)
 //! treesketch skeleton DOC.json                  the same after radii, with per-point radii
+//!                  [--max-memory MB]            (as for build)
 //! ```
 //!
 //! Every failure prints one line `treesketch: …` on stderr and exits non-zero
@@ -28,8 +30,8 @@ mod lsystem_cmd;
 const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize] [--instanced] [--max-memory MB]
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
        treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M] [--max-memory MB]
-       treesketch lift DOC.json
-       treesketch skeleton DOC.json";
+       treesketch lift DOC.json [--max-memory MB]
+       treesketch skeleton DOC.json [--max-memory MB]";
 
 /// A failure: message and exit code.
 struct Failure {
@@ -59,12 +61,19 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match run(&args) {
         Ok(out) => {
-            if out.ends_with('\n') {
-                print!("{out}");
-            } else {
-                println!("{out}");
+            // Written, not printed: `print!` panics when the reader has gone (a pipe into
+            // `head`), which is no failure of ours; anything else is one.
+            use std::io::Write;
+            let newline = if out.ends_with('\n') { "" } else { "\n" };
+            let mut stdout = std::io::stdout().lock();
+            match stdout.write_all(out.as_bytes()).and_then(|()| stdout.write_all(newline.as_bytes())) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("treesketch: cannot write the output: {e}");
+                    ExitCode::from(1)
+                }
             }
-            ExitCode::SUCCESS
         }
         Err(f) => {
             eprintln!("treesketch: {}", f.message);
@@ -78,8 +87,16 @@ fn run(args: &[String]) -> Result<String, Failure> {
         Some("build") => build(&args[1..]),
         Some("derive") => lsystem_cmd::derive_main(&args[1..]).map_err(Failure::input),
         Some("lsystem") => lsystem(&args[1..]),
-        Some("lift") => lift_cmd::lift_main(&args[1..]).map_err(Failure::from),
-        Some("skeleton") => lift_cmd::skeleton_main(&args[1..]).map_err(Failure::from),
+        Some("lift") => {
+            let mut rest = args[1..].to_vec();
+            let budget = take_budget(&mut rest)?;
+            lift_cmd::lift_main(&rest, &budget).map_err(Failure::from)
+        }
+        Some("skeleton") => {
+            let mut rest = args[1..].to_vec();
+            let budget = take_budget(&mut rest)?;
+            lift_cmd::skeleton_main(&rest, &budget).map_err(Failure::from)
+        }
         Some("-h" | "--help" | "help") => Ok(USAGE.to_owned()),
         Some("--version" | "-V") => Ok(concat!("treesketch ", env!("CARGO_PKG_VERSION")).to_owned()),
         Some(other) => Err(Failure::usage(format!("unknown command `{other}`"))),
@@ -109,7 +126,7 @@ fn input_and_output(args: &[String]) -> Result<(PathBuf, PathBuf), Failure> {
     Ok((input, output))
 }
 
-/// The memory budget of `build` and `lsystem` when `--max-memory` is not given, in MiB.
+/// The memory budget of every command that builds when `--max-memory` is not given, in MiB.
 const DEFAULT_MAX_MEMORY_MB: usize = 512;
 
 /// Takes `--max-memory MB` out of `args`: the build's [`pipeline::Budget`] (default

@@ -260,3 +260,42 @@ fn bad_input_is_one_line_and_exit_1() {
         assert_eq!(out.status.code(), Some(2));
     }
 }
+
+/// A skeleton whose JSON would not fit the memory budget is refused in one line before it
+/// is printed (the hostile corpus's 300 long brush strokes grow about 100k branches: at
+/// the default 512 MB their JSON took 2 GB), and the same document prints under a budget
+/// that holds it; `lift` takes the flag as well.
+#[test]
+fn output_over_the_memory_budget_is_refused() {
+    let p = repo().join("tests/hostile/bush-300-long.json");
+    let out = bin().args(["skeleton"]).arg(&p).output().unwrap();
+    assert_clean_failure(&out, "over this command's memory budget of 512 MB");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--max-memory"));
+    let oak = repo().join("static/examples/oak.json");
+    let sketch = repo().join("tests/sketches/sketch-105.json");
+    for (cmd, doc, refused, fits) in [("skeleton", &oak, "4", "64"), ("lift", &sketch, "1", "8")] {
+        let out = bin().args([cmd, "--max-memory", refused]).arg(doc).output().unwrap();
+        assert_clean_failure(&out, "points would take about");
+        let out = bin().args([cmd, "--max-memory", fits]).arg(doc).output().unwrap();
+        assert!(out.status.success(), "{cmd}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+}
+
+/// A reader that goes away before the output is written (a pipe into `head`) is no
+/// failure: no panic, exit 0.
+#[test]
+fn a_closed_pipe_is_not_a_panic() {
+    let p = repo().join("tests/sketches/sketch-105.json");
+    let mut child = bin()
+        .arg("lift")
+        .arg(&p)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success(), "{:?}: {stderr}", out.status);
+}
