@@ -82,13 +82,20 @@ impl GroundField {
             let (x0, y0) = (lo.x.clamp(0.0, last) as usize, lo.y.clamp(0.0, last) as usize);
             let (x1, y1) = (hi.x.clamp(0.0, last) as usize, hi.y.clamp(0.0, last) as usize);
             // Squared distances are compared, and a square root taken only where a node
-            // is lowered (most of a stamp's nodes are not).
+            // is lowered (most of a stamp's nodes are not). Each row visits only the
+            // nodes that can be within `cap` ([`row_span`]), not the whole box.
             let ab = b - a;
             let len2 = ab.length_squared();
             for y in y0..=y1 {
                 let row = &mut self.values[y * self.n..(y + 1) * self.n];
                 let ny = self.origin.y + y as f32 * self.cell;
-                for (x, v) in row.iter_mut().enumerate().take(x1 + 1).skip(x0) {
+                let Some((lo_x, hi_x)) = row_span(a, b, ny, self.cap) else { continue };
+                let first = ((lo_x - self.origin.x) / self.cell).floor().max(x0 as f32) as usize;
+                let last = ((hi_x - self.origin.x) / self.cell).ceil().min(x1 as f32);
+                if last < first as f32 {
+                    continue;
+                }
+                for (x, v) in row.iter_mut().enumerate().take(last as usize + 1).skip(first) {
                     let node = Vec2::new(self.origin.x + x as f32 * self.cell, ny);
                     let u = if len2 > 0.0 { ((node - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
                     let d2 = node.distance_squared(a + ab * u);
@@ -116,12 +123,76 @@ impl GroundField {
     }
 }
 
+/// The `x` range, on the horizontal line at `y`, that holds every point within `cap` of
+/// segment `ab` (a superset, widened a little against rounding), if any: the segment's
+/// part within `cap` of the line in `y`, widened by `√(cap² − dy²)`, `dy` the least
+/// distance in `y` from the line to that part.
+fn row_span(a: Vec2, b: Vec2, y: f32, cap: f32) -> Option<(f32, f32)> {
+    let reach = cap * (1.0 + 1e-3) + 1e-6 * (a.abs().max(b.abs()).max_element() + y.abs());
+    let (ylo, yhi) = (a.y.min(b.y), a.y.max(b.y));
+    let dy = (ylo - y).max(y - yhi).max(0.0);
+    if dy >= reach {
+        return None;
+    }
+    let d = b - a;
+    // The part of the segment whose `y` is within `reach` of the line.
+    let (u0, u1) = if d.y.abs() > f32::EPSILON * reach {
+        let (p, q) = ((y - reach - a.y) / d.y, (y + reach - a.y) / d.y);
+        (p.min(q).max(0.0), p.max(q).min(1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    let (x0, x1) = (a.x + d.x * u0, a.x + d.x * u1);
+    let w = (reach * reach - dy * dy).max(0.0).sqrt();
+    Some((x0.min(x1) - w, x0.max(x1) + w))
+}
+
 pub use crate::geom::point_segment_distance;
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::lsystem::rng::SplitMix64;
+
+    /// Every node equals, to the bit, what stamping the segment's whole box gives:
+    /// each row's span leaves out only nodes that no segment comes within the cap of.
+    /// Short, long, diagonal, level, upright and single-point segments.
+    #[test]
+    fn row_spans_change_no_node() {
+        let mut rng = SplitMix64::new(17);
+        let mut r = || rng.next_f64() as f32 * 4.0 - 2.0;
+        let mut f = GroundField::new(Vec2::new(0.1, -0.2), 2.0, 0.02, 0.3);
+        let mut boxed = f.clone();
+        for k in 0..80 {
+            let a = Vec2::new(r(), r());
+            let b = match k % 5 {
+                0 => a + Vec2::new(r(), 0.0),
+                1 => a + Vec2::new(0.0, r()),
+                2 => a,
+                3 => Vec2::new(r(), r()),
+                _ => a + Vec2::new(r(), r()) * 0.05,
+            };
+            f.add_polyline(&[a, b]);
+            let g = &mut boxed;
+            let lo = ((a.min(b) - Vec2::splat(g.cap) - g.origin) / g.cell).floor();
+            let hi = ((a.max(b) + Vec2::splat(g.cap) - g.origin) / g.cell).ceil();
+            let last = (g.n - 1) as f32;
+            let (ab, len2) = (b - a, (b - a).length_squared());
+            for y in lo.y.clamp(0.0, last) as usize..=hi.y.clamp(0.0, last) as usize {
+                for x in lo.x.clamp(0.0, last) as usize..=hi.x.clamp(0.0, last) as usize {
+                    let node = Vec2::new(g.origin.x + x as f32 * g.cell, g.origin.y + y as f32 * g.cell);
+                    let u = if len2 > 0.0 { ((node - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                    let d2 = node.distance_squared(a + ab * u);
+                    let v = &mut g.values[y * g.n + x];
+                    if d2 < *v * *v {
+                        *v = d2.sqrt();
+                    }
+                }
+            }
+        }
+        assert!(f.values.iter().zip(&boxed.values).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(f.values.iter().filter(|&&v| v < f.cap).count() > f.values.len() / 4);
+    }
 
     #[test]
     fn exact_at_nodes_and_within_half_a_diagonal_between() {
