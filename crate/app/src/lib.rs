@@ -547,6 +547,8 @@ impl TreesketchApp {
         // buffers, and a second export of the same build reuses them (the exporter would
         // otherwise write them into a copy of the whole mesh, every time).
         built.mesh.write_leaves().map_err(|e| e.to_string())?;
+        // Refused before the textures are made, the first time the slow part.
+        export::check_not_empty(&built.mesh).map_err(|e| e.to_string())?;
         let textures = self.textures()?;
         let built = self.built.as_ref().ok_or("nothing to export yet: draw a tree first")?;
         export::to_glb_with_options(&built.mesh, textures, kind.options()).map_err(|e| e.to_string())

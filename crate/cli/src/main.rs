@@ -246,7 +246,9 @@ fn build(args: &[String]) -> Result<String, Failure> {
 
     let t = Instant::now();
     let options = export::ExportOptions { instancing: instanced, quantize };
-    let glb = texture::Textures::generate()
+    // An empty mesh is refused before the textures are made (most of an export's time).
+    let glb = export::check_not_empty(&mesh)
+        .and_then(|()| texture::Textures::generate())
         .and_then(|textures| export::to_glb_with_options(&mesh, &textures, options))
         .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let export_ms = ms(t);

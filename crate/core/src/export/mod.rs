@@ -116,6 +116,13 @@ fn with_leaves_written(mesh: &Mesh) -> Result<Option<Mesh>, ExportError> {
 /// A part's positions, normals, UVs, indices and the vertex its indices count from.
 type PartData<'a> = (&'a [[f32; 3]], &'a [[f32; 3]], &'a [[f32; 2]], &'a [u32], u32);
 
+/// Refuses a mesh with nothing to write ([`ExportError::EmptyMesh`]), the first check
+/// every export makes: a caller that makes the textures for an export
+/// ([`Textures::generate`], tens of milliseconds) can refuse before it.
+pub fn check_not_empty(mesh: &Mesh) -> Result<(), ExportError> {
+    if mesh.indices.is_empty() || mesh.positions.is_empty() { Err(ExportError::EmptyMesh) } else { Ok(()) }
+}
+
 /// The checks every export makes before writing — a non-empty mesh, attribute arrays of
 /// one length, a size a .glb can hold at `bytes_per_vertex` — and the parts to write
 /// (the whole mesh as "branches" when it names none).
@@ -124,9 +131,7 @@ fn checked_parts<'m>(
     textures: &Textures,
     bytes_per_vertex: usize,
 ) -> Result<Cow<'m, [MeshPart]>, ExportError> {
-    if mesh.indices.is_empty() || mesh.positions.is_empty() {
-        return Err(ExportError::EmptyMesh);
-    }
+    check_not_empty(mesh)?;
     let vertex_count = mesh.positions.len();
     if mesh.normals.len() != vertex_count || mesh.uvs.len() != vertex_count {
         return Err(ExportError::AttributeLengths {
@@ -610,5 +615,6 @@ mod tests {
     #[test]
     fn empty_mesh_is_an_error() {
         assert_eq!(to_glb(&Mesh::default()).unwrap_err(), ExportError::EmptyMesh);
+        assert_eq!(check_not_empty(&Mesh::default()), Err(ExportError::EmptyMesh));
     }
 }
