@@ -671,11 +671,12 @@ fn stitch(j: &mut JunctionScratch) -> bool {
     if let Some(a) = j.inner_angle.first_mut() {
         *a = 0.0;
     }
-    let start =
-        (0..j.outer.len()).min_by(|&a, &b| from_origin(j.outer[a].1).total_cmp(&from_origin(j.outer[b].1)));
-    j.outer.rotate_left(start.unwrap_or(0));
+    // Each rim angle once; the rim's loop then starts at its smallest.
     j.outer_angle.clear();
     j.outer_angle.extend(j.outer.iter().map(|p| from_origin(p.1)));
+    let start = (0..j.outer.len()).min_by(|&a, &b| j.outer_angle[a].total_cmp(&j.outer_angle[b]));
+    j.outer.rotate_left(start.unwrap_or(0));
+    j.outer_angle.rotate_left(start.unwrap_or(0));
     let (no, ni) = (j.outer.len(), j.inner.len());
     let next = |angle: &[f32], i: usize| if i + 1 < angle.len() { angle[i + 1] } else { angle[0] + TAU };
     let (mut a, mut b) = (0usize, 0usize);
@@ -698,17 +699,21 @@ fn stitch(j: &mut JunctionScratch) -> bool {
         let (mut to_first, mut to_last) = (u64::MAX, u64::MAX);
         let mut pinch = false;
         for t in &j.tris {
+            let (has_first, has_last) = (t.contains(&first), t.contains(&last));
+            if !(has_first || has_last) {
+                continue;
+            }
             for &c in t {
                 let k = match (c, other_is_outer) {
                     (Corner::Outer(k), true) if k != 0 && k != no => k as u64,
                     (Corner::Inner(k), false) if k != 0 && k != ni => k as u64,
                     _ => continue,
                 };
-                if t.contains(&first) {
+                if has_first {
                     pinch |= to_last == k;
                     to_first = k;
                 }
-                if t.contains(&last) {
+                if has_last {
                     pinch |= to_first == k;
                     to_last = k;
                 }
