@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds the web app into dist/: the wasm crate in release mode, its JS bindings
+# Builds the web app into dist/: the wasm crate in the `web` profile, its JS bindings
 # (wasm-bindgen --target web), an optimised .wasm (wasm-opt, when binaryen is present),
 # the page and the example documents.
 set -euo pipefail
@@ -7,10 +7,13 @@ cd "$(dirname "$0")/.."
 : "${CARGO_TARGET_DIR:=$PWD/target}"
 export CARGO_TARGET_DIR
 
-cargo build --locked --release --target wasm32-unknown-unknown -p treesketch-web
+# The `web` profile (Cargo.toml): release with fat LTO, one codegen unit and no
+# unwinding, 8.5 MB where release gives 9.1 (the function names kept, for the stack of a
+# panic; without them 7.5 MB).
+cargo build --locked --profile web --target wasm32-unknown-unknown -p treesketch-web
 rm -rf dist && mkdir -p dist/pkg
 wasm-bindgen --target web --no-typescript --out-dir dist/pkg \
-  "$CARGO_TARGET_DIR/wasm32-unknown-unknown/release/treesketch_web.wasm"
+  "$CARGO_TARGET_DIR/wasm32-unknown-unknown/web/treesketch_web.wasm"
 # Debian's binaryen (wasm-opt 108) mangles wasm-bindgen's externref table, so the
 # optimiser only runs when asked for: TREESKETCH_WASM_OPT=1 with a newer wasm-opt.
 if command -v wasm-opt >/dev/null && [ "${TREESKETCH_WASM_OPT:-0}" = 1 ]; then
