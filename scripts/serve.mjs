@@ -2,7 +2,7 @@
 // usage: node scripts/serve.mjs DIR PORT
 //
 // Text and the .wasm are sent compressed when the browser accepts it: Brotli (quality 5,
-// a second or so for the 9 MB .wasm, then kept) or else gzip, each file compressed once
+// under a second for the 8.5 MB .wasm, then kept) or else gzip, each file compressed once
 // per version (path, size and modification time) and kept in memory. The .wasm goes out
 // as `application/wasm`, so the module's `init()` compiles it while it downloads
 // (`WebAssembly.instantiateStreaming`, which takes a compressed response: the browser
