@@ -810,10 +810,6 @@ fn attach_with_bounds(
     snap_px: f32,
 ) -> Option<(usize, f32, f32)> {
     let vp = camera.view_proj();
-    let project = |p: Vec3| {
-        let c = vp * p.extend(1.0);
-        (c.w > 1e-6).then(|| camera.ndc_to_px(glam::Vec2::new(c.x, c.y) / c.w))
-    };
     let focal = camera.viewport[1] * 0.5 / libm::tanf(camera.fov_y.to_radians() * 0.5);
     let centre_px = Vec2::new(camera.viewport[0], camera.viewport[1]) * 0.5;
     let mut best: Option<(usize, f32, f32)> = None;
@@ -821,7 +817,7 @@ fn attach_with_bounds(
         if let Some(&(c, r)) = bounds.get(bi) {
             let z = camera.depth_of(c);
             if z - r > NEAR
-                && let Some(cp) = project(c)
+                && let Some(cp) = project_px(&vp, camera, c)
             {
                 let uv = (cp - centre_px) / focal;
                 let reach = focal * r * (1.0 + uv.length_squared()).sqrt() / (z - r);
@@ -832,22 +828,44 @@ fn attach_with_bounds(
             }
         }
         let total = polyline_length(&b.points).max(1e-9);
-        let mut acc = 0.0;
-        let mut prev = b.points.first().and_then(|p| project(*p));
-        for w in b.points.windows(2) {
-            let seg_len = w[0].distance(w[1]);
-            let next = project(w[1]);
-            if let (Some(a), Some(c)) = (prev, next) {
-                let (d, u) = crate::geom::point_segment_2d(start, a, c);
-                if d <= snap_px && best.is_none_or(|(_, _, bd)| d < bd) {
-                    best = Some((bi, ((acc + u * seg_len) / total).clamp(0.0, 1.0), d));
-                }
+        for (a, c, acc, seg_len) in projected_segments(&b.points, vp, camera) {
+            let (d, u) = crate::geom::point_segment_2d(start, a, c);
+            if d <= snap_px && best.is_none_or(|(_, _, bd)| d < bd) {
+                best = Some((bi, ((acc + u * seg_len) / total).clamp(0.0, 1.0), d));
             }
-            prev = next;
-            acc += seg_len;
         }
     }
     best
+}
+
+/// `p` in canvas pixels under `camera` (`vp` its view-projection); `None` behind the eye.
+fn project_px(vp: &glam::Mat4, camera: &Camera, p: Vec3) -> Option<Vec2> {
+    let c = *vp * p.extend(1.0);
+    (c.w > 1e-6).then(|| camera.ndc_to_px(Vec2::new(c.x, c.y) / c.w))
+}
+
+/// The segments of `points` whose two ends both lie in front of the eye, in order, as
+/// the attachment searches walk them: their ends in canvas pixels under `camera` (`vp`
+/// its view-projection), the arc length along `points` where each starts and its
+/// length.
+fn projected_segments<'a>(
+    points: &'a [Vec3],
+    vp: glam::Mat4,
+    camera: &'a Camera,
+) -> impl Iterator<Item = (Vec2, Vec2, f32, f32)> + 'a {
+    let mut prev = points.first().and_then(|p| project_px(&vp, camera, *p));
+    let mut acc = 0.0f32;
+    points.windows(2).filter_map(move |w| {
+        let len = w[0].distance(w[1]);
+        let next = project_px(&vp, camera, w[1]);
+        let segment = match (prev, next) {
+            (Some(a), Some(c)) => Some((a, c, acc, len)),
+            _ => None,
+        };
+        prev = next;
+        acc += len;
+        segment
+    })
 }
 
 /// Depth of a new trunk's base: where the first point's ray meets the ground (y = 0) in

@@ -97,26 +97,13 @@ impl ScreenIndex {
             self.reset(camera, snap_px);
         }
         let vp = camera.view_proj();
-        let project = |p: Vec3| {
-            let c = vp * p.extend(1.0);
-            (c.w > 1e-6).then(|| camera.ndc_to_px(Vec2::new(c.x, c.y) / c.w))
-        };
         for b in &branches[self.indexed..] {
             let branch = self.totals.len() as u32;
             self.totals.push(crate::skeleton::polyline_length(&b.points).max(1e-9));
-            let mut acc = 0.0;
-            let mut prev = b.points.first().and_then(|p| project(*p));
-            for wnd in b.points.windows(2) {
-                let len = wnd[0].distance(wnd[1]);
-                let next = project(wnd[1]);
-                if let (Some(a), Some(c)) = (prev, next)
-                    && a.is_finite()
-                    && c.is_finite()
-                {
+            for (a, c, acc, len) in super::projected_segments(&b.points, vp, camera) {
+                if a.is_finite() && c.is_finite() {
                     self.add(Segment { branch, a, c, acc, len });
                 }
-                prev = next;
-                acc += len;
             }
         }
         self.indexed = branches.len();
