@@ -4,6 +4,54 @@ use thiserror::Error;
 
 use crate::lsystem::LsystemError;
 
+/// Reading a scanned point cloud (`core::scan`) or tracing a tree in it.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ScanError {
+    /// The file holds no points.
+    #[error("the scan holds no points")]
+    Empty,
+    /// A line of a text cloud is not three numbers (or is not text at all).
+    #[error("line {line}: {message}")]
+    Line {
+        /// 1-based line.
+        line: usize,
+        /// What was wrong.
+        message: String,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("point {point}: a coordinate is not a finite number")]
+    NonFinite {
+        /// 0-based point index.
+        point: usize,
+    },
+    /// The PLY header is malformed or describes data this reader does not take.
+    #[error("PLY header: {0}")]
+    PlyHeader(String),
+    /// The PLY body ends before the header's element counts are met.
+    #[error("the PLY file is truncated: {0}")]
+    Truncated(String),
+    /// More points than the budget allows.
+    #[error("the scan has {count} points or more, over this build's budget of {limit}")]
+    TooManyPoints {
+        /// Points found (at least).
+        count: usize,
+        /// The budget.
+        limit: usize,
+    },
+    /// Coordinates so large that the cloud cannot be placed in single precision.
+    #[error("the scan spans {extent} m, over the {limit} m a tree can span")]
+    TooLarge {
+        /// The largest extent of the bounding box, metres.
+        extent: f64,
+        /// The limit.
+        limit: f64,
+    },
+    /// No tree could be traced.
+    #[error("no tree found in the scan: {0}")]
+    NoTree(String),
+}
+
 /// Reading or validating a document.
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
@@ -367,4 +415,7 @@ pub enum Error {
     /// Exporting.
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// Reading or tracing a scanned point cloud.
+    #[error(transparent)]
+    Scan(#[from] ScanError),
 }
