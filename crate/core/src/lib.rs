@@ -37,6 +37,7 @@ pub mod lift;
 pub mod lsystem;
 pub mod mesh;
 pub mod pipeline;
+pub mod scan;
 pub mod skeleton;
 pub mod texture;
 

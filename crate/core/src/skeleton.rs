@@ -55,6 +55,8 @@ pub enum Source {
     Turtle,
     /// Grown as fine branching on a drawn or multiplied branch (`core::grow::twigs`).
     Twig,
+    /// Traced in a scanned point cloud (`core::scan`): measured, like a drawn limb.
+    Traced,
 }
 
 impl Source {
@@ -66,12 +68,13 @@ impl Source {
             Source::Multiplied => "multiplied",
             Source::Turtle => "turtle",
             Source::Twig => "twig",
+            Source::Traced => "traced",
         }
     }
 
     /// Whether a generator (not a person's stroke) made the branch.
     pub fn is_generated(self) -> bool {
-        self != Source::Drawn
+        !matches!(self, Source::Drawn | Source::Traced)
     }
 }
 

@@ -885,7 +885,7 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
     let is_limb: Vec<bool> = skeleton
         .branches
         .iter()
-        .map(|b| matches!(b.source, Source::Drawn | Source::Multiplied) && usable(b))
+        .map(|b| matches!(b.source, Source::Drawn | Source::Multiplied | Source::Traced) && usable(b))
         .collect();
     let sizes = |pick: &[bool]| {
         let (mut lengths, mut radii) = (Vec::new(), Vec::new());

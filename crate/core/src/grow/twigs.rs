@@ -134,7 +134,7 @@ fn grows_twigs(doc: &Document, b: &Branch) -> bool {
             .and_then(|s| doc.strokes.get(s))
             .filter(|s| s.tool == Tool::Branch)
             .is_some_and(|s| s.twigs.unwrap_or(doc.settings.twigs.enabled)),
-        Source::Multiplied => doc.settings.twigs.enabled,
+        Source::Multiplied | Source::Traced => doc.settings.twigs.enabled,
         _ => false,
     }
 }
@@ -256,7 +256,7 @@ impl LimbIndex {
     fn new(skeleton: &Skeleton, doc: &Document, clearance: f32) -> Self {
         let mut segments = Vec::new();
         for (i, b) in skeleton.branches.iter().enumerate() {
-            if matches!(b.source, Source::Drawn | Source::Multiplied)
+            if matches!(b.source, Source::Drawn | Source::Multiplied | Source::Traced)
                 && b.stroke.is_none_or(|s| doc.strokes.get(s).is_some())
             {
                 segments.extend(b.points.windows(2).map(|w| (w[0], w[1], i as u32)));

@@ -1,0 +1,124 @@
+//! Laser-scanned trees: reading a point cloud, placing it in the world, and tracing a
+//! tree in it.
+//!
+//! - [`read`]: text clouds and PLY, into `f64` coordinates, within a point budget.
+//! - [`place`]: the world placement. The world is metres, Y up; a scan is moved so that
+//!   the centre of its horizontal bounding box is at `x = z = 0` and its lowest point at
+//!   `y = 0`. For a scan whose up axis is `z` (most scanners): world = `(x − cx, z −
+//!   z_min, −(y − cy))`; for up `y`: world = `(x − cx, y − y_min, z − cz)`. The offsets
+//!   are taken in `f64`, so georeferenced coordinates keep their millimetres.
+//! - [`trace`]: the automatic trace, a skeleton from the points alone (no strokes), after
+//!   the level-set graph skeletons of Xu, Gossett & Chen 2007 ("Knowledge and
+//!   heuristic-based modeling of laser-scanned trees") and the graph and spanning tree of
+//!   Livny et al. 2010 ("Automatic reconstruction of tree skeletal structures from point
+//!   clouds"), as AdTree (Du et al. 2019) does, with a circle fit per slice for the axis
+//!   and the trunk's radius (Qiu 2009, "Polygonal models from range scanned trees",
+//!   §4.4.1, measures the trunk from the scan in the same spirit).
+//! - [`synth`]: synthetic scans of a known skeleton, ray-cast from scanner positions with
+//!   occlusion, range noise, missing returns and outliers, and [`compare`]: how far a
+//!   traced skeleton is from the true one.
+
+pub mod compare;
+pub mod read;
+pub mod synth;
+pub mod trace;
+
+use glam::Vec3;
+
+pub use read::{RawPoints, read_cloud};
+pub use trace::{TraceReport, TraceSettings, Traced, finish_traced, trace_auto};
+
+use crate::error::ScanError;
+
+/// The scan's up axis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Up {
+    /// `z` is up (most terrestrial scanners and survey formats).
+    #[default]
+    Z,
+    /// `y` is up (as glTF and many mesh tools).
+    Y,
+}
+
+impl Up {
+    /// Parses `"z"` or `"y"` (either case).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "z" | "Z" => Some(Self::Z),
+            "y" | "Y" => Some(Self::Y),
+            _ => None,
+        }
+    }
+}
+
+/// The largest extent a placed scan may have, metres: the tallest trees are about 116 m,
+/// and `f32` keeps better than 0.01 mm up to a kilometre from the origin.
+pub const MAX_EXTENT: f64 = 1000.0;
+
+/// A point cloud in the world (metres, Y up), placed as the module docs say.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Cloud {
+    /// The placed points.
+    pub points: Vec<Vec3>,
+    /// What was subtracted from the file's coordinates (in the file's axes) to place it.
+    pub offset: [f64; 3],
+}
+
+/// Places raw coordinates in the world: see the module docs. A cloud wider or taller
+/// than [`MAX_EXTENT`] is refused (a stray point kilometres away, or coordinates in
+/// millimetres).
+pub fn place(raw: &[[f64; 3]], up: Up) -> Result<Cloud, ScanError> {
+    let first = *raw.first().ok_or(ScanError::Empty)?;
+    let (mut lo, mut hi) = (first, first);
+    for p in raw {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0f64, f64::max);
+    if extent.is_nan() || extent > MAX_EXTENT {
+        return Err(ScanError::TooLarge { extent, limit: MAX_EXTENT });
+    }
+    let centre = |k: usize| 0.5 * (lo[k] + hi[k]);
+    type Axes = fn([f64; 3]) -> Vec3;
+    let (offset, map): ([f64; 3], Axes) = match up {
+        Up::Z => ([centre(0), centre(1), lo[2]], |d| Vec3::new(d[0] as f32, d[2] as f32, -d[1] as f32)),
+        Up::Y => ([centre(0), lo[1], centre(2)], |d| Vec3::new(d[0] as f32, d[1] as f32, d[2] as f32)),
+    };
+    let points = raw.iter().map(|p| map([p[0] - offset[0], p[1] - offset[1], p[2] - offset[2]])).collect();
+    Ok(Cloud { points, offset })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placement_centres_the_base_and_turns_z_up_into_y_up() {
+        let raw = [[100.0, 200.0, 10.0], [102.0, 204.0, 10.5], [101.0, 202.0, 16.0]];
+        let c = place(&raw, Up::Z).unwrap();
+        assert_eq!(c.offset, [101.0, 202.0, 10.0]);
+        assert_eq!(
+            c.points,
+            vec![Vec3::new(-1.0, 0.0, 2.0), Vec3::new(1.0, 0.5, -2.0), Vec3::new(0.0, 6.0, -0.0)]
+        );
+        let c = place(&raw, Up::Y).unwrap();
+        assert_eq!(c.points[0], Vec3::new(-1.0, 0.0, -3.0));
+        // Georeferenced coordinates keep their millimetres.
+        let geo = [[512_345.678, 6_543_210.123, 87.001], [512_345.679, 6_543_210.125, 88.0]];
+        let c = place(&geo, Up::Z).unwrap();
+        assert!((c.points[1].x - c.points[0].x - 0.001).abs() < 1e-6, "{:?}", c.points);
+        assert!((c.points[1].y - 0.999).abs() < 1e-6);
+    }
+
+    #[test]
+    fn placement_refusals() {
+        assert_eq!(place(&[], Up::Z), Err(ScanError::Empty));
+        let far = [[0.0, 0.0, 0.0], [0.0, 0.0, 5000.0]];
+        assert!(matches!(place(&far, Up::Z), Err(ScanError::TooLarge { .. })));
+        assert_eq!(Up::parse("Z"), Some(Up::Z));
+        assert_eq!(Up::parse("x"), None);
+    }
+}

@@ -1,0 +1,54 @@
+//! Synthetic scans: a known tree ray-cast from one and from three scanner positions
+//! (occlusion by the branches, 5 mm range noise, 10 % of returns lost, 1 % outliers),
+//! traced with no strokes, and the trace measured against the truth.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use treesketch_core::document::Settings;
+use treesketch_core::scan::compare::{Comparison, compare};
+use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
+use treesketch_core::scan::{TraceSettings, trace_auto};
+use treesketch_core::skeleton::Skeleton;
+
+fn trace(truth: &Skeleton, scanners: usize) -> (Comparison, usize, usize) {
+    let settings = ScanSettings::around(truth, scanners, 10.0, 0.01, 42);
+    let points = scan_skeleton(truth, &settings);
+    let traced = trace_auto(&points, &TraceSettings::default(), &Settings::default()).unwrap();
+    let c = compare(truth, &traced.skeleton);
+    eprintln!(
+        "{scanners} scanner(s): {} points, {} branches traced of {}, {c:?}, {:?}",
+        points.len(),
+        traced.skeleton.branches.len(),
+        truth.branches.len(),
+        traced.report
+    );
+    (c, points.len(), traced.skeleton.branches.len())
+}
+
+#[test]
+fn the_test_tree_has_thick_limbs() {
+    let t = sample_tree();
+    assert_eq!(t.branches.len(), 16);
+    let thick = t.branches.iter().filter(|b| b.radii[0] > 0.03).count();
+    assert!(thick >= 6, "{thick}");
+    assert!((0.06..0.2).contains(&t.branches[0].radii[0]), "{}", t.branches[0].radii[0]);
+}
+
+#[test]
+fn three_scanners_trace_the_tree() {
+    let truth = sample_tree();
+    let (c, points, _) = trace(&truth, 3);
+    assert!(points > 20_000, "{points}");
+    assert!(c.mean_distance < 0.05, "{c:?}");
+    assert!(c.thick_recall >= 0.99, "{c:?}");
+    assert!(c.trunk_radius_error.unwrap() < 0.15, "{c:?}");
+}
+
+#[test]
+fn one_scanner_traces_the_tree() {
+    let truth = sample_tree();
+    let (c, _, _) = trace(&truth, 1);
+    assert!(c.mean_distance < 0.08, "{c:?}");
+    assert!(c.thick_recall >= 0.8, "{c:?}");
+    assert!(c.trunk_radius_error.unwrap() < 0.25, "{c:?}");
+}
