@@ -13,6 +13,11 @@
 //!                  [--max-memory MB]            (as for build)
 //! treesketch skeleton DOC.json                  the same after radii, with per-point radii
 //!                  [--max-memory MB]            (as for build)
+//! treesketch trace SCAN -o OUT.glb --auto       trace a tree in a point cloud (.xyz, .ply)
+//!                  [--up z|y] [--voxel M]       with no strokes, export a .glb, print stats
+//!                  [--no-twigs] [--fit]         (twigs are grown on the traced branches; --fit
+//!                                               measures the model against the scan)
+//!                  [--max-memory MB]            (as for build)
 //! ```
 //!
 //! Every failure prints one line `treesketch: …` on stderr and exits non-zero
@@ -26,12 +31,14 @@ use treesketch_core::{Document, export, lift, mesh, pipeline, texture};
 
 mod lift_cmd;
 mod lsystem_cmd;
+mod trace_cmd;
 
 const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize] [--instanced] [--max-memory MB]
        treesketch derive FILE [-n N] [--seed S] [--max-modules M]
        treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M] [--max-memory MB]
        treesketch lift DOC.json [--max-memory MB]
-       treesketch skeleton DOC.json [--max-memory MB]";
+       treesketch skeleton DOC.json [--max-memory MB]
+       treesketch trace SCAN -o OUT.glb --auto [--up z|y] [--voxel M] [--no-twigs] [--fit] [--max-memory MB]";
 
 /// A failure: message and exit code.
 struct Failure {
@@ -96,6 +103,11 @@ fn run(args: &[String]) -> Result<String, Failure> {
             let mut rest = args[1..].to_vec();
             let budget = take_budget(&mut rest)?;
             lift_cmd::skeleton_main(&rest, &budget).map_err(Failure::from)
+        }
+        Some("trace") => {
+            let mut rest = args[1..].to_vec();
+            let budget = take_budget(&mut rest)?;
+            trace_cmd::trace_main(&rest, &budget).map_err(Failure::from)
         }
         Some("-h" | "--help" | "help") => Ok(USAGE.to_owned()),
         Some("--version" | "-V") => Ok(concat!("treesketch ", env!("CARGO_PKG_VERSION")).to_owned()),

@@ -1,0 +1,173 @@
+//! `treesketch trace`: a tree traced in a laser scan.
+//!
+//! ```text
+//! treesketch trace SCAN -o OUT.glb --auto [--up z|y] [--voxel M] [--max-memory MB]
+//! ```
+//!
+//! - `SCAN`: a point cloud, `.xyz`/`.txt` (x y z per line) or `.ply` (ASCII or binary).
+//! - `--auto`: trace with no strokes (`core::scan::trace`). Tracing a document's strokes
+//!   over a scan is not built yet, and is refused with a message saying so.
+//! - `--up z|y`: the scan's up axis (default `z`). The cloud is placed as
+//!   `core::scan::place` says (base centred, lowest point on the ground).
+//! - `--voxel M`: the trace's sample size in metres (default 0.02).
+//! - `--fit`: also measure the model against the scan (`core::scan::compare::scan_fit`):
+//!   the share of points within 5 cm of the bark and the share of bark more than 5 cm
+//!   from every point, for the traced branches alone and for the finished tree.
+//! - `--no-twigs`: the traced branches alone; by default twigs are grown on them and the
+//!   radii given again (`core::scan::finish_traced`), as on a sketched tree.
+//!
+//! Prints one JSON line of stats: points, samples, branches, triangles, the measured
+//! trunk radius, and milliseconds per stage.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use treesketch_core::scan::{self, TraceSettings, Up};
+use treesketch_core::{Document, export, mesh, pipeline, texture};
+
+use crate::lift_cmd::CmdError;
+
+/// The distance within which a scan point counts as explained by the bark, and beyond
+/// which bark counts as invented (`--fit`), metres.
+const FIT_TOLERANCE: f32 = 0.05;
+
+/// Bytes a point costs through the trace: its raw `f64` coordinates, the placed copy,
+/// the voxel keys and the samples, the graph and the search (generously).
+const BYTES_PER_POINT: usize = 160;
+
+fn ms(t: Instant) -> f64 {
+    (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
+}
+
+/// Runs `treesketch trace` on the words after `trace`; the stats line on success.
+pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, CmdError> {
+    let usage = CmdError::Usage;
+    let (mut input, mut output, mut auto, mut up, mut voxel) = (None, None, false, Up::Z, None);
+    let (mut no_twigs, mut fit) = (false, false);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--auto" => auto = true,
+            "--no-twigs" => no_twigs = true,
+            "--fit" => fit = true,
+            "-o" | "--output" => {
+                output = Some(PathBuf::from(it.next().ok_or_else(|| usage("-o needs a file name".into()))?))
+            }
+            "--up" => {
+                let v = it.next().ok_or_else(|| usage("--up needs z or y".into()))?;
+                up = Up::parse(v).ok_or_else(|| usage(format!("--up {v}: the up axis is z or y")))?;
+            }
+            "--voxel" => {
+                let v = it.next().ok_or_else(|| usage("--voxel needs a size in metres".into()))?;
+                let m: f32 = v
+                    .parse()
+                    .ok()
+                    .filter(|m: &f32| m.is_finite() && (0.002..=1.0).contains(m))
+                    .ok_or_else(|| usage(format!("--voxel {v}: a size in metres from 0.002 to 1")))?;
+                voxel = Some(m);
+            }
+            s if s.starts_with('-') && s.len() > 1 => return Err(usage(format!("unknown option `{s}`"))),
+            s if input.is_none() => input = Some(PathBuf::from(s)),
+            s => return Err(usage(format!("unexpected argument `{s}`"))),
+        }
+    }
+    let input = input.ok_or_else(|| usage("no scan given".into()))?;
+    let output = output.ok_or_else(|| usage("no output given (-o OUT.glb)".into()))?;
+    if !auto {
+        return Err(CmdError::Input(format!(
+            "{}: tracing along strokes is not available yet; give --auto to trace the whole scan with none",
+            input.display()
+        )));
+    }
+    let start = Instant::now();
+    let max_points = (budget.bytes / BYTES_PER_POINT).max(1);
+    if let Ok(meta) = std::fs::metadata(&input)
+        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
+    {
+        return Err(CmdError::Input(format!(
+            "{}: the scan is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
+            input.display(),
+            meta.len() >> 20,
+            budget.bytes >> 20
+        )));
+    }
+    let bytes = std::fs::read(&input)
+        .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", input.display())))?;
+    let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", input.display()));
+    let raw = scan::read_cloud(&bytes, max_points).map_err(|e| fail(&e))?;
+    drop(bytes);
+    let cloud = scan::place(&raw, up).map_err(|e| fail(&e))?;
+    drop(raw);
+    let read_ms = ms(start);
+
+    let t = Instant::now();
+    let mut settings = TraceSettings { max_samples: max_points, ..TraceSettings::default() };
+    if let Some(v) = voxel {
+        settings.voxel = v;
+    }
+    let doc = Document::default();
+    let mut traced = scan::trace_auto(&cloud.points, &settings, &doc.settings).map_err(|e| fail(&e))?;
+    let trace_ms = ms(t);
+    let t = Instant::now();
+    let traced_branches = traced.skeleton.branches.len();
+    let traced_fit = fit.then(|| scan::compare::scan_fit(&cloud.points, &traced.skeleton, FIT_TOLERANCE));
+    let twigs =
+        if no_twigs { 0 } else { scan::finish_traced(&mut traced, &doc).map_err(|e| fail(&e))?.total() };
+    let twigs_ms = ms(t);
+    if traced.skeleton.branches.len() > budget.max_branches() {
+        return Err(fail(&format!(
+            "the trace found {} branches, over this build's budget of {} (--max-memory)",
+            traced.skeleton.branches.len(),
+            budget.max_branches()
+        )));
+    }
+
+    let t = Instant::now();
+    let mesh_settings = mesh::MeshSettings {
+        max_vertices: budget.max_vertices(),
+        ..pipeline::mesh_settings_seeded(&doc.settings, doc.seed)
+    };
+    let mesh = mesh::mesh_skeleton(&traced.skeleton, mesh_settings).map_err(|e| fail(&e))?;
+    let mesh_ms = ms(t);
+    let t = Instant::now();
+    let glb = export::check_not_empty(&mesh)
+        .and_then(|()| texture::Textures::generate())
+        .and_then(|textures| export::to_glb_with_options(&mesh, &textures, export::ExportOptions::default()))
+        .map_err(|e| fail(&e))?;
+    let export_ms = ms(t);
+    std::fs::write(&output, &glb)
+        .map_err(|e| CmdError::Input(format!("cannot write {}: {e}", output.display())))?;
+    let fit_json = |f: scan::compare::ScanFit| serde_json::json!({ "explained": f.explained, "invented": f.invented, "bark_m2": f.bark_area });
+    let fits = traced_fit.map(|t| {
+        let finished = scan::compare::scan_fit(&cloud.points, &traced.skeleton, FIT_TOLERANCE);
+        serde_json::json!({ "tolerance_m": FIT_TOLERANCE, "traced": fit_json(t), "finished": fit_json(finished) })
+    });
+    let r = &traced.report;
+    let height = traced.skeleton.bounds().map_or(0.0, |(lo, hi)| hi.y - lo.y);
+    let mut stats = serde_json::json!({
+        "points": r.points,
+        "samples": r.samples,
+        "outliers": r.outliers,
+        "spacing_m": r.spacing,
+        "components": r.components,
+        "bridged": r.bridged,
+        "dropped_samples": r.dropped_samples,
+        "nodes": r.nodes,
+        "fitted_nodes": r.fitted_nodes,
+        "trunk_radius_m": r.trunk_radius,
+        "height_m": height,
+        "offset": cloud.offset,
+        "branches": traced.skeleton.branches.len(),
+        "traced_branches": traced_branches,
+        "twigs": twigs,
+        "vertices": mesh.positions.len(),
+        "triangles": mesh.triangle_count(),
+        "leaves": mesh.leaf_instances.len(),
+        "bytes": glb.len(),
+        "ms": { "read": read_ms, "trace": trace_ms, "twigs": twigs_ms, "mesh": mesh_ms, "export": export_ms, "total": ms(start) },
+    });
+    if let Some(f) = fits {
+        stats["fit"] = f;
+    }
+    Ok(stats.to_string())
+}

@@ -1,0 +1,125 @@
+//! `treesketch trace --auto` as a user meets it: a scanned tree (here a synthetic scan of
+//! the core's sample tree, written as text and as binary PLY) becomes a .glb; bad scans
+//! get one clear line and a non-zero exit, never a panic.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use treesketch_core::scan::read::write_ply_binary;
+use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_treesketch"))
+}
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("treesketch-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Where exported files go: `TREESKETCH_GLB_OUT` (the test script validates everything
+/// there with the Khronos validator) or the scratch directory.
+fn out_dir() -> PathBuf {
+    let d = std::env::var_os("TREESKETCH_GLB_OUT").map(PathBuf::from).unwrap_or_else(dir);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The sample tree scanned from three positions, in the world's axes (Y up).
+fn scan_points() -> Vec<[f32; 3]> {
+    let tree = sample_tree();
+    scan_skeleton(&tree, &ScanSettings::around(&tree, 3, 10.0, 0.015, 5))
+        .iter()
+        .map(|p| p.to_array())
+        .collect()
+}
+
+fn assert_clean_failure(out: &Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {stderr}");
+    assert_eq!(out.status.code(), Some(1), "exit code for bad input: {stderr}");
+    assert!(stderr.starts_with("treesketch: "), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "expected {needle:?} in {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn a_scanned_tree_traces_into_a_glb_from_text_and_ply() {
+    let pts = scan_points();
+    // As text with the scanner's z up (world y is the file's z; world z is −y).
+    let mut text = String::from("X Y Z intensity\n");
+    for p in &pts {
+        text.push_str(&format!("{} {} {} 17\n", p[0] + 1000.0, -p[2] + 2000.0, p[1] + 50.0));
+    }
+    let xyz = dir().join("tree.xyz");
+    std::fs::write(&xyz, text).unwrap();
+    let ply = dir().join("tree.ply");
+    std::fs::write(&ply, write_ply_binary(&pts)).unwrap();
+    let mut heights = Vec::new();
+    for (scan, up) in [(&xyz, "z"), (&ply, "y")] {
+        let glb = out_dir().join(format!("trace-{}.glb", scan.extension().unwrap().to_string_lossy()));
+        let out = bin().arg("trace").arg(scan).args(["--auto", "--up", up, "-o"]).arg(&glb).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(stats["points"].as_u64().unwrap() as usize, pts.len(), "{stats}");
+        assert!(stats["branches"].as_u64().unwrap() >= 10, "{stats}");
+        assert!(stats["triangles"].as_u64().unwrap() > 1000, "{stats}");
+        let r = stats["trunk_radius_m"].as_f64().unwrap();
+        let truth = f64::from(sample_tree().branches[0].radii[3]);
+        assert!((r - truth).abs() < 0.25 * truth, "trunk radius {r} against {truth}: {stats}");
+        for stage in ["read", "trace", "mesh", "export", "total"] {
+            assert!(stats["ms"][stage].is_number(), "{stage} in {stats}");
+        }
+        heights.push(stats["height_m"].as_f64().unwrap());
+        let bytes = std::fs::read(&glb).unwrap();
+        let (doc, _, _) = gltf::import_slice(&bytes).unwrap();
+        let materials: Vec<_> = doc.materials().filter_map(|m| m.name().map(str::to_owned)).collect();
+        assert!(materials.iter().any(|m| m == "bark"), "{materials:?}");
+    }
+    // The same tree whichever file and axis it came in.
+    assert!((heights[0] - heights[1]).abs() < 0.05, "{heights:?}");
+    assert!((5.0..7.0).contains(&heights[0]), "{heights:?}");
+}
+
+#[test]
+fn bad_scans_are_one_line_errors() {
+    let d = dir();
+    let write = |name: &str, bytes: &[u8]| {
+        let p = d.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    let run = |p: &PathBuf, extra: &[&str]| {
+        bin().arg("trace").arg(p).arg("--auto").args(extra).arg("-o").arg(d.join("bad.glb")).output().unwrap()
+    };
+    assert_clean_failure(&run(&write("empty.xyz", b""), &[]), "the scan holds no points");
+    assert_clean_failure(
+        &run(&write("nan.xyz", b"0 0 0\n1 nan 2\n"), &[]),
+        "point 1: a coordinate is not a finite number",
+    );
+    assert_clean_failure(
+        &run(&write("junk.xyz", &[0x89, 0x50, 0x4e, 0x47, 0, 0xff, 10, 1, 2]), &[]),
+        "line 1: not text",
+    );
+    let mut ply = write_ply_binary(&[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 2.0, 0.0]]);
+    ply.truncate(ply.len() - 5);
+    assert_clean_failure(&run(&write("cut.ply", &ply), &[]), "truncated");
+    assert_clean_failure(&run(&d.join("missing.xyz"), &[]), "cannot read");
+    assert_clean_failure(&run(&write("far.xyz", b"0 0 0\n0 0 9000\n"), &[]), "over the 1000 m");
+    assert_clean_failure(&run(&write("dot.xyz", b"1 1 1\n1 1 1.001\n"), &[]), "no tree found");
+    // Over the budget: 1 MB allows 6,553 points.
+    let many: String = (0..7000).map(|i| format!("0 0 {}\n", i as f32 * 0.001)).collect();
+    assert_clean_failure(
+        &run(&write("many.xyz", many.as_bytes()), &["--max-memory", "1"]),
+        "over this build's budget",
+    );
+    // Tracing along strokes is not built: said so, not faked.
+    let out = bin().arg("trace").arg(d.join("empty.xyz")).arg("-o").arg(d.join("x.glb")).output().unwrap();
+    assert_clean_failure(&out, "not available yet");
+    let out = bin().args(["trace", "--auto", "x.xyz", "--up", "x", "-o", "y.glb"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}
