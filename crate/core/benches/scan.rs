@@ -1,0 +1,60 @@
+//! Scans: reading, and the automatic trace, criterion.
+//!
+//! - `read/ply_binary_1m`: [`read_cloud`] of a binary PLY of 1,000,000 points, and
+//!   `read/xyz_text_100k`: of a text cloud of 100,000 (the file's bytes already in memory).
+//! - `trace/auto_100k`: [`trace_auto`] on a synthetic scan of the sample tree from three
+//!   scanners, about 100,000 points (the path `treesketch trace --auto` waits on before
+//!   meshing), and `trace/auto_36k` on a sparser scan of it (about 36,000).
+//! - `trace/finish_36k`: the twigs and radii after the trace ([`finish_traced`]).
+//!
+//! Run: `cargo bench -p treesketch-core --bench scan -- --warm-up-time 1 --measurement-time 5`
+
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use glam::Vec3;
+use treesketch_core::Document;
+use treesketch_core::scan::read::write_ply_binary;
+use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
+use treesketch_core::scan::{TraceSettings, finish_traced, read_cloud, trace_auto};
+
+fn scan(spacing: f32) -> Vec<Vec3> {
+    let tree = sample_tree();
+    scan_skeleton(&tree, &ScanSettings::around(&tree, 3, 10.0, spacing, 1))
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("read");
+    g.sample_size(10);
+    let million: Vec<[f32; 3]> =
+        (0..1_000_000u32).map(|i| [(i % 1000) as f32 * 0.01, (i / 1000) as f32 * 0.01, (i % 7) as f32]).collect();
+    let ply = write_ply_binary(&million);
+    g.bench_function("ply_binary_1m", |b| b.iter(|| read_cloud(black_box(&ply), 2_000_000).unwrap()));
+    let text: String = million[..100_000].iter().map(|p| format!("{} {} {}\n", p[0], p[1], p[2])).collect();
+    g.bench_function("xyz_text_100k", |b| b.iter(|| read_cloud(black_box(text.as_bytes()), 2_000_000).unwrap()));
+    g.finish();
+
+    let settings = TraceSettings::default();
+    let doc = Document::default();
+    let dense = scan(0.006);
+    let sparse = scan(0.01);
+    eprintln!("scan: dense {} points, sparse {} points", dense.len(), sparse.len());
+    let mut g = c.benchmark_group("trace");
+    g.sample_size(10);
+    g.bench_function("auto_100k", |b| b.iter(|| trace_auto(black_box(&dense), &settings, &doc.settings).unwrap()));
+    g.bench_function("auto_36k", |b| b.iter(|| trace_auto(black_box(&sparse), &settings, &doc.settings).unwrap()));
+    let traced = trace_auto(&sparse, &settings, &doc.settings).unwrap();
+    g.bench_function("finish_36k", |b| {
+        b.iter(|| {
+            let mut t = traced.clone();
+            finish_traced(&mut t, &doc).unwrap();
+            t
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
