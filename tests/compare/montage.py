@@ -2,7 +2,7 @@
 
 usage: blender -b --factory-startup --python tests/compare/montage.py -- \\
            [--samples N] [--tile WxH] [--columns N] [--coverage coverage.json] \\
-           OUT.png FILE.glb...
+           OUT.png FILE.glb|FILE.xyz|FILE.ply...
 
 Every tree gets the same scene: a neutral grey ground plane under it, a sun lamp at a
 fixed elevation and azimuth, and a plain sky-gradient world. The camera looks at the
@@ -15,6 +15,11 @@ Tiles are laid out in rows; a new row starts where the files' folder changes (e.
 ours/ then eztree/). Each tile is labelled with its folder and file name and, with
 --coverage (the JSON that tests/compare/check.mjs writes), its leaf-coverage means.
 The composition is done in NumPy; the PNG is written with zlib. Exits non-zero on error.
+
+A point cloud (.xyz text, x y z per line, or a binary little-endian PLY of float x y z,
+z up) is drawn as small spheres coloured by their depth from the camera (near: warm,
+far: cool), placed as treesketch places a scan (its horizontal box centred, its lowest
+point on the ground), so that it lines up with the tree traced from it.
 """
 
 import json
@@ -54,6 +59,7 @@ FILL = 0.86  # the bounding box spans this fraction of the tile's width or heigh
 LABEL_HEIGHT = 40
 BACKGROUND = (255, 255, 255)
 GROUP_NAMES = {"ours": "ours", "eztree": "EZ-Tree"}
+CLOUD_POINT_RADIUS = 0.012  # metres: a scan's points drawn as spheres this size
 
 # ------------------------------------------------------------------ a 5x7 pixel font
 
@@ -335,19 +341,99 @@ def camera(lo, hi, width, height):
     return d
 
 
+def read_cloud(path):
+    """The points of a .xyz or binary little-endian float PLY, as an (n, 3) array, z up."""
+    if path.lower().endswith(".ply"):
+        with open(path, "rb") as f:
+            data = f.read()
+        end = data.index(b"end_header") + len(b"end_header\n")
+        header = data[:end].decode("ascii")
+        if "binary_little_endian" not in header or "property float x" not in header:
+            raise RuntimeError(f"{path}: only binary little-endian PLY of float x y z is drawn")
+        n = int(next(line.split()[2] for line in header.splitlines() if line.startswith("element vertex")))
+        pts = np.frombuffer(data, dtype="<f4", count=n * 3, offset=end).reshape(n, 3).astype(np.float64)
+        # treesketch's own PLYs (the synthetic scans) are Y up: turn them Z up.
+        if "comment treesketch" in header:
+            pts = np.stack([pts[:, 0], -pts[:, 2], pts[:, 1]], axis=1)
+        return pts
+    rows = []
+    with open(path) as f:
+        for line in f:
+            parts = line.replace(",", " ").split()
+            if len(parts) >= 3:
+                try:
+                    rows.append([float(v) for v in parts[:3]])
+                except ValueError:
+                    continue
+    return np.array(rows, dtype=np.float64)
+
+
+def cloud_object(path, radius):
+    """The cloud placed as treesketch places a scan: centre of the horizontal box at the
+    origin, lowest point at z = 0 (Blender's z is glTF's y)."""
+    pts = read_cloud(path)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pts = pts - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    mesh = bpy.data.meshes.new("cloud")
+    mesh.vertices.add(len(pts))
+    mesh.vertices.foreach_set("co", pts.astype(np.float32).ravel())
+    mesh.update()
+    obj = bpy.data.objects.new("cloud", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+
+    mat = bpy.data.materials.new("depth")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    bsdf = nt.nodes["Principled BSDF"]
+    cam = nt.nodes.new("ShaderNodeCameraData")
+    rng = nt.nodes.new("ShaderNodeMapRange")
+    ramp = nt.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.elements[0].color = (0.95, 0.45, 0.10, 1.0)
+    ramp.color_ramp.elements[1].color = (0.15, 0.35, 0.85, 1.0)
+    nt.links.new(cam.outputs["View Z Depth"], rng.inputs["Value"])
+    nt.links.new(rng.outputs["Result"], ramp.inputs["Fac"])
+    nt.links.new(ramp.outputs["Color"], bsdf.inputs["Base Color"])
+    # A little of the colour as emission keeps the depth readable in the shade.
+    nt.links.new(ramp.outputs["Color"], bsdf.inputs["Emission"])
+    bsdf.inputs["Emission Strength"].default_value = 0.4
+    bsdf.inputs["Roughness"].default_value = 0.8
+    ng = bpy.data.node_groups.new("points", "GeometryNodeTree")
+    ng.inputs.new("NodeSocketGeometry", "Geometry")
+    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    gin = ng.nodes.new("NodeGroupInput")
+    gout = ng.nodes.new("NodeGroupOutput")
+    to_points = ng.nodes.new("GeometryNodeMeshToPoints")
+    to_points.inputs["Radius"].default_value = radius
+    set_mat = ng.nodes.new("GeometryNodeSetMaterial")
+    set_mat.inputs["Material"].default_value = mat
+    ng.links.new(gin.outputs[0], to_points.inputs["Mesh"])
+    ng.links.new(to_points.outputs["Points"], set_mat.inputs["Geometry"])
+    ng.links.new(set_mat.outputs["Geometry"], gout.inputs[0])
+    obj.modifiers.new("points", "NODES").node_group = ng
+    return rng
+
+
 def render_tree(path, width, height, samples, out_png):
     reset_scene()
     denoise = configure_render(width, height, samples)
-    result = bpy.ops.import_scene.gltf(filepath=path)
-    if "FINISHED" not in result:
-        raise RuntimeError(f"Blender could not import {path}")
-    alpha_clip_for_cycles()
+    depth = None
+    if path.lower().endswith((".xyz", ".txt", ".ply")):
+        depth = cloud_object(path, CLOUD_POINT_RADIUS)
+    else:
+        result = bpy.ops.import_scene.gltf(filepath=path)
+        if "FINISHED" not in result:
+            raise RuntimeError(f"Blender could not import {path}")
+        alpha_clip_for_cycles()
     lo, hi = tree_bounds()
     size = float(np.max(hi - lo))
     ground(float(lo[2]), size * 60)
     sky_world()
     sun()
-    camera(lo, hi, width, height)
+    d = camera(lo, hi, width, height)
+    if depth is not None:
+        radius = float(np.linalg.norm(hi - lo)) / 2
+        depth.inputs["From Min"].default_value = d - radius
+        depth.inputs["From Max"].default_value = d + radius
     bpy.context.scene.render.filepath = out_png
     bpy.ops.render.render(write_still=True)
     img = bpy.data.images.load(out_png)

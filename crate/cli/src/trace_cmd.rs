@@ -111,8 +111,12 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
     let t = Instant::now();
     let traced_branches = traced.skeleton.branches.len();
     let traced_fit = fit.then(|| scan::compare::scan_fit(&cloud.points, &traced.skeleton, FIT_TOLERANCE));
-    let twigs =
-        if no_twigs { 0 } else { scan::finish_traced(&mut traced, &doc).map_err(|e| fail(&e))?.total() };
+    let (twigs, twigs_outside) = if no_twigs {
+        (0, 0)
+    } else {
+        let (grown, outside) = scan::finish_traced(&mut traced, &doc, &cloud.points).map_err(|e| fail(&e))?;
+        (grown.total(), outside)
+    };
     let twigs_ms = ms(t);
     if traced.skeleton.branches.len() > budget.max_branches() {
         return Err(fail(&format!(
@@ -160,6 +164,7 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
         "branches": traced.skeleton.branches.len(),
         "traced_branches": traced_branches,
         "twigs": twigs,
+        "twigs_outside_crown": twigs_outside,
         "vertices": mesh.positions.len(),
         "triangles": mesh.triangle_count(),
         "leaves": mesh.leaf_instances.len(),

@@ -28,12 +28,15 @@ fn scan(spacing: f32) -> Vec<Vec3> {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("read");
     g.sample_size(10);
-    let million: Vec<[f32; 3]> =
-        (0..1_000_000u32).map(|i| [(i % 1000) as f32 * 0.01, (i / 1000) as f32 * 0.01, (i % 7) as f32]).collect();
+    let million: Vec<[f32; 3]> = (0..1_000_000u32)
+        .map(|i| [(i % 1000) as f32 * 0.01, (i / 1000) as f32 * 0.01, (i % 7) as f32])
+        .collect();
     let ply = write_ply_binary(&million);
     g.bench_function("ply_binary_1m", |b| b.iter(|| read_cloud(black_box(&ply), 2_000_000).unwrap()));
     let text: String = million[..100_000].iter().map(|p| format!("{} {} {}\n", p[0], p[1], p[2])).collect();
-    g.bench_function("xyz_text_100k", |b| b.iter(|| read_cloud(black_box(text.as_bytes()), 2_000_000).unwrap()));
+    g.bench_function("xyz_text_100k", |b| {
+        b.iter(|| read_cloud(black_box(text.as_bytes()), 2_000_000).unwrap())
+    });
     g.finish();
 
     let settings = TraceSettings::default();
@@ -43,13 +46,17 @@ fn bench(c: &mut Criterion) {
     eprintln!("scan: dense {} points, sparse {} points", dense.len(), sparse.len());
     let mut g = c.benchmark_group("trace");
     g.sample_size(10);
-    g.bench_function("auto_100k", |b| b.iter(|| trace_auto(black_box(&dense), &settings, &doc.settings).unwrap()));
-    g.bench_function("auto_36k", |b| b.iter(|| trace_auto(black_box(&sparse), &settings, &doc.settings).unwrap()));
+    g.bench_function("auto_100k", |b| {
+        b.iter(|| trace_auto(black_box(&dense), &settings, &doc.settings).unwrap())
+    });
+    g.bench_function("auto_36k", |b| {
+        b.iter(|| trace_auto(black_box(&sparse), &settings, &doc.settings).unwrap())
+    });
     let traced = trace_auto(&sparse, &settings, &doc.settings).unwrap();
     g.bench_function("finish_36k", |b| {
         b.iter(|| {
             let mut t = traced.clone();
-            finish_traced(&mut t, &doc).unwrap();
+            finish_traced(&mut t, &doc, &sparse).unwrap();
             t
         })
     });

@@ -52,3 +52,37 @@ fn one_scanner_traces_the_tree() {
     assert!(c.thick_recall >= 0.8, "{c:?}");
     assert!(c.trunk_radius_error.unwrap() < 0.25, "{c:?}");
 }
+
+#[test]
+fn finished_twigs_stay_in_the_scanned_crown() {
+    use treesketch_core::Document;
+    use treesketch_core::scan::finish_traced;
+    use treesketch_core::scan::trace::CROWN_REACH;
+    use treesketch_core::skeleton::Source;
+    let truth = sample_tree();
+    let points = scan_skeleton(&truth, &ScanSettings::around(&truth, 3, 10.0, 0.02, 42));
+    let mut traced = trace_auto(&points, &TraceSettings::default(), &Settings::default()).unwrap();
+    let trunk = traced.report.trunk_radius.unwrap();
+    let (grown, outside) = finish_traced(&mut traced, &Document::default(), &points).unwrap();
+    let twigs: Vec<_> = traced.skeleton.branches.iter().filter(|b| b.source == Source::Twig).collect();
+    assert!(grown.total() > 50, "{grown:?}");
+    // Twigs go outside the crown or touching another branch; none appear.
+    assert!(twigs.len() + outside <= grown.total(), "{} + {outside} > {}", twigs.len(), grown.total());
+    assert!(!twigs.is_empty());
+    // The sample tree's crown is bare limbs: the twigs that reach out of it go.
+    assert!(outside > 0);
+    for b in &twigs {
+        for &p in &b.points {
+            let d = points.iter().map(|q| q.distance(p)).fold(f32::INFINITY, f32::min);
+            // A marked cell next to the point's: at most two cells' diagonals away.
+            assert!(d <= 2.0 * 3f32.sqrt() * CROWN_REACH, "a twig point {p} is {d} m from the scan");
+        }
+    }
+    // The trunk keeps the radius the scan measured, twigs and all.
+    let r = traced.skeleton.branches[0].radii[3];
+    assert!((r - trunk).abs() < 0.3 * trunk, "{r} against {trunk}");
+    // Parents come before their children.
+    for (i, b) in traced.skeleton.branches.iter().enumerate() {
+        assert!(b.parent.is_none_or(|p| p < i));
+    }
+}

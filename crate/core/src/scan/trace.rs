@@ -413,12 +413,19 @@ fn scale_to_trunk(skeleton: &mut Skeleton, measured: f32) -> bool {
 }
 
 /// Finishes a traced tree as a sketched one is finished: twigs grown on the traced
-/// branches by `doc`'s twig settings (no hull bounds them; those that touch another
-/// branch are dropped), radii for all of it by the allometry, generated branches shaped
-/// by the Murray angle and gravity, and every radius scaled again to the trunk the scan
-/// measured (the twigs count in the pipe model, so the allometry alone would thicken
-/// the trunk). Returns the twigs grown.
-pub fn finish_traced(traced: &mut Traced, doc: &Document) -> Result<TwigReport, GrowError> {
+/// branches by `doc`'s twig settings, those that touch another branch dropped, radii for
+/// all of it by the allometry, generated branches shaped by the Murray angle and
+/// gravity; then the twigs that leave the scanned crown dropped (a twig any of whose
+/// points is farther than [`CROWN_REACH`] from every point of `cloud`, the placed scan,
+/// goes with what grows on it: twigs fill the crown the scan shows, they do not widen
+/// it), and every radius scaled again to the trunk the scan measured (the twigs count
+/// in the pipe model, so the allometry alone would thicken the trunk). Returns the twigs
+/// grown and the twigs dropped outside the crown.
+pub fn finish_traced(
+    traced: &mut Traced,
+    doc: &Document,
+    cloud: &[Vec3],
+) -> Result<(TwigReport, usize), GrowError> {
     let skeleton = &mut traced.skeleton;
     // A trace may hold far more branch length than a sketch: the twig density falls with
     // it below the floor the twig rules keep for sketches.
@@ -436,10 +443,64 @@ pub fn finish_traced(traced: &mut Traced, doc: &Document) -> Result<TwigReport, 
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     }
     shape_generated(skeleton, s);
+    let outside = drop_twigs_outside(skeleton, cloud, CROWN_REACH);
+    if outside > 0 {
+        assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+    }
     if let Some(r) = traced.report.trunk_radius {
         scale_to_trunk(skeleton, r);
     }
-    Ok(report)
+    Ok((report, outside))
+}
+
+/// How far a twig may reach beyond the scan's points, metres: about a leaf's length and
+/// the gap between a crown's outer twigs.
+pub const CROWN_REACH: f32 = 0.3;
+
+/// Drops the twigs with a point farther than about `reach` from every point of `cloud`
+/// (cells of `reach` are marked where the cloud has points; a point is in reach when
+/// its cell or one next to it is marked), with what grows on them. Returns the twigs
+/// dropped.
+fn drop_twigs_outside(skeleton: &mut Skeleton, cloud: &[Vec3], reach: f32) -> usize {
+    if cloud.is_empty() {
+        return 0;
+    }
+    let mut cells: Vec<u64> = cloud.iter().map(|&p| cell_key(p, reach).0).collect();
+    cells.sort_unstable();
+    cells.dedup();
+    let near = |p: Vec3| {
+        let (_, c) = cell_key(p, reach);
+        (-1..=1).any(|dx| {
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dz| cells.binary_search(&pack([c[0] + dx, c[1] + dy, c[2] + dz])).is_ok())
+            })
+        })
+    };
+    let n = skeleton.branches.len();
+    let mut keep = vec![true; n];
+    let mut dropped = 0;
+    for i in 0..n {
+        let b = &skeleton.branches[i];
+        let parent_gone = b.parent.is_some_and(|p| p < i && !keep[p]);
+        let outside = b.source == Source::Twig && !b.points.iter().all(|&p| near(p));
+        if parent_gone || outside {
+            keep[i] = false;
+            dropped += usize::from(b.source == Source::Twig);
+        }
+    }
+    if dropped == 0 {
+        return 0;
+    }
+    let mut remap = vec![usize::MAX; n];
+    let mut kept = Vec::with_capacity(n);
+    for (i, b) in std::mem::take(&mut skeleton.branches).into_iter().enumerate() {
+        if keep[i] {
+            remap[i] = kept.len();
+            kept.push(Branch { parent: b.parent.map(|p| remap[p]), ..b });
+        }
+    }
+    skeleton.branches = kept;
+    dropped
 }
 
 #[derive(Clone, Copy, Debug, Default)]
