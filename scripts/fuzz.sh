@@ -2,6 +2,7 @@
 # Runs the fuzz targets (fuzz/, cargo-fuzz on nightly Rust) for SECONDS each (default 60):
 #   document  document parse and build (within a 64 MB budget)
 #   lsystem   L-system parse, derive and interpret
+#   scan      point-cloud read, placement, automatic trace and finish
 # Each starts from its kept corpus (fuzz/corpus/TARGET, read only); what it finds new
 # goes to target/fuzz-corpus/TARGET. A crash, a panic, a leak or an input that takes
 # over 10 s fails the run, its input saved under fuzz/artifacts/TARGET.
@@ -12,7 +13,7 @@ seconds="${1:-60}"
 : "${CARGO_TARGET_DIR:=$HOME/.cache/treesketch/target}"
 export CARGO_TARGET_DIR
 mkdir -p target
-for target in document lsystem; do
+for target in document lsystem scan; do
   scratch="$PWD/target/fuzz-corpus/$target"
   log="$PWD/target/fuzz-$target.log"
   mkdir -p "$scratch"
