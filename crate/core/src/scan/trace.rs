@@ -183,7 +183,7 @@ pub fn trace_auto(
             let p = samples[i];
             comp_of[i] == comp_of[root]
                 && p.y <= low + settings.bin.max(voxel)
-                && (p.x - samples[root].x).hypot(p.z - samples[root].z) <= 1.0
+                && ((p.x - samples[root].x).powi(2) + (p.z - samples[root].z).powi(2)) <= 1.0
         })
         .map(|i| (i, samples[i].y - low))
         .collect();
@@ -972,8 +972,14 @@ fn fit_circle(samples: &[Vec3], members: &[u32], centre: Vec3, dir: Vec3, voxel:
         return None;
     }
     let r = r2.sqrt();
-    let rms = (pts.iter().map(|&(x, y)| ((x - cx).hypot(y - cy) - r).powi(2)).sum::<f64>() / n).sqrt();
-    let off = cx.hypot(cy);
+    // `sqrt`, not `hypot`: the latter is the platform's libm, and native and wasm must agree.
+    let rms = (pts
+        .iter()
+        .map(|&(x, y)| (((x - cx) * (x - cx) + (y - cy) * (y - cy)).sqrt() - r).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    let off = (cx * cx + cy * cy).sqrt();
     if !(r.is_finite() && r <= 2.0 * spread && rms <= r / 3.0 + f64::from(voxel) * 0.25 && off <= r + spread)
     {
         return None;
