@@ -37,20 +37,25 @@ fn the_test_tree_has_thick_limbs() {
 #[test]
 fn three_scanners_trace_the_tree() {
     let truth = sample_tree();
-    let (c, points, _) = trace(&truth, 3);
+    let (c, points, branches) = trace(&truth, 3);
     assert!(points > 20_000, "{points}");
-    assert!(c.mean_distance < 0.05, "{c:?}");
+    // Measured: 5 mm, every thick branch, 0.9 % off the trunk's radius, 16 branches.
+    assert!(c.mean_distance < 0.015, "{c:?}");
     assert!(c.thick_recall >= 0.99, "{c:?}");
-    assert!(c.trunk_radius_error.unwrap() < 0.15, "{c:?}");
+    assert!(c.trunk_radius_error.unwrap() < 0.05, "{c:?}");
+    assert!((16..=24).contains(&branches), "{branches} branches for 16");
 }
 
 #[test]
 fn one_scanner_traces_the_tree() {
     let truth = sample_tree();
-    let (c, _, _) = trace(&truth, 1);
-    assert!(c.mean_distance < 0.08, "{c:?}");
-    assert!(c.thick_recall >= 0.8, "{c:?}");
+    let (c, _, branches) = trace(&truth, 1);
+    // Measured: 2 cm, every thick branch, 14.5 % off the trunk's radius (the circle fit of
+    // a half-seen trunk reads small), 19 branches.
+    assert!(c.mean_distance < 0.04, "{c:?}");
+    assert!(c.thick_recall >= 0.99, "{c:?}");
     assert!(c.trunk_radius_error.unwrap() < 0.25, "{c:?}");
+    assert!((14..=32).contains(&branches), "{branches} branches for 16");
 }
 
 #[test]
