@@ -188,6 +188,37 @@ fn main() {
         .flat_map(f32::to_le_bytes));
     out.push(format!("\"multiply_onto_500\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}"));
 
+    // A synthetic scan traced with no strokes and finished (the criterion bench
+    // `crate/core/benches/scan.rs`): the ray casting, the trace and the twigs.
+    let tree = treesketch_core::scan::synth::sample_tree();
+    let scan_settings = treesketch_core::scan::synth::ScanSettings::around(&tree, 1, 10.0, 0.01, 42);
+    let trace = || {
+        let points = treesketch_core::scan::synth::scan_skeleton(&tree, &scan_settings);
+        let doc = treesketch_core::Document::default();
+        let mut t = treesketch_core::scan::trace_auto(
+            &points,
+            &treesketch_core::scan::TraceSettings::default(),
+            &doc.settings,
+        )
+        .unwrap();
+        treesketch_core::scan::finish_traced(&mut t, &doc, &points).unwrap();
+        t.skeleton
+    };
+    let traced = trace();
+    let hash = fnv(traced
+        .branches
+        .iter()
+        .flat_map(|b| b.points.iter().map(|p| p.to_array()).chain(b.radii.iter().map(|&r| [r, 0.0, 0.0])))
+        .flatten()
+        .flat_map(f32::to_le_bytes));
+    let ms = median_ms(5, || {
+        black_box(trace());
+    });
+    out.push(format!(
+        "\"scan_trace_finish_{}\":{{\"ms\":{ms:.3},\"hash\":\"{hash:016x}\"}}",
+        traced.branches.len()
+    ));
+
     // The interactive path, as the criterion bench `crate/core/benches/interactive.rs`.
     let (idoc, ibrush, ilimb) = grow_cases::interactive_case();
     let mut cache = treesketch_core::pipeline::BuildCache::default();
