@@ -388,8 +388,8 @@ def cloud_object(path, radius):
     cam = nt.nodes.new("ShaderNodeCameraData")
     rng = nt.nodes.new("ShaderNodeMapRange")
     ramp = nt.nodes.new("ShaderNodeValToRGB")
-    ramp.color_ramp.elements[0].color = (0.95, 0.45, 0.10, 1.0)
-    ramp.color_ramp.elements[1].color = (0.15, 0.35, 0.85, 1.0)
+    ramp.color_ramp.elements[0].color = (0.85, 0.22, 0.02, 1.0)
+    ramp.color_ramp.elements[1].color = (0.03, 0.12, 0.75, 1.0)
     nt.links.new(cam.outputs["View Z Depth"], rng.inputs["Value"])
     nt.links.new(rng.outputs["Result"], ramp.inputs["Fac"])
     nt.links.new(ramp.outputs["Color"], bsdf.inputs["Base Color"])
@@ -431,9 +431,10 @@ def render_tree(path, width, height, samples, out_png):
     sun()
     d = camera(lo, hi, width, height)
     if depth is not None:
-        radius = float(np.linalg.norm(hi - lo)) / 2
-        depth.inputs["From Min"].default_value = d - radius
-        depth.inputs["From Max"].default_value = d + radius
+        # Near to far over the cloud's depth along the view (Blender's y).
+        half = float(hi[1] - lo[1]) / 2
+        depth.inputs["From Min"].default_value = d - half
+        depth.inputs["From Max"].default_value = d + half
     bpy.context.scene.render.filepath = out_png
     bpy.ops.render.render(write_still=True)
     img = bpy.data.images.load(out_png)
