@@ -264,7 +264,7 @@ impl TreesketchApp {
     /// The multiplication panel: the selected branch is the example.
     pub(crate) fn multiply_panel(&mut self, ui: &mut Ui) {
         let example = self.selected.filter(|&s| {
-            self.doc.strokes.get(s).is_some_and(|st| st.tool != Tool::Leaf)
+            self.doc.strokes.get(s).is_some_and(|st| st.tool.lifts())
                 && self.built.as_ref().is_some_and(|b| {
                     let bi = b.skeleton.branches.iter().position(|x| x.stroke == Some(s));
                     // Children the person drew or grew: twigs are not a pattern to copy.

@@ -1166,6 +1166,7 @@ impl TreesketchApp {
             let (width, colour) = match stroke.tool {
                 Tool::Leaf => (14.0, Color32::from_rgba_unmultiplied(90, 170, 70, 110)),
                 Tool::Lsystem => (4.0, Color32::from_rgb(70, 140, 60)),
+                Tool::Trace => (3.0, Color32::from_rgb(60, 110, 190)),
                 _ => (4.0, Color32::from_rgb(110, 75, 45)),
             };
             painter.add(egui::Shape::line(line, UiStroke::new(width, colour)));

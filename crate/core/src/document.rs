@@ -50,6 +50,9 @@ pub struct Document {
     pub settings: Settings,
     /// The strokes in drawing order; the first is the trunk.
     pub strokes: Vec<Stroke>,
+    /// The laser scan the document's `trace` strokes are drawn over (see [`ScanSource`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scan: Option<ScanSource>,
     /// Operations applied to the branches after lifting and growing, in order
     /// (multiplication, propagation). Kept as operations, not baked geometry, so they
     /// re-apply when the sketch changes.
@@ -67,6 +70,7 @@ impl Default for Document {
             camera: None,
             settings: Settings::default(),
             strokes: Vec::new(),
+            scan: None,
             operations: Vec::new(),
         }
     }
@@ -260,6 +264,50 @@ pub enum Tool {
     Lsystem,
     /// The leaf tool: not a branch; branches whose projection it paints over carry leaves.
     Leaf,
+    /// The trace tool: drawn over the document's scan, it finds the scanned branch
+    /// under it (`core::scan::stroke`); not lifted as a sketched branch.
+    Trace,
+}
+
+impl Tool {
+    /// Whether a stroke of this tool is lifted into a sketched branch (`branch` and
+    /// `lsystem`; not `leaf`, which paints leaves, nor `trace`, which finds a scanned one).
+    pub fn lifts(self) -> bool {
+        matches!(self, Tool::Branch | Tool::Lsystem)
+    }
+}
+
+/// The scan a document traces: a point-cloud file and its up axis.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScanSource {
+    /// The file, relative to the document's folder (for the command line; the app holds
+    /// the scan it opened in memory). `.xyz`/`.txt` or `.ply`.
+    pub path: String,
+    /// The scan's up axis, `"z"` (default) or `"y"`.
+    #[serde(default)]
+    pub up: ScanUp,
+}
+
+/// The up axis of a scan file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScanUp {
+    /// `z` up (most scanners).
+    #[default]
+    Z,
+    /// `y` up.
+    Y,
+}
+
+impl ScanUp {
+    /// Parses `"z"` or `"y"` (either case).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "z" | "Z" => Some(Self::Z),
+            "y" | "Y" => Some(Self::Y),
+            _ => None,
+        }
+    }
 }
 
 /// One freehand stroke.
@@ -406,7 +454,7 @@ impl Document {
             let strokes = self.strokes.len();
             let bad = std::iter::once(m.example)
                 .chain(m.targets.iter().flatten().copied())
-                .find(|&s| s >= strokes || self.strokes[s].tool == Tool::Leaf);
+                .find(|&s| s >= strokes || !self.strokes[s].tool.lifts());
             if let Some(stroke) = bad {
                 return Err(DocumentError::InvalidOperation {
                     operation: i,

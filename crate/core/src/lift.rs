@@ -74,7 +74,7 @@
 use glam::{Vec2, Vec3};
 
 use crate::camera::{Camera, NEAR};
-use crate::document::{Document, Stroke, Tool};
+use crate::document::{Document, Stroke};
 use crate::error::LiftError;
 use crate::skeleton::{Attachment, point_at, polyline_length};
 
@@ -361,7 +361,7 @@ impl Lifter {
         self.cameras.push(camera);
         self.cleaned.push(pts);
         if !usable {
-            if stroke.tool != Tool::Leaf {
+            if stroke.tool.lifts() {
                 self.skipped.push(si);
             }
             return Ok(());
@@ -441,7 +441,7 @@ impl Lifter {
         for si in 0..self.strokes.len() {
             if self.cleaned[si].len() >= 2 {
                 self.place(si)?;
-            } else if self.strokes[si].tool != Tool::Leaf {
+            } else if self.strokes[si].tool.lifts() {
                 self.skipped.push(si);
             }
         }
@@ -733,9 +733,10 @@ impl Search {
 }
 
 /// The cleaned points of a stroke that becomes a branch; none for a leaf-tool stroke,
-/// which paints leaves instead of drawing a branch.
+/// which paints leaves instead of drawing a branch, nor for a trace-tool stroke, which
+/// finds a branch in a scan (`core::scan::stroke`).
 fn branch_points(stroke: &Stroke) -> Vec<Vec2> {
-    if stroke.tool == Tool::Leaf { Vec::new() } else { clean_stroke(&stroke.points) }
+    if stroke.tool.lifts() { clean_stroke(&stroke.points) } else { Vec::new() }
 }
 
 /// Drops repeated points, resamples by arc length and smooths lightly.
