@@ -6,6 +6,11 @@
 //!   scanners, about 100,000 points (the path `treesketch trace --auto` waits on before
 //!   meshing), and `trace/auto_36k` on a sparser scan of it (about 36,000).
 //! - `trace/finish_36k`: the twigs and radii after the trace ([`finish_traced`]).
+//! - `stroke/one_of_1m`: one trace stroke (over the trunk) through a scan of about
+//!   1,000,000 points, its branch alone ([`trace_strokes`] without the fill: the
+//!   projection, the band, the layers and the lift of one stroke), and
+//!   `stroke/six_with_fill_36k`: six strokes over the trunk and limbs of the 36k-point
+//!   scan, joined, with the automatic fill (the general path of `treesketch trace DOC`).
 //!
 //! Run: `cargo bench -p treesketch-core --bench scan -- --warm-up-time 1 --measurement-time 5`
 
@@ -15,14 +20,19 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use treesketch_core::Document;
 use treesketch_core::scan::read::write_ply_binary;
 use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
+use treesketch_core::scan::{StrokeSettings, trace_strokes};
 use treesketch_core::scan::{TraceSettings, finish_traced, read_cloud, trace_auto};
+use treesketch_core::skeleton::Skeleton;
+use treesketch_core::{Camera, Document, Stroke, Tool};
 
 fn scan(spacing: f32) -> Vec<Vec3> {
     let tree = sample_tree();
-    scan_skeleton(&tree, &ScanSettings::around(&tree, 3, 10.0, spacing, 1))
+    scan_skeleton(
+        &tree,
+        &ScanSettings { max_rays: 50_000_000, ..ScanSettings::around(&tree, 3, 10.0, spacing, 1) },
+    )
 }
 
 fn bench(c: &mut Criterion) {
@@ -63,5 +73,43 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// Trace strokes over the trunk (front view) and the limbs (each from its side) of `tree`.
+fn strokes(tree: &Skeleton, limbs: bool) -> Vec<Stroke> {
+    let front = Camera { distance: 13.0, target: [0.0, 3.2, 0.0], ..Camera::default() };
+    tree.branches
+        .iter()
+        .filter(|b| b.order == 0 || (limbs && b.order == 1))
+        .map(|b| {
+            let dir = *b.points.last().unwrap() - b.points[0];
+            let side = |yaw: f32| Camera { yaw, ..front }.forward().dot(dir).abs();
+            let yaw = if b.order == 0 {
+                0.0
+            } else {
+                (0..72).map(|k| k as f32 * 5.0).min_by(|&a, &b| side(a).total_cmp(&side(b))).unwrap()
+            };
+            let camera = Camera { yaw, ..front };
+            let points = b.points.iter().step_by(2).map(|&p| camera.project(p).unwrap().to_array()).collect();
+            Stroke { points, tool: Tool::Trace, camera: Some(camera), ..Stroke::default() }
+        })
+        .collect()
+}
+
+fn bench_strokes(c: &mut Criterion) {
+    let tree = sample_tree();
+    let million = scan(0.0019);
+    let sparse = scan(0.01);
+    eprintln!("stroke: {} and {} points", million.len(), sparse.len());
+    let one = Document { strokes: strokes(&tree, false), ..Document::default() };
+    let six = Document { strokes: strokes(&tree, true), ..Document::default() };
+    let alone = StrokeSettings { fill: None, ..StrokeSettings::default() };
+    let mut g = c.benchmark_group("stroke");
+    g.sample_size(10);
+    g.bench_function("one_of_1m", |b| b.iter(|| trace_strokes(black_box(&million), &one, &alone).unwrap()));
+    g.bench_function("six_with_fill_36k", |b| {
+        b.iter(|| trace_strokes(black_box(&sparse), &six, &StrokeSettings::default()).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_strokes);
 criterion_main!(benches);

@@ -91,3 +91,84 @@ fn finished_twigs_stay_in_the_scanned_crown() {
         assert!(b.parent.is_none_or(|p| p < i));
     }
 }
+
+/// Strokes over the sample tree's trunk and five limbs, as a person draws them over the
+/// scan's image: each limb under a camera turned to see it from the side (as a person
+/// orbits to see a limb before tracing it), the trunk under `camera`; each axis
+/// projected every 20 cm, a pixel or two off.
+fn strokes_over_limbs(truth: &Skeleton, camera: treesketch_core::Camera) -> Vec<treesketch_core::Stroke> {
+    use treesketch_core::lsystem::rng::SplitMix64;
+    use treesketch_core::{Stroke, Tool};
+    let mut rng = SplitMix64::new(9);
+    truth
+        .branches
+        .iter()
+        .filter(|b| b.order <= 1)
+        .map(|b| {
+            let dir = *b.points.last().unwrap() - b.points[0];
+            let side = |yaw: f32| treesketch_core::Camera { yaw, ..camera }.forward().dot(dir).abs();
+            let yaw = if b.order == 0 {
+                camera.yaw
+            } else {
+                (0..72).map(|k| k as f32 * 5.0).min_by(|&a, &b| side(a).total_cmp(&side(b))).unwrap()
+            };
+            let camera = treesketch_core::Camera { yaw, ..camera };
+            let mut points = Vec::new();
+            let mut walked = 0.2f32;
+            for w in b.points.windows(2) {
+                walked += w[0].distance(w[1]);
+                if walked >= 0.2 {
+                    walked = 0.0;
+                    let p = camera.project(w[0]).unwrap();
+                    let jitter = |r: &mut SplitMix64| (r.next_f64() as f32 - 0.5) * 3.0;
+                    points.push([p.x + jitter(&mut rng), p.y + jitter(&mut rng)]);
+                }
+            }
+            let tip = camera.project(*b.points.last().unwrap()).unwrap();
+            points.push(tip.to_array());
+            Stroke { points, tool: Tool::Trace, camera: Some(camera), ..Stroke::default() }
+        })
+        .collect()
+}
+
+#[test]
+fn strokes_over_the_limbs_trace_them() {
+    use treesketch_core::scan::{StrokeSettings, trace_strokes};
+    use treesketch_core::{Camera, Document};
+    let truth = sample_tree();
+    let points = scan_skeleton(&truth, &ScanSettings::around(&truth, 3, 10.0, 0.01, 42));
+    let camera = Camera { distance: 13.0, target: [0.0, 3.2, 0.0], ..Camera::default() };
+    let doc = Document { strokes: strokes_over_limbs(&truth, camera), ..Document::default() };
+    assert_eq!(doc.strokes.len(), 6);
+    let traced = trace_strokes(&points, &doc, &StrokeSettings::default()).unwrap();
+    let c = compare(&truth, &traced.skeleton);
+    eprintln!("{c:?} {:?}", traced.report);
+    // The six strokes' branches, and the side branches no stroke went over filled in
+    // from the automatic trace (10 in the tree; measured: 9 added).
+    let filled = traced.report.filled;
+    assert!((8..=14).contains(&filled), "{:?}", traced.report);
+    assert_eq!(traced.skeleton.branches.len(), 6 + filled);
+    // Every thick branch found, each traced one on a true one (measured: 1.2 cm on
+    // average; 1.4 % off the trunk's radius), and with the fill the whole tree found
+    // (2.4 cm from the true axes to the traced ones on average, 12.7 cm without it).
+    assert!(c.thick_recall >= 0.99, "{c:?}");
+    assert!(c.traced_to_true < 0.03, "{c:?}");
+    assert!(c.true_to_traced < 0.05, "{c:?}");
+    // The trunk's radius and the tree's height as the scan's.
+    assert!(c.trunk_radius_error.unwrap() < 0.1, "{c:?}");
+    let height = |s: &Skeleton| s.bounds().map(|(lo, hi)| hi.y - lo.y).unwrap();
+    assert!(
+        (height(&traced.skeleton) / height(&truth) - 1.0).abs() < 0.05,
+        "{} {}",
+        height(&traced.skeleton),
+        height(&truth)
+    );
+    // Without the fill, the strokes' branches alone.
+    let bare = StrokeSettings { fill: None, ..StrokeSettings::default() };
+    let alone = trace_strokes(&points, &doc, &bare).unwrap();
+    assert_eq!((alone.skeleton.branches.len(), alone.report.filled), (6, 0));
+    // The limbs hang from the trunk, the side branches filled in from the limbs.
+    let parents: Vec<_> = traced.skeleton.branches.iter().map(|b| b.parent).collect();
+    assert!(parents[1..6].iter().all(|&p| p == Some(0)), "{parents:?}");
+    assert!(parents[6..].iter().all(|&p| p.is_some_and(|p| (1..6).contains(&p))), "{parents:?}");
+}

@@ -14,42 +14,28 @@
 //!   clouds"), as AdTree (Du et al. 2019) does, with a circle fit per slice for the axis
 //!   and the trunk's radius (Qiu 2009, "Polygonal models from range scanned trees",
 //!   §4.4.1, measures the trunk from the scan in the same spirit).
+//! - [`stroke`]: the trace along strokes drawn over the scan's image (Qiu 2009, ch. 3
+//!   and §4.2–4.3): a band of points per stroke, depth layers chosen along it, the
+//!   branches joined by the minimum spanning tree of eq. 4.1.
 //! - [`synth`]: synthetic scans of a known skeleton, ray-cast from scanner positions with
 //!   occlusion, range noise, missing returns and outliers, and [`compare`]: how far a
 //!   traced skeleton is from the true one.
 
 pub mod compare;
 pub mod read;
+pub mod stroke;
 pub mod synth;
 pub mod trace;
 
 use glam::Vec3;
 
 pub use read::{RawPoints, read_cloud};
+pub use stroke::{StrokeSettings, trace_strokes};
 pub use trace::{TraceReport, TraceSettings, Traced, finish_traced, trace_auto};
 
+/// The scan's up axis (the document's `scan.up`).
+pub use crate::document::ScanUp as Up;
 use crate::error::ScanError;
-
-/// The scan's up axis.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Up {
-    /// `z` is up (most terrestrial scanners and survey formats).
-    #[default]
-    Z,
-    /// `y` is up (as glTF and many mesh tools).
-    Y,
-}
-
-impl Up {
-    /// Parses `"z"` or `"y"` (either case).
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "z" | "Z" => Some(Self::Z),
-            "y" | "Y" => Some(Self::Y),
-            _ => None,
-        }
-    }
-}
 
 /// The largest extent a placed scan may have, metres: the tallest trees are about 116 m,
 /// and `f32` keeps better than 0.01 mm up to a kilometre from the origin.

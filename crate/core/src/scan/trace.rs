@@ -99,6 +99,10 @@ pub struct TraceReport {
     pub nodes: usize,
     /// Nodes whose circle fit held.
     pub fitted_nodes: usize,
+    /// Trace strokes that found no scanned points under them (stroke indices).
+    pub skipped_strokes: Vec<usize>,
+    /// Branches of the automatic trace added where no stroke went (`scan::stroke`).
+    pub filled: usize,
     /// The trunk radius measured from the scan, metres (`None` when no fit held on the
     /// trunk's lowest stretch; the radii are then the allometry's alone).
     pub trunk_radius: Option<f32>,
@@ -390,7 +394,7 @@ pub fn trace_auto(
 /// Scales every radius of `skeleton` so that its trunk's median radius between 0.3 and
 /// 1.6 m above the ground (its lowest quarter on a shorter trunk) is `measured`; `false`
 /// when the trunk has no radii to scale. The scale is held within `[0.02, 50]`.
-fn scale_to_trunk(skeleton: &mut Skeleton, measured: f32) -> bool {
+pub(crate) fn scale_to_trunk(skeleton: &mut Skeleton, measured: f32) -> bool {
     let Some(trunk) = skeleton.branches.first() else { return false };
     let mut model: Vec<f32> = trunk
         .points
@@ -922,9 +926,15 @@ impl UnionFind {
 }
 
 #[derive(Clone, Copy, Debug)]
-struct Circle {
-    centre: Vec3,
-    radius: f32,
+pub(crate) struct Circle {
+    pub(crate) centre: Vec3,
+    pub(crate) radius: f32,
+}
+
+/// [`fit_circle`] of all of `points`.
+pub(crate) fn fit_circle_points(points: &[Vec3], centre: Vec3, dir: Vec3, voxel: f32) -> Option<Circle> {
+    let members: Vec<u32> = (0..points.len().min(u32::MAX as usize) as u32).collect();
+    fit_circle(points, &members, centre, dir, voxel)
 }
 
 /// Kåsa's algebraic circle fit of a piece's samples in the plane across `dir` through
