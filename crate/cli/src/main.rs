@@ -13,6 +13,8 @@
 //!                  [--max-memory MB]            (as for build)
 //! treesketch skeleton DOC.json                  the same after radii, with per-point radii
 //!                  [--max-memory MB]            (as for build)
+//! treesketch trace DOC.json -o OUT.glb          trace a document's strokes over its scan and
+//!                  [--no-fill]                  fill in the rest from the automatic trace
 //! treesketch trace SCAN -o OUT.glb --auto       trace a tree in a point cloud (.xyz, .ply)
 //!                  [--up z|y] [--voxel M]       with no strokes, export a .glb, print stats
 //!                  [--no-twigs] [--fit]         (twigs are grown on the traced branches; --fit
@@ -38,6 +40,7 @@ const USAGE: &str = "usage: treesketch build DOC.json -o OUT.glb [--quantize] [-
        treesketch lsystem FILE -o OUT.glb [-n N] [--seed S] [--height METRES] [--max-modules M] [--max-memory MB]
        treesketch lift DOC.json [--max-memory MB]
        treesketch skeleton DOC.json [--max-memory MB]
+       treesketch trace DOC.json -o OUT.glb [--auto] [--voxel M] [--no-fill] [--no-twigs] [--fit] [--max-memory MB]
        treesketch trace SCAN -o OUT.glb --auto [--up z|y] [--voxel M] [--no-twigs] [--fit] [--max-memory MB]";
 
 /// A failure: message and exit code.

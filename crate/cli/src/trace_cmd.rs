@@ -1,29 +1,34 @@
 //! `treesketch trace`: a tree traced in a laser scan.
 //!
 //! ```text
+//! treesketch trace DOC.json -o OUT.glb [--auto] [--voxel M] [--max-memory MB]
 //! treesketch trace SCAN -o OUT.glb --auto [--up z|y] [--voxel M] [--max-memory MB]
 //! ```
 //!
-//! - `SCAN`: a point cloud, `.xyz`/`.txt` (x y z per line) or `.ply` (ASCII or binary).
-//! - `--auto`: trace with no strokes (`core::scan::trace`). Tracing a document's strokes
-//!   over a scan is not built yet, and is refused with a message saying so.
-//! - `--up z|y`: the scan's up axis (default `z`). The cloud is placed as
+//! - `DOC.json`: a document whose `scan` names the scan (`path` relative to the
+//!   document's folder, never outside it; `up`) and whose `trace` strokes are traced
+//!   over it (`core::scan::stroke`); with none, `--auto` traces the whole scan.
+//! - `SCAN`: a point cloud, `.xyz`/`.txt` (x y z per line) or `.ply` (ASCII or binary),
+//!   traced with no strokes (`--auto`, `core::scan::trace`).
+//! - `--up z|y`: a scan's up axis (default `z`). The cloud is placed as
 //!   `core::scan::place` says (base centred, lowest point on the ground).
 //! - `--voxel M`: the trace's sample size in metres (default 0.02).
 //! - `--fit`: also measure the model against the scan (`core::scan::compare::scan_fit`):
 //!   the share of points within 5 cm of the bark and the share of bark more than 5 cm
 //!   from every point, for the traced branches alone and for the finished tree.
+//! - `--no-fill`: with strokes, their branches alone; by default the scanned wood no
+//!   stroke went over is filled in from the automatic trace (`core::scan::stroke::fill_from`).
 //! - `--no-twigs`: the traced branches alone; by default twigs are grown on them and the
 //!   radii given again (`core::scan::finish_traced`), as on a sketched tree.
 //!
 //! Prints one JSON line of stats: points, samples, branches, triangles, the measured
 //! trunk radius, and milliseconds per stage.
 
-use std::path::PathBuf;
+use std::path::{Component, Path, PathBuf};
 use std::time::Instant;
 
-use treesketch_core::scan::{self, TraceSettings, Up};
-use treesketch_core::{Document, export, mesh, pipeline, texture};
+use treesketch_core::scan::{self, StrokeSettings, TraceSettings, Up};
+use treesketch_core::{Document, Tool, export, mesh, pipeline, texture};
 
 use crate::lift_cmd::CmdError;
 
@@ -35,6 +40,41 @@ const FIT_TOLERANCE: f32 = 0.05;
 /// the voxel keys and the samples, the graph and the search (generously).
 const BYTES_PER_POINT: usize = 160;
 
+/// Reads and parses a document; one larger than a quarter of `budget` is refused unread.
+fn read_document(path: &Path, budget: &pipeline::Budget) -> Result<Document, CmdError> {
+    if let Ok(meta) = std::fs::metadata(path)
+        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
+    {
+        return Err(CmdError::Input(format!(
+            "{}: the document is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
+            path.display(),
+            meta.len() >> 20,
+            budget.bytes >> 20
+        )));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", path.display())))?;
+    Document::from_json(&text).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))
+}
+
+/// The document's scan path, relative to the document's folder; refused when it is
+/// absolute or climbs out of that folder (`..`), so that a document cannot read files
+/// elsewhere.
+fn scan_path_within(doc: &Path, relative: &str) -> Result<PathBuf, CmdError> {
+    let rel = Path::new(relative);
+    let escapes = rel.is_absolute()
+        || relative.starts_with('/')
+        || relative.starts_with('\\')
+        || rel.components().any(|c| !matches!(c, Component::Normal(_) | Component::CurDir));
+    if relative.is_empty() || escapes {
+        return Err(CmdError::Input(format!(
+            "{}: the scan path \"{relative}\" escapes the document's folder (give a path inside it)",
+            doc.display()
+        )));
+    }
+    Ok(doc.parent().unwrap_or(Path::new(".")).join(rel))
+}
+
 fn ms(t: Instant) -> f64 {
     (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
 }
@@ -43,12 +83,14 @@ fn ms(t: Instant) -> f64 {
 pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, CmdError> {
     let usage = CmdError::Usage;
     let (mut input, mut output, mut auto, mut up, mut voxel) = (None, None, false, Up::Z, None);
-    let (mut no_twigs, mut fit) = (false, false);
+    let mut up_given = false;
+    let (mut no_twigs, mut fit, mut no_fill) = (false, false, false);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--auto" => auto = true,
             "--no-twigs" => no_twigs = true,
+            "--no-fill" => no_fill = true,
             "--fit" => fit = true,
             "-o" | "--output" => {
                 output = Some(PathBuf::from(it.next().ok_or_else(|| usage("-o needs a file name".into()))?))
@@ -56,6 +98,7 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
             "--up" => {
                 let v = it.next().ok_or_else(|| usage("--up needs z or y".into()))?;
                 up = Up::parse(v).ok_or_else(|| usage(format!("--up {v}: the up axis is z or y")))?;
+                up_given = true;
             }
             "--voxel" => {
                 let v = it.next().ok_or_else(|| usage("--voxel needs a size in metres".into()))?;
@@ -71,29 +114,59 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
             s => return Err(usage(format!("unexpected argument `{s}`"))),
         }
     }
-    let input = input.ok_or_else(|| usage("no scan given".into()))?;
+    let input = input.ok_or_else(|| usage("no scan or document given".into()))?;
     let output = output.ok_or_else(|| usage("no output given (-o OUT.glb)".into()))?;
-    if !auto {
-        return Err(CmdError::Input(format!(
-            "{}: tracing along strokes is not available yet; give --auto to trace the whole scan with none",
-            input.display()
-        )));
-    }
     let start = Instant::now();
+    // A document (JSON) names its scan and carries the trace strokes; anything else is
+    // the scan itself.
+    let is_document = input.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let (doc, scan_path) = if is_document {
+        if up_given {
+            return Err(usage(
+                "--up belongs to a scan given directly; a document gives its scan's \"up\"".into(),
+            ));
+        }
+        let doc = read_document(&input, budget)?;
+        let source = doc.scan.clone().ok_or_else(|| {
+            CmdError::Input(format!(
+                "{}: the document names no scan to trace (a \"scan\": {{\"path\": …}} field)",
+                input.display()
+            ))
+        })?;
+        up = source.up;
+        let path = scan_path_within(&input, &source.path)?;
+        let strokes = doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count();
+        if strokes == 0 && !auto {
+            return Err(CmdError::Input(format!(
+                "{}: the document has no trace strokes; give --auto to trace the whole scan with none",
+                input.display()
+            )));
+        }
+        (doc, path)
+    } else {
+        if !auto {
+            return Err(CmdError::Input(format!(
+                "{}: a scan given directly is traced with --auto (strokes come in a document that names the scan)",
+                input.display()
+            )));
+        }
+        (Document::default(), input.clone())
+    };
+    let with_strokes = doc.strokes.iter().any(|s| s.tool == Tool::Trace);
     let max_points = (budget.bytes / BYTES_PER_POINT).max(1);
-    if let Ok(meta) = std::fs::metadata(&input)
+    if let Ok(meta) = std::fs::metadata(&scan_path)
         && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
     {
         return Err(CmdError::Input(format!(
             "{}: the scan is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
-            input.display(),
+            scan_path.display(),
             meta.len() >> 20,
             budget.bytes >> 20
         )));
     }
-    let bytes = std::fs::read(&input)
-        .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", input.display())))?;
-    let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", input.display()));
+    let bytes = std::fs::read(&scan_path)
+        .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", scan_path.display())))?;
+    let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", scan_path.display()));
     let raw = scan::read_cloud(&bytes, max_points).map_err(|e| fail(&e))?;
     drop(bytes);
     let cloud = scan::place(&raw, up).map_err(|e| fail(&e))?;
@@ -105,8 +178,13 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
     if let Some(v) = voxel {
         settings.voxel = v;
     }
-    let doc = Document::default();
-    let mut traced = scan::trace_auto(&cloud.points, &settings, &doc.settings).map_err(|e| fail(&e))?;
+    let mut traced = if with_strokes {
+        let fill = (!no_fill).then_some(settings);
+        scan::trace_strokes(&cloud.points, &doc, &StrokeSettings { fill, ..StrokeSettings::default() })
+    } else {
+        scan::trace_auto(&cloud.points, &settings, &doc.settings)
+    }
+    .map_err(|e| fail(&e))?;
     let trace_ms = ms(t);
     let t = Instant::now();
     let traced_branches = traced.skeleton.branches.len();
@@ -131,7 +209,8 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
         max_vertices: budget.max_vertices(),
         ..pipeline::mesh_settings_seeded(&doc.settings, doc.seed)
     };
-    let mesh = mesh::mesh_skeleton(&traced.skeleton, mesh_settings).map_err(|e| fail(&e))?;
+    let paint = mesh::LeafPaint::from_document(&doc);
+    let mesh = mesh::mesh_skeleton_painted(&traced.skeleton, mesh_settings, &paint).map_err(|e| fail(&e))?;
     let mesh_ms = ms(t);
     let t = Instant::now();
     let glb = export::check_not_empty(&mesh)
@@ -150,6 +229,9 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
     let height = traced.skeleton.bounds().map_or(0.0, |(lo, hi)| hi.y - lo.y);
     let mut stats = serde_json::json!({
         "points": r.points,
+        "trace_strokes": doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count(),
+        "skipped_strokes": r.skipped_strokes,
+        "filled_branches": r.filled,
         "samples": r.samples,
         "outliers": r.outliers,
         "spacing_m": r.spacing,

@@ -117,9 +117,130 @@ fn bad_scans_are_one_line_errors() {
         &run(&write("many.xyz", many.as_bytes()), &["--max-memory", "1"]),
         "over this build's budget",
     );
-    // Tracing along strokes is not built: said so, not faked.
+    // A scan given directly has no strokes: --auto is asked for.
     let out = bin().arg("trace").arg(d.join("empty.xyz")).arg("-o").arg(d.join("x.glb")).output().unwrap();
-    assert_clean_failure(&out, "not available yet");
+    assert_clean_failure(&out, "is traced with --auto");
     let out = bin().args(["trace", "--auto", "x.xyz", "--up", "x", "-o", "y.glb"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// A trace document over the sample tree's scan: strokes over the trunk (front view) and
+/// the five limbs (each seen from its side), as `scan.json` next to `scan.ply`.
+fn trace_document(dir: &std::path::Path) -> PathBuf {
+    use treesketch_core::{Camera, Document, Stroke, Tool};
+    let pts = scan_points();
+    std::fs::write(dir.join("scan.ply"), write_ply_binary(&pts)).unwrap();
+    // The strokes are drawn over the scan as the trace places it (its box centred).
+    let raw: Vec<[f64; 3]> = pts.iter().map(|p| p.map(f64::from)).collect();
+    let o = treesketch_core::scan::place(&raw, treesketch_core::scan::Up::Y).unwrap().offset;
+    let mut tree = sample_tree();
+    let mut shift = tree.branches[0].points[0];
+    (shift.x, shift.y, shift.z) = (o[0] as f32, o[1] as f32, o[2] as f32);
+    for b in &mut tree.branches {
+        for p in &mut b.points {
+            *p -= shift;
+        }
+    }
+    let front = Camera { distance: 13.0, target: [0.0, 3.2, 0.0], ..Camera::default() };
+    let strokes = tree
+        .branches
+        .iter()
+        .filter(|b| b.order <= 1)
+        .map(|b| {
+            let dir = *b.points.last().unwrap() - b.points[0];
+            let side = |yaw: f32| Camera { yaw, ..front }.forward().dot(dir).abs();
+            let yaw = if b.order == 0 {
+                0.0
+            } else {
+                (0..72).map(|k| k as f32 * 5.0).min_by(|&a, &b| side(a).total_cmp(&side(b))).unwrap()
+            };
+            let camera = Camera { yaw, ..front };
+            let points = b.points.iter().step_by(2).map(|&p| camera.project(p).unwrap().to_array()).collect();
+            Stroke { points, tool: Tool::Trace, camera: Some(camera), ..Stroke::default() }
+        })
+        .collect();
+    let doc = Document {
+        scan: Some(serde_json::from_str(r#"{"path": "scan.ply", "up": "y"}"#).unwrap()),
+        strokes,
+        ..Document::default()
+    };
+    let path = dir.join("scan.json");
+    std::fs::write(&path, serde_json::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn a_trace_document_traces_its_strokes_over_its_scan() {
+    let d = dir().join("doc");
+    std::fs::create_dir_all(&d).unwrap();
+    let doc = trace_document(&d);
+    let glb = out_dir().join("trace-strokes.glb");
+    let out = bin().arg("trace").arg(&doc).arg("-o").arg(&glb).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(stats["trace_strokes"], 6, "{stats}");
+    // The strokes' six, and the side branches filled in from the automatic trace.
+    let filled = stats["filled_branches"].as_u64().unwrap();
+    assert!((8..=14).contains(&filled), "{stats}");
+    assert_eq!(stats["traced_branches"].as_u64().unwrap(), 6 + filled, "{stats}");
+    assert_eq!(stats["skipped_strokes"].as_array().unwrap().len(), 0, "{stats}");
+    assert!(stats["twigs"].as_u64().unwrap() > 50, "{stats}");
+    let truth = sample_tree();
+    let r = stats["trunk_radius_m"].as_f64().unwrap();
+    let true_r = f64::from(truth.branches[0].radii[3]);
+    assert!((r - true_r).abs() < 0.25 * true_r, "trunk radius {r} against {true_r}");
+    let true_h = f64::from(truth.bounds().map(|(lo, hi)| hi.y - lo.y).unwrap());
+    // The finished tree's twigs may reach a little above the traced crown.
+    let h = stats["height_m"].as_f64().unwrap();
+    assert!(h > 0.95 * true_h && h < 1.1 * true_h, "height {h} against {true_h}");
+    gltf::import_slice(std::fs::read(&glb).unwrap()).unwrap();
+
+    // The same document with --auto and its strokes: the strokes win; without the fill,
+    // their branches alone.
+    let out = bin()
+        .arg("trace")
+        .arg(&doc)
+        .args(["--auto", "--no-twigs", "--no-fill", "-o"])
+        .arg(d.join("x.glb"))
+        .output()
+        .unwrap();
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(stats["branches"], 6, "{stats}");
+}
+
+#[test]
+fn trace_documents_that_cannot_be_traced_say_why() {
+    let d = dir().join("bad-docs");
+    std::fs::create_dir_all(&d).unwrap();
+    let write = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let run = |p: &PathBuf| bin().arg("trace").arg(p).arg("-o").arg(d.join("bad.glb")).output().unwrap();
+    let stroke = r#"{"tool": "trace", "points": [[400, 500], [400, 100]]}"#;
+    assert_clean_failure(
+        &run(&write("noscan.json", &format!(r#"{{"strokes": [{stroke}]}}"#))),
+        "names no scan",
+    );
+    for path in ["../outside.ply", "/etc/passwd", "a/../../b.ply", ""] {
+        let doc = format!(r#"{{"scan": {{"path": "{path}"}}, "strokes": [{stroke}]}}"#);
+        assert_clean_failure(&run(&write("escape.json", &doc)), "escapes the document's folder");
+    }
+    let doc = r#"{"scan": {"path": "none.ply"}, "strokes": [{"points": [[1, 2], [3, 4]]}]}"#;
+    assert_clean_failure(&run(&write("nostrokes.json", doc)), "no trace strokes");
+    let doc = format!(r#"{{"scan": {{"path": "missing.ply"}}, "strokes": [{stroke}]}}"#);
+    assert_clean_failure(&run(&write("missing.json", &doc)), "cannot read");
+    std::fs::write(d.join("far.xyz"), "0 0 0\n0 0.01 0\n0 0.02 0\n").unwrap();
+    let doc = format!(r#"{{"scan": {{"path": "far.xyz"}}, "strokes": [{stroke}]}}"#);
+    assert_clean_failure(&run(&write("nothing-under.json", &doc)), "no trace stroke found scanned points");
+    let doc = r#"{"scan": {"path": "x.ply", "up": "sideways"}, "strokes": []}"#;
+    assert_clean_failure(&run(&write("badup.json", doc)), "malformed document");
+    let out = bin()
+        .arg("trace")
+        .arg(write("up.json", &format!(r#"{{"scan": {{"path": "far.xyz"}}, "strokes": [{stroke}]}}"#)))
+        .args(["--up", "y", "-o", "x.glb"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
 }
