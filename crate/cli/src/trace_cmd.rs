@@ -1,8 +1,8 @@
 //! `treesketch trace`: a tree traced in a laser scan.
 //!
 //! ```text
-//! treesketch trace DOC.json -o OUT.glb [--auto] [--voxel M] [--max-memory MB]
-//! treesketch trace SCAN -o OUT.glb --auto [--up z|y] [--voxel M] [--max-memory MB]
+//! treesketch trace DOC.json -o OUT.glb [--auto] [--voxel M] [--no-fill] [--no-twigs] [--fit] [--max-memory MB]
+//! treesketch trace SCAN -o OUT.glb --auto [--up z|y] [--voxel M] [--no-twigs] [--fit] [--max-memory MB]
 //! ```
 //!
 //! - `DOC.json`: a document whose `scan` names the scan (`path` relative to the

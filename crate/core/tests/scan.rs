@@ -39,7 +39,7 @@ fn three_scanners_trace_the_tree() {
     let truth = sample_tree();
     let (c, points, branches) = trace(&truth, 3);
     assert!(points > 20_000, "{points}");
-    // Measured: 5 mm, every thick branch, 0.9 % off the trunk's radius, 16 branches.
+    // Measured: 6.6 mm, every thick branch, 0.9 % off the trunk's radius, 16 branches.
     assert!(c.mean_distance < 0.015, "{c:?}");
     assert!(c.thick_recall >= 0.99, "{c:?}");
     assert!(c.trunk_radius_error.unwrap() < 0.05, "{c:?}");
@@ -50,7 +50,7 @@ fn three_scanners_trace_the_tree() {
 fn one_scanner_traces_the_tree() {
     let truth = sample_tree();
     let (c, _, branches) = trace(&truth, 1);
-    // Measured: 2 cm, every thick branch, 14.5 % off the trunk's radius (the circle fit of
+    // Measured: 2.1 cm, every thick branch, 14.5 % off the trunk's radius (the circle fit of
     // a half-seen trunk reads small), 19 branches.
     assert!(c.mean_distance < 0.04, "{c:?}");
     assert!(c.thick_recall >= 0.99, "{c:?}");

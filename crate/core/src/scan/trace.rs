@@ -2,28 +2,39 @@
 //!
 //! 1. **Samples.** The points are averaged per voxel of `voxel` metres, which evens out
 //!    the scanner's density (dense near it, sparse far off) and bounds the work.
-//! 2. **Graph.** Each sample is joined to its `neighbours` nearest samples within
-//!    `2.5 · voxel` (a uniform grid finds them). Pieces the scan left apart (an occluded
+//! 2. **Spacing and outliers.** The median distance from a sample to its fourth
+//!    neighbour is the scan's spacing (the fourth: a mobile or airborne scan lies in
+//!    scan lines, close along a line and far between lines). A sample with fewer than
+//!    four others within three spacings is a stray return and is dropped (statistical
+//!    outlier removal).
+//! 3. **Graph.** Each sample is joined to its `neighbours` nearest samples within
+//!    `max(2.5 · voxel, 1.5 · spacing)`, the search widening up to `max_gap` where fewer
+//!    are that near (a uniform grid finds them). Pieces the scan left apart (an occluded
 //!    stretch of a limb) are joined by the spanning tree of their closest gaps up to
-//!    `max_gap` (Livny et al. 2010, "Automatic reconstruction of tree skeletal
-//!    structures from point clouds", join the components of their neighbour graph the
-//!    same way); pieces of fewer than `min_component` samples, or out of reach, are
-//!    dropped as outliers.
-//! 3. **Geodesic distance** from the root (the lowest samples' middle) by Dijkstra.
-//! 4. **Level sets** (Xu, Gossett & Chen 2007, "Knowledge and heuristic-based modeling of
+//!    `max_gap`, and pieces of more than 2 % of the samples whatever the gap (Livny et
+//!    al. 2010, "Automatic reconstruction of tree skeletal structures from point
+//!    clouds", join the components of their neighbour graph the same way); pieces of
+//!    fewer than `min_component` samples, or out of reach, are dropped.
+//! 4. **Geodesic distance** by Dijkstra, from the root's lowest slice (the lowest
+//!    samples' middle and those within a bin above it, each starting at its height), so
+//!    that the trunk's level sets are level slices from the ground up.
+//! 5. **Level sets** (Xu, Gossett & Chen 2007, "Knowledge and heuristic-based modeling of
 //!    laser-scanned trees"): the samples are binned by geodesic distance in bins of `bin`
-//!    metres and each bin split into its connected pieces; each piece is a skeleton
-//!    node, whose parent is the piece holding the predecessor of its first-reached sample
-//!    (always in a lower bin: a predecessor in the same bin would be joined to it).
-//! 5. **Axes.** A piece's points lie on the bark, so their mean lies off the axis by up
+//!    metres (at least 1.25 search radii) and each bin split into its connected pieces;
+//!    each piece is a skeleton node, whose parent is the piece holding the predecessor
+//!    of its first-reached sample (always in a lower bin: a predecessor in the same bin
+//!    would be joined to it).
+//! 6. **Axes.** A piece's points lie on the bark, so their mean lies off the axis by up
 //!    to the radius on a one-sided scan. Each piece with enough spread is fitted with a
 //!    circle (the algebraic fit of Kåsa 1976, "A circle fitting procedure and its error
 //!    analysis") in the plane across its direction; a fit that holds moves the node to
 //!    the circle's centre and measures its radius.
-//! 6. **Branches.** Side chains shorter than `min_branch_nodes` nodes are pruned (noise
-//!    and bark roughness); at each fork the child carrying most samples continues the
-//!    branch and the others start branches of their own. The axes are smoothed.
-//! 7. **Radii** by the document's allometry (`skeleton::assign_radii_with`), scaled so
+//! 7. **Branches.** Side chains of fewer than `min_branch_nodes` nodes are pruned (the
+//!    default, 1, keeps them all: with the outliers gone, pruning lost more limbs seen
+//!    from one side than it removed noise); at each fork the child carrying most samples
+//!    continues the branch and the others start branches of their own. The axes are
+//!    smoothed.
+//! 8. **Radii** by the document's allometry (`skeleton::assign_radii_with`), scaled so
 //!    that the trunk's radius matches the median of its circle fits between 0.3 and
 //!    1.6 m above the ground, as Qiu 2009 ("Polygonal models from range scanned trees",
 //!    §4.4.1) measures the trunk from the scan so that the model's size matches the tree.
@@ -52,13 +63,14 @@ pub struct TraceSettings {
     pub voxel: f32,
     /// Neighbours per sample in the graph.
     pub neighbours: usize,
-    /// The widest gap between pieces of the scan that is bridged, metres.
+    /// The farthest a sample's neighbour search widens, and the widest gap between
+    /// small pieces of the scan that is bridged, metres.
     pub max_gap: f32,
     /// Pieces of fewer samples are outliers.
     pub min_component: usize,
     /// Width of a level set, metres of geodesic distance.
     pub bin: f32,
-    /// Side chains of fewer nodes are pruned.
+    /// Side chains of fewer nodes are pruned (1: none).
     pub min_branch_nodes: usize,
     /// The most samples the trace works on (after the voxels).
     pub max_samples: usize,
@@ -283,6 +295,8 @@ pub fn trace_auto(
     let mut pending: std::collections::VecDeque<(usize, Option<(usize, usize)>)> =
         std::collections::VecDeque::from([(root_node, None)]);
     let mut branch_nodes: Vec<Vec<usize>> = Vec::new();
+    // Where on its parent's chain each branch starts (an index into the parent's points).
+    let mut attach_at: Vec<usize> = Vec::new();
     while let Some((start, parent)) = pending.pop_front() {
         let bi = branch_nodes.len();
         let mut chain = vec![start];
@@ -315,53 +329,63 @@ pub fn trace_auto(
             }
         }
         branch_nodes.push(chain);
+        attach_at.push(parent.map_or(0, |(_, i)| i));
         skeleton.branches.push(Branch {
             points: Vec::new(),
             radii: Vec::new(),
             parent: parent.map(|(p, _)| p),
-            attach: Attachment { t: parent.map_or(0.0, |(_, i)| i as f32), point: Vec3::ZERO },
+            attach: Attachment { t: 0.0, point: Vec3::ZERO },
             stroke: None,
             order: 0,
             source: Source::Traced,
         });
     }
-    // Axes: the nodes' points, smoothed, each child starting on its parent's axis.
+    // Axes: the nodes' points, smoothed, each child starting on its parent's axis at
+    // the node it leaves from. `first_node[b]` is where branch b's chain starts in its
+    // points (after the point put before it: the ground or the parent's), so that a
+    // chain index is a point index.
     let mut lengths = Vec::new();
+    let mut first_node = vec![0usize; branch_nodes.len()];
     for (bi, chain) in branch_nodes.iter().enumerate() {
         let mut pts: Vec<Vec3> = chain.iter().map(|&n| axis[n]).collect();
         smooth(&mut pts, 2);
-        let (parent, attach_index) = (skeleton.branches[bi].parent, skeleton.branches[bi].attach.t as usize);
-        match parent {
+        let (parent, attach_index) = (skeleton.branches[bi].parent, attach_at[bi]);
+        let before = match parent {
             Some(p) => {
                 let pp = &skeleton.branches[p].points;
-                let idx = attach_index.min(pp.len().saturating_sub(1));
+                let idx = (first_node[p] + attach_index).min(pp.len().saturating_sub(1));
                 let point = pp[idx];
                 arc_lengths(pp, &mut lengths);
                 let total = lengths.last().copied().unwrap_or(0.0);
                 let t = if total > 0.0 { lengths[idx] / total } else { 0.0 };
-                pts.insert(0, point);
                 let order = skeleton.branches[p].order + 1;
                 let b = &mut skeleton.branches[bi];
                 b.attach = Attachment { t, point };
                 b.order = order;
+                point
             }
-            None => {
-                // The trunk starts on the ground.
-                if let Some(first) = pts.first().copied() {
-                    pts.insert(0, Vec3::new(first.x, 0.0, first.z));
-                }
-                skeleton.branches[bi].attach = Attachment { t: 0.0, point: pts[0] };
-            }
+            // The trunk starts on the ground.
+            None => pts.first().map_or(Vec3::ZERO, |f| Vec3::new(f.x, 0.0, f.z)),
+        };
+        // The point before the chain, unless the chain starts there (a fork's first
+        // child's node can be the parent's): no zero-length segment.
+        if pts.first().is_none_or(|f| f.distance_squared(before) >= 1e-10) {
+            pts.insert(0, before);
+            first_node[bi] = 1;
         }
-        // Two nodes at one place (a fork's first child) would make a zero-length segment.
-        pts.dedup_by(|a, b| a.distance_squared(*b) < 1e-10);
+        if parent.is_none() {
+            skeleton.branches[bi].attach = Attachment { t: 0.0, point: pts[0] };
+        }
         skeleton.branches[bi].points = pts;
     }
     // Branches too short to mesh go, with what grows on them (children come later).
     let mut keep = vec![true; skeleton.branches.len()];
     let mut remap = vec![usize::MAX; skeleton.branches.len()];
     let mut kept = Vec::new();
-    for (i, b) in std::mem::take(&mut skeleton.branches).into_iter().enumerate() {
+    for (i, mut b) in std::mem::take(&mut skeleton.branches).into_iter().enumerate() {
+        // Two nodes at one place would make a zero-length segment (the children's
+        // attachments are set by now).
+        b.points.dedup_by(|a, b| a.distance_squared(*b) < 1e-10);
         let alive = b.points.len() >= 2 && b.parent.is_none_or(|p| keep[p]);
         keep[i] = alive;
         if alive {
