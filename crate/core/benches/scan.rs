@@ -6,9 +6,12 @@
 //!   scanners, about 100,000 points (the path `treesketch trace --auto` waits on before
 //!   meshing), and `trace/auto_36k` on a sparser scan of it (about 36,000).
 //! - `trace/finish_36k`: the twigs and radii after the trace ([`finish_traced`]).
-//! - `stroke/one_of_1m`: one trace stroke (over the trunk) through a scan of about
-//!   1,000,000 points, its branch alone ([`trace_strokes`] without the fill: the
-//!   projection, the band, the layers and the lift of one stroke), and
+//! - `stroke/index_1m`: the [`CloudIndex`] of a scan of about 1,000,000 points, made
+//!   once when a scan is opened; `stroke/one_of_1m_indexed`: one trace stroke (over the
+//!   trunk) through that indexed scan, its branch alone ([`trace_strokes_in`] without
+//!   the fill: the culled projection, the band, the layers and the lift of one stroke:
+//!   what a person waits on per stroke); `stroke/one_of_1m`: the same with the index
+//!   made in the call ([`trace_strokes`], the command line's path); and
 //!   `stroke/six_with_fill_36k`: six strokes over the trunk and limbs of the 36k-point
 //!   scan, joined, with the automatic fill (the general path of `treesketch trace DOC`).
 //!
@@ -22,7 +25,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
 use treesketch_core::scan::read::write_ply_binary;
 use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
-use treesketch_core::scan::{StrokeSettings, trace_strokes};
+use treesketch_core::scan::{CloudIndex, StrokeSettings, trace_strokes, trace_strokes_in};
 use treesketch_core::scan::{TraceSettings, finish_traced, read_cloud, trace_auto};
 use treesketch_core::skeleton::Skeleton;
 use treesketch_core::{Camera, Document, Stroke, Tool};
@@ -104,6 +107,11 @@ fn bench_strokes(c: &mut Criterion) {
     let alone = StrokeSettings { fill: None, ..StrokeSettings::default() };
     let mut g = c.benchmark_group("stroke");
     g.sample_size(10);
+    g.bench_function("index_1m", |b| b.iter(|| CloudIndex::new(black_box(&million)).unwrap()));
+    let index = CloudIndex::new(&million).unwrap();
+    g.bench_function("one_of_1m_indexed", |b| {
+        b.iter(|| trace_strokes_in(black_box(&index), &one, &alone).unwrap())
+    });
     g.bench_function("one_of_1m", |b| b.iter(|| trace_strokes(black_box(&million), &one, &alone).unwrap()));
     g.bench_function("six_with_fill_36k", |b| {
         b.iter(|| trace_strokes(black_box(&sparse), &six, &StrokeSettings::default()).unwrap())

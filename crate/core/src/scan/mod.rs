@@ -30,7 +30,7 @@ pub mod trace;
 use glam::Vec3;
 
 pub use read::{RawPoints, read_cloud};
-pub use stroke::{StrokeSettings, trace_strokes};
+pub use stroke::{CloudIndex, StrokeSettings, trace_strokes, trace_strokes_in};
 pub use trace::{TraceReport, TraceSettings, Traced, finish_traced, trace_auto};
 
 /// The scan's up axis (the document's `scan.up`).

@@ -6,7 +6,10 @@
 //!
 //! 1. **Band.** The stroke is resampled into stations every `station_px` pixels. The
 //!    scan's points that project within `band_px` of a station are that station's
-//!    candidates. Each keeps its depth and its signed offset across the stroke.
+//!    candidates. Each keeps its depth and its signed offset across the stroke. Only
+//!    the cubes of the scan's [`CloudIndex`] whose image can reach the band are
+//!    projected, at most 1,024 points of each (an even pick), and a station keeps at
+//!    most 384 candidates: a dense scan costs a stroke what a fine one does.
 //! 2. **Depth layers.** A station's candidates are split into layers where their depths
 //!    jump by more than `layer_gap` metres: a branch in front of the traced one, or the
 //!    trunk behind it, is a layer of its own. A Viterbi pass along the stroke picks one
@@ -176,20 +179,122 @@ struct Traced1 {
     radius: f32,
 }
 
+/// The side of an index cube, metres.
+const INDEX_CELL: f32 = 0.25;
+
+/// The most points of one index cube a stroke projects (an even pick): 1,024 on a
+/// cube's 0.25 m face is a point every 8 mm, far finer than a stroke's band.
+const MAX_PER_CELL: usize = 1024;
+
+/// A placed scan's points sorted into cubes of 0.25 m, each with its
+/// bounding sphere. Built once when a scan is opened, it lets each stroke project only
+/// the cubes whose image can reach its band, not the whole cloud.
+#[derive(Clone, Debug, Default)]
+pub struct CloudIndex {
+    points: Vec<Vec3>,
+    cells: Vec<IndexCell>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct IndexCell {
+    centre: Vec3,
+    radius: f32,
+    start: u32,
+    end: u32,
+}
+
+impl CloudIndex {
+    /// Indexes `cloud`; an empty cloud or a non-finite point is an error.
+    pub fn new(cloud: &[Vec3]) -> Result<Self, ScanError> {
+        if cloud.is_empty() {
+            return Err(ScanError::Empty);
+        }
+        if let Some(i) = cloud.iter().position(|p| !p.is_finite()) {
+            return Err(ScanError::NonFinite { point: i });
+        }
+        let key = |p: Vec3| {
+            let c = (p / INDEX_CELL).floor();
+            let f = |v: f32| ((v as i32).wrapping_add(1 << 20) as u64) & 0x1F_FFFF;
+            (f(c.x) << 42) | (f(c.y) << 21) | f(c.z)
+        };
+        let mut keyed: Vec<(u64, u32)> = cloud.iter().enumerate().map(|(i, &p)| (key(p), i as u32)).collect();
+        keyed.sort_unstable();
+        let points: Vec<Vec3> = keyed.iter().map(|&(_, i)| cloud[i as usize]).collect();
+        let mut cells = Vec::new();
+        let mut start = 0usize;
+        for i in 1..=keyed.len() {
+            if i == keyed.len() || keyed[i].0 != keyed[start].0 {
+                let (lo, hi) = points[start..i]
+                    .iter()
+                    .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), &p| (l.min(p), h.max(p)));
+                cells.push(IndexCell {
+                    centre: 0.5 * (lo + hi),
+                    radius: 0.5 * lo.distance(hi),
+                    start: start as u32,
+                    end: i as u32,
+                });
+                start = i;
+            }
+        }
+        Ok(CloudIndex { points, cells })
+    }
+
+    /// The points, in the index's order.
+    pub fn points(&self) -> &[Vec3] {
+        &self.points
+    }
+
+    /// The points whose image under `camera` may fall in the pixel rectangle `lo..hi`,
+    /// projected: canvas pixels and depth along the view.
+    fn project_near(&self, camera: &Camera, lo: Vec2, hi: Vec2) -> Vec<(Vec2, f32)> {
+        let vp = camera.view_proj();
+        // Pixels per metre at unit depth.
+        let focal = camera.viewport[1] / (2.0 * libm::tanf(camera.fov_y.to_radians() * 0.5)).max(1e-6);
+        let mut out = Vec::new();
+        for cell in &self.cells {
+            let c = vp * cell.centre.extend(1.0);
+            let near = c.w - cell.radius;
+            if near > 0.05 {
+                let px = camera.ndc_to_px(Vec2::new(c.x, c.y) / c.w);
+                let r = 1.1 * cell.radius * focal / near;
+                if px.x + r < lo.x || px.y + r < lo.y || px.x - r > hi.x || px.y - r > hi.y {
+                    continue;
+                }
+            }
+            // A dense cube gives an even pick of its points: a station needs a few
+            // hundred candidates, and a cube is about a band wide.
+            let points = &self.points[cell.start as usize..cell.end as usize];
+            for &p in points.iter().step_by(points.len().div_ceil(MAX_PER_CELL).max(1)) {
+                let c = vp * p.extend(1.0);
+                // A perspective's clip w is the depth along the view (`Camera::depth_of`),
+                // without its trigonometry per point.
+                if c.w > 1e-6 {
+                    out.push((camera.ndc_to_px(Vec2::new(c.x, c.y) / c.w), c.w));
+                }
+            }
+        }
+        out
+    }
+}
+
 /// Traces the document's `trace` strokes over `cloud` (the placed scan) and joins them
-/// into a skeleton with radii (see the module docs). Strokes that find no points are
-/// reported in [`TraceReport::skipped_strokes`]; none found is an error.
+/// into a skeleton with radii (see the module docs): [`trace_strokes_in`] on a
+/// [`CloudIndex`] made for the call.
 pub fn trace_strokes(cloud: &[Vec3], doc: &Document, settings: &StrokeSettings) -> Result<Traced, ScanError> {
-    if cloud.is_empty() {
-        return Err(ScanError::Empty);
-    }
-    if let Some(i) = cloud.iter().position(|p| !p.is_finite()) {
-        return Err(ScanError::NonFinite { point: i });
-    }
+    trace_strokes_in(&CloudIndex::new(cloud)?, doc, settings)
+}
+
+/// Traces the document's `trace` strokes over an indexed scan and joins them into a
+/// skeleton with radii (see the module docs). Strokes that find no points are reported
+/// in [`TraceReport::skipped_strokes`]; none found is an error.
+pub fn trace_strokes_in(
+    index: &CloudIndex,
+    doc: &Document,
+    settings: &StrokeSettings,
+) -> Result<Traced, ScanError> {
+    let cloud = index.points();
     let mut report = TraceReport { points: cloud.len(), ..TraceReport::default() };
     let mut traced: Vec<Traced1> = Vec::new();
-    // Points projected under the last camera, reused while strokes share it.
-    let mut projected: Option<(Camera, Vec<(Vec2, f32)>)> = None;
     for (si, stroke) in doc.strokes.iter().enumerate() {
         if stroke.tool != Tool::Trace {
             continue;
@@ -199,25 +304,7 @@ pub fn trace_strokes(cloud: &[Vec3], doc: &Document, settings: &StrokeSettings) 
             report.skipped_strokes.push(si);
             continue;
         }
-        if projected.as_ref().is_none_or(|(c, _)| *c != camera) {
-            let vp = camera.view_proj();
-            let pts = cloud
-                .iter()
-                .map(|&p| {
-                    let c = vp * p.extend(1.0);
-                    // A perspective's clip w is the depth along the view
-                    // (`Camera::depth_of`), without its trigonometry per point.
-                    if c.w > 1e-6 {
-                        (camera.ndc_to_px(Vec2::new(c.x, c.y) / c.w), c.w)
-                    } else {
-                        (Vec2::splat(f32::NAN), f32::NAN)
-                    }
-                })
-                .collect();
-            projected = Some((camera, pts));
-        }
-        let Some((_, screen)) = projected.as_ref() else { continue };
-        match trace_one(screen, &camera, &stroke.points, settings) {
+        match trace_one(index, &camera, &stroke.points, settings) {
             Some((points, radius)) => traced.push(Traced1 { stroke: si, points, radius }),
             None => report.skipped_strokes.push(si),
         }
@@ -246,7 +333,7 @@ pub fn trace_strokes(cloud: &[Vec3], doc: &Document, settings: &StrokeSettings) 
     let trunk_stroke = skeleton.branches.first().and_then(|b| b.stroke);
     let stroke_r = traced.iter().find(|t| Some(t.stroke) == trunk_stroke).map(|t| t.radius);
     let measured =
-        skeleton.branches.first().and_then(|t| trunk_radius(cloud, &t.points, stroke_r.unwrap_or(0.1)));
+        skeleton.branches.first().and_then(|t| trunk_radius(index, &t.points, stroke_r.unwrap_or(0.1)));
     if let Some(r) = measured.or(stroke_r).filter(|r| *r > 0.0)
         && scale_to_trunk(&mut skeleton, r)
     {
@@ -257,7 +344,7 @@ pub fn trace_strokes(cloud: &[Vec3], doc: &Document, settings: &StrokeSettings) 
 
 /// The traced axis of one stroke (3D points, one per station) and its radius.
 fn trace_one(
-    screen: &[(Vec2, f32)],
+    index: &CloudIndex,
     camera: &Camera,
     stroke: &[[f32; 2]],
     settings: &StrokeSettings,
@@ -273,6 +360,7 @@ fn trace_one(
         .iter()
         .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(l, h), &(p, _)| (l.min(p), h.max(p)));
     let (lo, hi) = (lo - Vec2::splat(band), hi + Vec2::splat(band));
+    let screen = index.project_near(camera, lo, hi);
     let dims = (((hi - lo) / band).ceil().max(Vec2::ONE)).min(Vec2::splat(4096.0));
     let (nx, ny) = (dims.x as usize, dims.y as usize);
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
@@ -288,7 +376,7 @@ fn trace_one(
     }
     let mut candidates: Vec<Vec<(f32, f32)>> = vec![Vec::new(); stations.len()];
     let b2 = band * band;
-    for &(p, depth) in screen {
+    for &(p, depth) in &screen {
         if !(p.is_finite() && depth > 0.0) || p.x < lo.x || p.y < lo.y || p.x > hi.x || p.y > hi.y {
             continue;
         }
@@ -498,22 +586,31 @@ fn smooth3(pts: &mut [Vec3], iterations: usize) {
 /// The trunk's radius from the scan: circle fits of the points within `2 r + 10 cm` of
 /// the trunk's axis on 10 cm slices between 0.3 and 1.6 m above the ground; the median
 /// of the fits that hold, `None` with fewer than three.
-fn trunk_radius(cloud: &[Vec3], axis: &[Vec3], r: f32) -> Option<f32> {
+fn trunk_radius(index: &CloudIndex, axis: &[Vec3], r: f32) -> Option<f32> {
     let reach = 2.0 * r + 0.1;
-    // The axis's segments near the slices' heights, and the points near them, once.
+    // The axis's segments near the slices' heights, and the points near them, once:
+    // only the index's cubes that can hold such points are read.
     let low: Vec<(Vec3, Vec3)> = axis
         .windows(2)
         .filter(|w| w[0].y.min(w[1].y) <= 1.6 + reach && w[0].y.max(w[1].y) >= 0.3 - reach)
         .map(|w| (w[0], w[1]))
         .collect();
     let mut slices: Vec<Vec<Vec3>> = vec![Vec::new(); 13];
-    for &p in cloud {
-        if !(0.3..1.6).contains(&p.y) {
+    for cell in &index.cells {
+        let near_axis = low
+            .iter()
+            .any(|&(a, b)| crate::geom::point_segment_distance_3d(cell.centre, a, b) <= reach + cell.radius);
+        if !near_axis || cell.centre.y + cell.radius < 0.3 || cell.centre.y - cell.radius >= 1.6 {
             continue;
         }
-        if low.iter().any(|&(a, b)| crate::geom::point_segment_distance_3d(p, a, b) <= reach) {
-            let k = (((p.y - 0.3) / 0.1) as usize).min(12);
-            slices[k].push(p);
+        for &p in &index.points[cell.start as usize..cell.end as usize] {
+            if !(0.3..1.6).contains(&p.y) {
+                continue;
+            }
+            if low.iter().any(|&(a, b)| crate::geom::point_segment_distance_3d(p, a, b) <= reach) {
+                let k = (((p.y - 0.3) / 0.1) as usize).min(12);
+                slices[k].push(p);
+            }
         }
     }
     let mut fits: Vec<f32> = slices
@@ -735,6 +832,35 @@ mod tests {
         }
         assert_eq!(b.source, Source::Traced);
         assert_eq!(b.stroke, Some(0));
+    }
+
+    #[test]
+    fn the_index_keeps_every_point_of_sparse_cubes_that_projects_into_the_rectangle() {
+        let mut rng = crate::lsystem::rng::SplitMix64::new(3);
+        let mut u = || rng.next_f64() as f32;
+        let cloud: Vec<Vec3> =
+            (0..20_000).map(|_| Vec3::new(8.0 * u() - 4.0, 7.0 * u(), 8.0 * u() - 4.0)).collect();
+        let index = CloudIndex::new(&cloud).unwrap();
+        assert_eq!(index.points().len(), cloud.len());
+        let cameras = [
+            Camera::default(),
+            Camera { yaw: 60.0, pitch: 20.0, distance: 5.0, ..Camera::default() },
+            Camera { yaw: -140.0, pitch: -10.0, distance: 2.0, target: [1.0, 3.0, 0.5], ..Camera::default() },
+        ];
+        for camera in cameras {
+            for (lo, hi) in [
+                (Vec2::new(380.0, 100.0), Vec2::new(420.0, 500.0)),
+                (Vec2::new(0.0, 0.0), Vec2::new(60.0, 40.0)),
+            ] {
+                let inside = |p: Vec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
+                // The same projection, of every point and of the index's: as many inside.
+                let want = cloud.iter().filter(|&&p| camera.project(p).is_some_and(inside)).count();
+                let got = index.project_near(&camera, lo, hi).iter().filter(|(q, _)| inside(*q)).count();
+                assert_eq!(want, got, "{camera:?} {lo} {hi}");
+            }
+        }
+        let all = index.project_near(&Camera::default(), Vec2::new(380.0, 100.0), Vec2::new(420.0, 500.0));
+        assert!(all.len() < cloud.len() / 2, "the index culled nothing: {}", all.len());
     }
 
     #[test]
