@@ -172,3 +172,36 @@ fn strokes_over_the_limbs_trace_them() {
     assert!(parents[1..6].iter().all(|&p| p == Some(0)), "{parents:?}");
     assert!(parents[6..].iter().all(|&p| p.is_some_and(|p| (1..6).contains(&p))), "{parents:?}");
 }
+
+#[test]
+fn a_scan_that_kept_its_ground_traces_the_tree_not_the_ground() {
+    use treesketch_core::lsystem::rng::SplitMix64;
+    use treesketch_core::scan::trace::ground_mask;
+    let truth = sample_tree();
+    let mut points = scan_skeleton(&truth, &ScanSettings::around(&truth, 3, 10.0, 0.01, 42));
+    // Without ground, nothing is taken for it.
+    assert!(ground_mask(&points).is_none());
+    // Ground 6 m around, through the trunk's foot, sloping 5 cm a metre, points 5 cm
+    // apart with 5 mm noise.
+    let mut rng = SplitMix64::new(4);
+    let first = points[0];
+    for i in -120..=120 {
+        for j in -120..=120 {
+            let (x, z) = (i as f32 * 0.05, j as f32 * 0.05);
+            if x * x + z * z > 36.0 {
+                continue;
+            }
+            let mut p = first;
+            (p.x, p.y, p.z) = (x, 0.05 * x - 0.02 + (rng.next_f64() as f32 - 0.5) * 0.01, z);
+            points.push(p);
+        }
+    }
+    let traced = trace_auto(&points, &TraceSettings::default(), &Settings::default()).unwrap();
+    let c = compare(&truth, &traced.skeleton);
+    eprintln!("with ground: {} branches, {c:?}, {:?}", traced.skeleton.branches.len(), traced.report);
+    assert!(traced.report.ground > 40_000, "{:?}", traced.report);
+    assert!(c.thick_recall >= 0.99, "{c:?}");
+    assert!(c.traced_to_true < 0.03, "{c:?}");
+    assert!(c.trunk_radius_error.unwrap() < 0.1, "{c:?}");
+    assert!(traced.skeleton.branches.len() <= 32, "{}", traced.skeleton.branches.len());
+}

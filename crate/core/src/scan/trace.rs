@@ -1,7 +1,9 @@
 //! The automatic trace: a skeleton from a placed point cloud, with no strokes.
 //!
-//! 1. **Samples.** The points are averaged per voxel of `voxel` metres, which evens out
-//!    the scanner's density (dense near it, sparse far off) and bounds the work.
+//! 1. **Ground and samples.** A scan that kept its ground loses the points within
+//!    [`GROUND_BAND`] of it ([`ground_mask`]). The points are averaged per voxel of
+//!    `voxel` metres, which evens out the scanner's density (dense near it, sparse far
+//!    off) and bounds the work.
 //! 2. **Spacing and outliers.** The median distance from a sample to its fourth
 //!    neighbour is the scan's spacing (the fourth: a mobile or airborne scan lies in
 //!    scan lines, close along a line and far between lines). A sample with fewer than
@@ -95,6 +97,8 @@ impl Default for TraceSettings {
 pub struct TraceReport {
     /// Points given.
     pub points: usize,
+    /// Points taken for the ground and left out ([`ground_mask`]).
+    pub ground: usize,
     /// Voxel samples.
     pub samples: usize,
     /// The median distance from a sample to its fourth nearest neighbour, metres.
@@ -144,6 +148,16 @@ pub fn trace_auto(
         return Err(ScanError::NonFinite { point: i });
     }
     let voxel = if settings.voxel.is_finite() && settings.voxel > 1e-3 { settings.voxel } else { 0.02 };
+    let off_ground;
+    let points = match ground_mask(points) {
+        Some(ground) => {
+            off_ground =
+                points.iter().zip(&ground).filter_map(|(&p, &g)| (!g).then_some(p)).collect::<Vec<_>>();
+            report.ground = points.len() - off_ground.len();
+            &off_ground[..]
+        }
+        None => points,
+    };
     let samples = voxel_samples(points, voxel);
     report.samples = samples.len();
     if samples.len() > settings.max_samples {
@@ -413,6 +427,72 @@ pub fn trace_auto(
         report.trunk_radius = Some(measured_r);
     }
     Ok(Traced { skeleton, report })
+}
+
+/// Height of the ground band that is cut away, metres above the ground's local lowest.
+pub const GROUND_BAND: f32 = 0.2;
+
+/// Which points are ground, when the scan kept its ground: `None` when its lowest 30 cm
+/// span less than 3 m across (a trunk's base, not a ground). Otherwise, the ground's
+/// height is the lowest point of each 1 m column across the scan, in the columns whose
+/// lowest point lies within a metre of the scan's lowest (terrain that slopes, not a
+/// limb's underside); other columns, under a crown that hid the ground, take the lowest
+/// ground within three columns, or else the median ground. A point within [`GROUND_BAND`] of its column's ground is
+/// ground. The trunk keeps what stands above that band.
+pub fn ground_mask(points: &[Vec3]) -> Option<Vec<bool>> {
+    let low = points.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    if !low.is_finite() {
+        return None;
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in points.iter().filter(|p| p.y < low + 0.3) {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    if (hi.x - lo.x).max(hi.z - lo.z) < 3.0 {
+        return None;
+    }
+    // Columns of 1 m over the whole scan's footprint.
+    let (flo, fhi) =
+        points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), &p| (l.min(p), h.max(p)));
+    let nx = ((fhi.x - flo.x).floor() as usize + 1).min(2048);
+    let nz = ((fhi.z - flo.z).floor() as usize + 1).min(2048);
+    let column = |p: Vec3| {
+        let x = ((p.x - flo.x) as usize).min(nx - 1);
+        let z = ((p.z - flo.z) as usize).min(nz - 1);
+        z * nx + x
+    };
+    let mut floor = vec![f32::INFINITY; nx * nz];
+    for &p in points {
+        let c = column(p);
+        floor[c] = floor[c].min(p.y);
+    }
+    let is_ground = |f: f32| f < low + 1.0;
+    let mut grounds: Vec<f32> = floor.iter().copied().filter(|&f| is_ground(f)).collect();
+    let typical = median(&mut grounds).unwrap_or(low);
+    // A column with points but no ground (under a crown that hid it) takes the lowest
+    // ground within three columns, else the median ground. Empty columns hold no point
+    // and need none.
+    let known = floor.clone();
+    for z in 0..nz {
+        for x in 0..nx {
+            let f = known[z * nx + x];
+            if is_ground(f) || f == f32::INFINITY {
+                continue;
+            }
+            let mut best = f32::INFINITY;
+            for cz in z.saturating_sub(3)..(z + 4).min(nz) {
+                for cx in x.saturating_sub(3)..(x + 4).min(nx) {
+                    let g = known[cz * nx + cx];
+                    if is_ground(g) {
+                        best = best.min(g);
+                    }
+                }
+            }
+            floor[z * nx + x] = if best.is_finite() { best } else { typical };
+        }
+    }
+    Some(points.iter().map(|&p| p.y < floor[column(p)] + GROUND_BAND).collect())
 }
 
 /// Scales every radius of `skeleton` so that its trunk's median radius between 0.3 and
