@@ -244,3 +244,34 @@ fn trace_documents_that_cannot_be_traced_say_why() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn huge_and_many_trace_strokes_are_quick_or_refused() {
+    let d = dir().join("hostile-docs");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("scan.ply"), write_ply_binary(&scan_points())).unwrap();
+    let run = |name: &str, doc: String| {
+        let p = d.join(name);
+        std::fs::write(&p, doc).unwrap();
+        let t = std::time::Instant::now();
+        let out =
+            bin().arg("trace").arg(&p).args(["--no-twigs", "-o"]).arg(d.join("out.glb")).output().unwrap();
+        (out, t.elapsed())
+    };
+    // 200 strokes, each from the canvas to a billion pixels away: 10,000 stations each.
+    let stroke = r#"{"tool": "trace", "points": [[400, 550], [400, 300], [1e9, -1e9]]}"#;
+    let strokes = vec![stroke; 200].join(",");
+    let (out, took) =
+        run("huge.json", format!(r#"{{"scan": {{"path": "scan.ply", "up": "y"}}, "strokes": [{strokes}]}}"#));
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("panicked"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(took.as_secs_f32() < 20.0, "{took:?}");
+    // More trace strokes than a trace joins.
+    let strokes = vec![stroke; 600].join(",");
+    let (out, _) =
+        run("many.json", format!(r#"{{"scan": {{"path": "scan.ply", "up": "y"}}, "strokes": [{strokes}]}}"#));
+    assert_clean_failure(&out, "600 trace strokes, over the 512");
+}

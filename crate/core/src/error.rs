@@ -50,6 +50,14 @@ pub enum ScanError {
     /// No tree could be traced.
     #[error("no tree found in the scan: {0}")]
     NoTree(String),
+    /// More trace strokes than a document may hold.
+    #[error("the document has {count} trace strokes, over the {limit} a trace joins")]
+    TooManyStrokes {
+        /// Trace strokes found.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
 }
 
 /// Reading or validating a document.

@@ -153,6 +153,10 @@ pub fn fill_from(skeleton: &mut Skeleton, auto: &Skeleton, reach: &[f32]) -> usi
     added
 }
 
+/// The most trace strokes one document may hold: a person marks a tree's trunk and main
+/// limbs with tens; the joining compares every pair.
+pub const MAX_TRACE_STROKES: usize = 512;
+
 /// The most candidates a station keeps (see [`trace_one`]).
 const MAX_CANDIDATES: usize = 384;
 
@@ -294,6 +298,10 @@ pub fn trace_strokes_in(
 ) -> Result<Traced, ScanError> {
     let cloud = index.points();
     let mut report = TraceReport { points: cloud.len(), ..TraceReport::default() };
+    let count = doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count();
+    if count > MAX_TRACE_STROKES {
+        return Err(ScanError::TooManyStrokes { count, limit: MAX_TRACE_STROKES });
+    }
     let mut traced: Vec<Traced1> = Vec::new();
     for (si, stroke) in doc.strokes.iter().enumerate() {
         if stroke.tool != Tool::Trace {
@@ -359,7 +367,14 @@ fn trace_one(
     let (lo, hi) = stations
         .iter()
         .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(l, h), &(p, _)| (l.min(p), h.max(p)));
-    let (lo, hi) = (lo - Vec2::splat(band), hi + Vec2::splat(band));
+    // Only the canvas and a canvas's width and height around it are searched: a stroke
+    // runs on the canvas a person draws on, and a stroke to a billion pixels away must
+    // not make a grid of that size (its stations out there find nothing).
+    let view = Vec2::from(camera.viewport);
+    let (lo, hi) = ((lo - Vec2::splat(band)).max(-view), (hi + Vec2::splat(band)).min(2.0 * view));
+    if lo.x >= hi.x || lo.y >= hi.y {
+        return None;
+    }
     let screen = index.project_near(camera, lo, hi);
     let dims = (((hi - lo) / band).ceil().max(Vec2::ONE)).min(Vec2::splat(4096.0));
     let (nx, ny) = (dims.x as usize, dims.y as usize);
@@ -412,6 +427,11 @@ fn trace_one(
     if chosen.iter().filter(|c| c.is_some()).count() < 2 {
         return None;
     }
+    // The branch runs from the first station that found the scan to the last: beyond
+    // them the stroke went over nothing, and nothing is extrapolated there.
+    let first = chosen.iter().position(Option::is_some)?;
+    let last = chosen.iter().rposition(Option::is_some)?;
+    let (stations, chosen, layers) = (&stations[first..=last], &chosen[first..=last], &layers[first..=last]);
     // Depth of the axis (median depth plus the radius) and the screen centre, per station
     // with a layer; the others from their neighbours.
     let mut depth: Vec<Option<f32>> = vec![None; stations.len()];
@@ -641,11 +661,14 @@ fn join(mut traced: Vec<Traced1>) -> Skeleton {
     {
         traced[root].points.reverse();
     }
-    // Edge weights.
+    // Edge weights, between axes thinned to at most `JOIN_POINTS` points (ends kept):
+    // the closest approach of two branches is found to within a spacing, and a long
+    // stroke's thousands of stations would make the pairs quadratic twice over.
+    let thin: Vec<Vec<Vec3>> = traced.iter().map(|t| thinned(&t.points, JOIN_POINTS)).collect();
     let mut w = vec![vec![f32::INFINITY; n]; n];
     for i in 0..n {
         for j in i + 1..n {
-            let d = edge_weight(&traced[i].points, &traced[j].points);
+            let d = edge_weight(&thin[i], &thin[j]);
             w[i][j] = d;
             w[j][i] = d;
         }
@@ -722,6 +745,17 @@ fn join(mut traced: Vec<Traced1>) -> Skeleton {
         });
     }
     skeleton
+}
+
+/// Most points of an axis the joining compares (see [`join`]).
+const JOIN_POINTS: usize = 64;
+
+/// At most `n` of `pts`, evenly picked, the first and the last always among them.
+fn thinned(pts: &[Vec3], n: usize) -> Vec<Vec3> {
+    if pts.len() <= n || n < 2 {
+        return pts.to_vec();
+    }
+    (0..n).map(|k| pts[k * (pts.len() - 1) / (n - 1)]).collect()
 }
 
 /// The nearest point of polyline `pts` to `q` and its distance.
