@@ -158,22 +158,9 @@ fn take_budget(args: &mut Vec<String>) -> Result<pipeline::Budget, Failure> {
     Ok(pipeline::Budget::from_bytes(mb << 20))
 }
 
-/// Reads and parses a document; one larger than a quarter of `budget` (its text, the
-/// parsed strokes and the lift's copies of them must fit) is refused unread.
-fn read_document(path: &PathBuf, budget: &pipeline::Budget) -> Result<Document, Failure> {
-    if let Ok(meta) = std::fs::metadata(path)
-        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
-    {
-        return Err(Failure::input(format!(
-            "{}: the document is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
-            path.display(),
-            meta.len() >> 20,
-            budget.bytes >> 20
-        )));
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Failure::input(format!("cannot read {}: {e}", path.display())))?;
-    Document::from_json(&text).map_err(|e| Failure::input(format!("{}: {e}", path.display())))
+/// Reads and parses a document ([`trace_cmd::read_document`]).
+fn read_document(path: &std::path::Path, budget: &pipeline::Budget) -> Result<Document, Failure> {
+    trace_cmd::read_document(path, budget).map_err(Failure::from)
 }
 
 fn ms(t: Instant) -> f64 {

@@ -40,8 +40,10 @@ const FIT_TOLERANCE: f32 = 0.05;
 /// the voxel keys and the samples, the graph and the search (generously).
 const BYTES_PER_POINT: usize = 160;
 
-/// Reads and parses a document; one larger than a quarter of `budget` is refused unread.
-fn read_document(path: &Path, budget: &pipeline::Budget) -> Result<Document, CmdError> {
+/// Reads and parses a document; one larger than a quarter of `budget` (its text, the
+/// parsed strokes and the lift's copies of them must fit) is refused unread. Shared by
+/// every command that reads a document.
+pub(crate) fn read_document(path: &Path, budget: &pipeline::Budget) -> Result<Document, CmdError> {
     if let Ok(meta) = std::fs::metadata(path)
         && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
     {

@@ -51,7 +51,9 @@ use crate::error::ScanError;
 use crate::pipeline::radius_settings;
 use crate::skeleton::{Attachment, Branch, Skeleton, Source, arc_lengths, assign_radii_with};
 
-use super::trace::{TraceReport, TraceSettings, Traced, fit_circle_points, scale_to_trunk, trace_auto};
+use super::trace::{
+    TraceReport, TraceSettings, Traced, fit_circle_points, median, scale_to_trunk, smooth, trace_auto,
+};
 
 /// Settings of [`trace_strokes`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,23 +108,15 @@ pub fn fill_from(skeleton: &mut Skeleton, auto: &Skeleton, reach: &[f32]) -> usi
         let Some(first) = inside.iter().position(|&c| !c) else { continue };
         let mut points: Vec<Vec3> = b.points[first..].to_vec();
         // Its base on the nearest point of the skeleton so far.
-        let mut best = (f32::INFINITY, 0usize, Vec3::ZERO, 0usize, 0.0f32);
-        for (pi, pb) in skeleton.branches.iter().enumerate() {
-            for (k, w) in pb.points.windows(2).enumerate() {
-                let ab = w[1] - w[0];
-                let u = if ab.length_squared() > 0.0 {
-                    ((points[0] - w[0]).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let q = w[0] + ab * u;
-                let d = q.distance(points[0]);
-                if d < best.0 {
-                    best = (d, pi, q, k, u);
-                }
-            }
-        }
-        let (d, pi, at, seg, u) = best;
+        let Some((pi, (at, d, seg, u))) = skeleton
+            .branches
+            .iter()
+            .map(|pb| nearest_on_full(&pb.points, points[0]))
+            .enumerate()
+            .min_by(|a, b| a.1.1.total_cmp(&b.1.1).then(a.0.cmp(&b.0)))
+        else {
+            continue;
+        };
         if !d.is_finite() {
             continue;
         }
@@ -452,9 +446,8 @@ fn trace_one(
     let centre: Vec<Vec2> = stations.iter().zip(&offset).map(|(s, &o)| s.0 + s.1 * o).collect();
     let mut points: Vec<Vec3> =
         centre.iter().zip(&depth).map(|(&c, &d)| camera.point_at_depth(c, d)).collect();
-    smooth3(&mut points, 2);
-    radii.sort_by(f32::total_cmp);
-    let radius = radii.get(radii.len() / 2).copied().unwrap_or(0.0);
+    smooth(&mut points, 2);
+    let radius = median(&mut radii).unwrap_or(0.0);
     Some((points, radius))
 }
 
@@ -590,19 +583,6 @@ fn median_filter(v: &[f32], h: usize) -> Vec<f32> {
         .collect()
 }
 
-fn smooth3(pts: &mut [Vec3], iterations: usize) {
-    if pts.len() < 3 {
-        return;
-    }
-    let mut prev = pts.to_vec();
-    for _ in 0..iterations {
-        prev.copy_from_slice(pts);
-        for i in 1..pts.len() - 1 {
-            pts[i] = 0.5 * prev[i] + 0.25 * (prev[i - 1] + prev[i + 1]);
-        }
-    }
-}
-
 /// The trunk's radius from the scan: circle fits of the points within `2 r + 10 cm` of
 /// the trunk's axis on 10 cm slices between 0.3 and 1.6 m above the ground; the median
 /// of the fits that hold, `None` with fewer than three.
@@ -644,8 +624,7 @@ fn trunk_radius(index: &CloudIndex, axis: &[Vec3], r: f32) -> Option<f32> {
     if fits.len() < 3 {
         return None;
     }
-    fits.sort_by(f32::total_cmp);
-    Some(fits[fits.len() / 2])
+    median(&mut fits)
 }
 
 /// Joins the traced strokes along the minimum spanning tree of eq. 4.1 (see the module

@@ -623,7 +623,9 @@ struct Node {
     radius: Option<f32>,
 }
 
-fn median(v: &mut [f32]) -> Option<f32> {
+/// The median of `v` (sorted in place; the upper of the two middle values), `None` when
+/// empty.
+pub(crate) fn median(v: &mut [f32]) -> Option<f32> {
     if v.is_empty() {
         return None;
     }
@@ -632,7 +634,7 @@ fn median(v: &mut [f32]) -> Option<f32> {
 }
 
 /// Laplacian smoothing with the ends held.
-fn smooth(pts: &mut [Vec3], iterations: usize) {
+pub(crate) fn smooth(pts: &mut [Vec3], iterations: usize) {
     if pts.len() < 3 {
         return;
     }
