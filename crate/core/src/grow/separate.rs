@@ -858,15 +858,74 @@ fn max_and_median(mut values: Vec<f32>) -> Option<(f32, f32)> {
     Some((max, *values.select_nth_unstable_by(mid, f32::total_cmp).1))
 }
 
-/// Drops each twig ([`Source::Twig`]) whose tube touches another branch's: a drawn or
-/// multiplied limb, or an earlier twig. It is the later of two twigs that goes, with all
-/// that grows on it. Touching is an axis distance under `TWIG_CLEARANCE × (r_a + r_b)`
-/// between two segments (radii interpolated at the nearest points); parent and child are
-/// not tested, nor a twig's first stretch (its guard: twice its parent's radius plus its
-/// own) against its ancestors and siblings, where the junction welds it. Brush growth is
-/// not tested. Returns how many branches were dropped; the skeleton is compacted and
-/// parent indices remapped. Call it after the radii and give radii again when it drops
-/// any.
+/// Where a child's axis leaves its parent's tube, roughly: the opening its junction
+/// cuts in the parent (see `core::mesh::junction`).
+#[derive(Clone, Copy, Debug)]
+struct Footprint {
+    /// The exit point, and the parent's axis direction and radius there.
+    at: Vec3,
+    axis: Vec3,
+    r_parent: f32,
+    /// Half the opening's length along the parent's axis and around it.
+    along: f32,
+    around: f32,
+}
+
+/// Columns a parent's tube is assumed to have around it when telling whether two
+/// openings are a column apart (the mesher's rings have 6 to 16 for ordinary
+/// settings: the fewer, the wider each column and the surer the test).
+const FOOTPRINT_COLUMNS: f32 = 10.0;
+
+impl Footprint {
+    /// Whether two openings on one parent lie so close that the parent's cells cannot
+    /// part them: they overlap along the axis (rows are added between openings that do
+    /// not) and lie less than two columns apart around it (each opening takes whole
+    /// cells, and two that share a vertex cannot both be welded).
+    fn crowds(&self, other: &Footprint) -> bool {
+        let d = other.at - self.at;
+        let along = d.dot(self.axis).abs();
+        let around = (d - self.axis * d.dot(self.axis)).length();
+        let column = std::f32::consts::TAU * self.r_parent.max(other.r_parent) / FOOTPRINT_COLUMNS;
+        along < self.along + other.along && around < self.around + other.around + column
+    }
+}
+
+/// The opening branch `c` cuts in its parent: its first segment leaves the parent's
+/// axis at angle θ and crosses the parent's surface `R / sin θ` along; the opening is
+/// the child's section there, its collar included (40 % swell), stretched by `1 / sin θ`
+/// along the parent. `None` for a trunk or a branch too short to tell.
+fn footprint(skeleton: &Skeleton, c: usize) -> Option<Footprint> {
+    let b = &skeleton.branches[c];
+    let parent = skeleton.branches.get(b.parent?)?;
+    let (&p0, &p1) = (b.points.first()?, b.points.get(1)?);
+    let dir = (p1 - p0).try_normalize()?;
+    let t = b.attach.t.clamp(0.0, 1.0);
+    let m = parent.points.len();
+    if m < 2 {
+        return None;
+    }
+    let k = ((t * (m - 1) as f32) as usize).min(m - 2);
+    let axis = (parent.points[k + 1] - parent.points[k]).try_normalize()?;
+    let r_parent = radius_at(parent, t);
+    let sin = dir.cross(axis).length().max(0.2);
+    let r = 1.4 * b.radii.first().copied().unwrap_or(0.0);
+    let at = p0 + dir * (r_parent / sin).min(p0.distance(*b.points.last()?));
+    (at.is_finite() && r.is_finite()).then_some(Footprint { at, axis, r_parent, along: r / sin, around: r })
+}
+
+/// Drops each twig ([`Source::Twig`]) whose tube touches another branch's: a drawn,
+/// multiplied or traced limb, brush growth, or an earlier twig. It is the later of two
+/// twigs that goes, with all that grows on it. Touching is an axis distance under
+/// `TWIG_CLEARANCE × (r_a + r_b)` between two segments (radii interpolated at the
+/// nearest points); parent and child are not tested, nor a twig's first stretch (its
+/// guard: twice its parent's radius plus its own) against its ancestors and siblings,
+/// where the junction welds it. A twig also goes where it leaves its parent beside an
+/// earlier child's opening (`Footprint::crowds`): the two openings would share the
+/// parent's cells and the twig could only keep a tube sunk into the parent. (Brush
+/// growth was left out until twigs on the grown example's trunk were found passing
+/// through its brush branches: 25 crossing bark triangle pairs.) Returns how many
+/// branches were dropped; the skeleton is compacted and parent indices remapped. Call
+/// it after the radii and give radii again when it drops any.
 ///
 /// Twigs and limbs are put in two uniform grids (hashed into buckets by cell): the twigs' cells as large as their
 /// median segment plus twice the largest twig radius, the limbs' as large as their
@@ -882,11 +941,8 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
     };
     let is_twig: Vec<bool> =
         skeleton.branches.iter().map(|b| b.source == Source::Twig && usable(b)).collect();
-    let is_limb: Vec<bool> = skeleton
-        .branches
-        .iter()
-        .map(|b| matches!(b.source, Source::Drawn | Source::Multiplied | Source::Traced) && usable(b))
-        .collect();
+    let is_limb: Vec<bool> =
+        skeleton.branches.iter().map(|b| !matches!(b.source, Source::Twig) && usable(b)).collect();
     let sizes = |pick: &[bool]| {
         let (mut lengths, mut radii) = (Vec::new(), Vec::new());
         for (b, _) in skeleton.branches.iter().zip(pick).filter(|(_, t)| **t) {
@@ -902,6 +958,8 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
     let twigs = Grid::of(skeleton, &is_twig, twig_cell);
     let limbs = sizes(&is_limb).map(|cell| Grid::of(skeleton, &is_limb, cell));
     let guard = |bi: usize| guard_of(skeleton, bi);
+    let children = Children::of(skeleton);
+    let feet: Vec<Option<Footprint>> = (0..n).map(|c| footprint(skeleton, c)).collect();
     let mut dropped = vec![false; n];
     let mut count = 0;
     for t in 0..n {
@@ -945,6 +1003,20 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
             }
             !(other.parent == bt.parent && e.arc + u * q0.distance(q1) < guard(b))
         };
+        // Where it leaves its parent, beside another child's opening (a twig grown at the
+        // foot of a drawn limb): the two openings would share the parent's cells, and the
+        // later child could only keep a tube sunk into the parent.
+        let crowded = match (bt.parent, feet[t]) {
+            (Some(p), Some(ft)) => children.of_branch(p).iter().any(|&c| {
+                c != t && !dropped[c] && !(is_twig[c] && c > t) && feet[c].is_some_and(|fc| ft.crowds(&fc))
+            }),
+            _ => false,
+        };
+        if crowded {
+            dropped[t] = true;
+            count += 1;
+            continue;
+        }
         let mut arc = 0.0f32;
         let mut touch = false;
         for (k, w) in bt.points.windows(2).enumerate() {
@@ -1101,6 +1173,31 @@ mod tests {
         // Nothing left touches: a second pass drops nothing, and a twig touching only its
         // parent (all of them do at their base) is kept.
         assert_eq!(prune_touching_twigs(&mut s), 0);
+    }
+
+    #[test]
+    fn a_twig_beside_a_limbs_opening_goes() {
+        let trunk = branch(line(Vec3::ZERO, Vec3::Y * 3.0, 12), 0.1, None, 0.0);
+        let limb = branch(line(Vec3::Y * 1.5, Vec3::new(1.0, 2.0, 0.0), 8), 0.04, Some(0), 0.5);
+        let twig = |a: Vec3, b: Vec3, t: f32| Branch {
+            source: Source::Twig,
+            stroke: None,
+            ..branch(line(a, b, 4), 0.01, Some(0), t)
+        };
+        // Leaving the trunk 2 cm above the limb, 40° round from it: the two openings
+        // would share the trunk's cells, though the tubes themselves never touch.
+        let (a, b) = (40f32.to_radians().cos(), 40f32.to_radians().sin());
+        let beside = twig(Vec3::Y * 1.52, Vec3::new(0.5 * a, 1.9, 0.5 * b), 1.52 / 3.0);
+        // Round the other side of the trunk, and far up it: kept.
+        let behind = twig(Vec3::Y * 1.52, Vec3::new(-0.5, 1.9, 0.0), 1.52 / 3.0);
+        let above = twig(Vec3::Y * 2.5, Vec3::new(0.5, 2.9, 0.0), 2.5 / 3.0);
+        let mut s = Skeleton { branches: vec![trunk, limb, beside, behind, above] };
+        let (f2, f1) = (footprint(&s, 2).unwrap(), footprint(&s, 1).unwrap());
+        assert!(f2.crowds(&f1) && f1.crowds(&f2));
+        assert!(!footprint(&s, 3).unwrap().crowds(&f1) && !footprint(&s, 4).unwrap().crowds(&f1));
+        assert_eq!(prune_touching_twigs(&mut s), 1);
+        assert_eq!(s.branches.len(), 4);
+        assert_eq!(s.branches[2].points[1].x, -0.125, "the twig behind is kept");
     }
 
     #[test]
