@@ -30,16 +30,15 @@ fn bark_is_closed_two_manifold_and_one_piece_per_trunk() {
         // Every child either welded or left as its own closed piece: nothing else.
         assert_eq!(m.joints.welded + m.joints.capped, children as u32, "{name}");
         assert_eq!(topo.components, trunks + m.joints.capped as usize, "{name}");
-        // Every tree welds all but one child in a hundred. An L-system's forks put two
-        // or three children at one tip, and only one can take it: the others are slid
-        // down to leave from the side (`stagger_forks`), far enough that their openings
-        // clear the tip's (measured: none of 985 capped on the grown example; 178 when
-        // the slide did not depend on the child's angle, 240 before the staggering).
-        assert!(
-            (m.joints.capped as f32) <= 0.01 * children as f32,
-            "{name}: {} of {children} children not welded",
-            m.joints.capped
-        );
+        // Every child is welded but for a drawn limb leaving its parent right beside
+        // another (the 29-stroke sketch has one). An L-system's forks put two or three
+        // children at one tip, and only one can take it: the others are slid down to
+        // leave from the side (`stagger_forks`), far enough that their openings clear the
+        // tip's (178 of the grown example's 985 stayed capped when the slide did not
+        // depend on the child's angle, 240 before the staggering). A twig whose opening
+        // would share its parent's cells with another child's is not grown
+        // (`prune_touching_twigs`): the oak kept one such twig capped before.
+        assert!(m.joints.capped <= 1, "{name}: {} of {children} children not welded", m.joints.capped);
     }
 }
 
@@ -63,20 +62,35 @@ fn welded_bark_has_few_crossing_triangles() {
     // child's own tube passed through: 223 of the 286 pairs left).
     // The L-system example's forks, whose second and third children stayed capped and
     // sunk into their parents (3,198 pairs, 60 per 1000), now weld (72 pairs).
-    // This bounds it so it cannot grow back: at most 2 crossing pairs per thousand bark
-    // triangles on every tree (measured 0.1–1.4; on drawn trees 0.3–5.3 before those
-    // fixes, 2.6–10.8 before the pruning).
+    // Then (364 pairs over the eight trees, 0.1–1.4 per 1000, to 66):
+    // - a child tried on a sibling's tube must sit on it: one that projected onto the
+    //   sibling's first segment from 15 cm away spanned the gap with its band (44 of the
+    //   oak's 88 pairs, 18 of the side view's);
+    // - twigs beside another child's opening are not grown, so no twig stays capped and
+    //   sunk into its parent;
+    // - a child's ring is moved out until its parent's rim lies behind the ring's plane,
+    //   where a cell reaching past it pulled the band over the child's first cells
+    //   (1–2 pairs at each of a few dozen slanting twigs on every tree);
+    // - twigs touching brush growth are dropped as twigs touching limbs are, and a
+    //   child's tube leaves its attachment straight for the first point clear of the
+    //   parent instead of running out along a stub and turning within its own radius
+    //   (the grown example's 72 to 0).
+    // This bounds it so it cannot grow back: at most 0.1 crossing pairs per thousand bark
+    // triangles on a tree whose children are all welded (measured 0 to 0.05), and 1 on
+    // one with a capped limb (the 29-stroke sketch: 0.83, most of it that limb's sunk
+    // tube).
     for (name, doc) in documents() {
         let m = treesketch_core::build(&doc).unwrap().mesh;
+        let bound = if m.joints.capped == 0 { 0.1 } else { 1.0 };
         let tris = bark(&m);
         let welded = check::weld(&m.positions);
         let crossings = check::crossings(&m.positions, &welded, tris);
         let per_thousand = crossings as f32 * 1000.0 / (tris.len() / 3) as f32;
         eprintln!(
-            "{name}: {crossings} crossing pairs in {} triangles ({per_thousand:.1} per 1000)",
+            "{name}: {crossings} crossing pairs in {} triangles ({per_thousand:.2} per 1000)",
             tris.len() / 3
         );
-        assert!(per_thousand <= 2.0, "{name}: {crossings} crossing pairs ({per_thousand:.1} per 1000)");
+        assert!(per_thousand <= bound, "{name}: {crossings} crossing pairs ({per_thousand:.2} per 1000)");
     }
 }
 

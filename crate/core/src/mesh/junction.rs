@@ -10,7 +10,11 @@
 //!    parent's axis) to the first ring whose vertices all lie outside the parent's tube
 //!    (the union of the parent's segment cylinders and its inner joint spheres, which
 //!    holds the parent's polygonal tube), and bisect between that sample and the one
-//!    before it for the ring just outside. The child's tube starts there, with no cap.
+//!    before it for the ring just outside. Then move the ring further out along the
+//!    child while the opening it will cut (below) reaches past the ring's plane: a
+//!    parent's cell beside a child leaving at a slant would pull the band over the
+//!    child's first cells, and the two would cross. The child's tube starts there,
+//!    with no cap.
 //! 2. **Open the parent.** Project that ring onto the parent's surface parameters
 //!    (arc length `s` along the parent's curve and angle `φ` in its rotation-minimising
 //!    frame). The opening is the rectangle of parent cells (ring `i` to `i + 1`,
@@ -40,7 +44,8 @@
 //! Where two children leave their parent from one spot (two limbs drawn from the same
 //! point), their openings would touch: the later one is then trimmed clear of both the
 //! parent and the earlier sibling and welded onto the sibling's tube instead
-//! (`trim`'s `also`).
+//! (`trim`'s `also`), where its ring sits just outside that tube (a ring that only
+//! projected onto the sibling from further off would span the gap with its band).
 //!
 //! Thin for now: a child whose opening touches another's on both its parent and its
 //! siblings, a second child at a tip that is already taken (an L-system fork), a ring
@@ -58,9 +63,33 @@ use glam::{Vec2, Vec3};
 use super::Mesh;
 use super::tube::{Scratch, Tube};
 
+/// Most times [`trim`] moves a ring further out so its opening's rim lies behind it.
+const MAX_ADVANCES: u32 = 4;
+
 /// Most bisection steps for the ring just outside the parent (it is found within half
 /// the child's radius of the parent's surface, or 1/64 of a curve segment).
 const MAX_BISECTIONS: u32 = 6;
+
+/// How many footprint lengths a parent's ring may lie beyond a child's footprint, along
+/// the parent, before `separating_rings` in [`super`] adds one at the footprint's edge.
+/// Further, the band reaches out to it in long slivers that the child's own tube passes
+/// through where it leaves at a slant (measured on the 105-stroke sketch: 286 crossing
+/// bark triangle pairs, 223 of them band against child, with no ring added for this; 16
+/// with a ring added at every footprint, +8.6 % triangles; 16 at this threshold, +7.6 %;
+/// 19 at four lengths, 49 at eight).
+pub(super) const FAR_RING: f32 = 2.0;
+
+/// How far behind the plane of a child's ring its parent's rim must lie, in child radii.
+const RIM_BEHIND: f32 = 0.05;
+
+/// Why [`weld`] did not open the parent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Refusal {
+    /// The opening would touch another's, or the band would fold or pinch.
+    Cannot,
+    /// The rim reaches past the ring: trim the child this much further out and try again.
+    Advance(f32),
+}
 
 /// A meshed branch's curve, as its tube was built.
 #[derive(Clone, Copy)]
@@ -403,9 +432,13 @@ impl Trim {
 /// footprint of that ring, appended to `feet`. `None` when the child does not leave the
 /// parent within the first 60 % of its length (and twelve radii of both), starts below
 /// the parent's base, or wraps most of its circumference.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn trim(
     parent: &Curve,
+    columns: &[[f32; 2]],
     also: Option<&Curve>,
+    min_at: f32,
+    reach_out: f32,
     s: &Scratch,
     j: &mut JunctionScratch,
     feet: &mut Vec<(f32, f32)>,
@@ -456,10 +489,10 @@ pub(super) fn trim(
         };
         clear_of(near) && (also_near.is_empty() || clear_of(also_near))
     };
-    let k = (0..n)
+    let mut k = (0..n)
         .take_while(|&k| k == 0 || s.arc[k - 1] <= walk)
         .find(|&k| outside(&Ring::at(s, k), (&mut j.ring, &mut j.reach)))?;
-    let (first, at, u) = if k == 0 {
+    let (mut first, mut at, mut u) = if k == 0 {
         (Ring::at(s, 0), 0.0, 1.0)
     } else {
         let (mut lo, mut hi) = (0.0f32, 1.0f32);
@@ -476,60 +509,180 @@ pub(super) fn trim(
         }
         (Ring::between(s, k, hi), s.arc[k - 1] + hi * (s.arc[k] - s.arc[k - 1]), hi)
     };
-    // The trimmed curve must keep a sample beyond the ring.
-    if k == n - 1 && (u > 0.999 || s.arc[n - 1] - at < 1e-4 * (1.0 + s.arc[n - 1])) {
-        return None;
-    }
-    first.vertices(table, &mut j.ring);
-    let (kc, fc, _) = project(&j.near, first.centre);
-    let phi_centre = angle_at(parent, kc, fc, first.centre);
-    let radius = parent.radii[kc] + (parent.radii[kc + 1] - parent.radii[kc]) * fc;
-    let s_centre = parent.arc[kc] + fc * (parent.arc[kc + 1] - parent.arc[kc]);
-    let from = feet.len();
-    let (mut s_lo, mut s_hi, mut phi_lo, mut phi_hi) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
-    let mut end = false;
-    for &q in &j.ring {
-        let (k, f, raw) = project(&j.near, q);
-        if k == 0 && raw < 0.0 {
-            feet.truncate(from);
+    // The ring at arc length `to` along the child, if it is still outside the parent.
+    let ring_at = |to: f32, buf: (&mut Vec<Vec3>, &mut Vec<Segment>)| -> Option<(usize, f32, Ring)> {
+        let k = s.arc.partition_point(|&a| a < to);
+        if k == 0 || k >= n {
             return None;
         }
-        end |= k == np - 2 && raw > 1.0;
-        let rel = wrap(angle_at(parent, k, f, q) - phi_centre);
-        let sq = parent.arc[k] + f * (parent.arc[k + 1] - parent.arc[k]);
-        s_lo = s_lo.min(sq);
-        s_hi = s_hi.max(sq);
-        phi_lo = phi_lo.min(rel);
-        phi_hi = phi_hi.max(rel);
-        feet.push((sq, rel));
+        let u = ((to - s.arc[k - 1]) / (s.arc[k] - s.arc[k - 1]).max(1e-12)).clamp(0.0, 1.0);
+        let ring = Ring::between(s, k, u);
+        outside(&ring, buf).then_some((k, u, ring))
+    };
+    // Further out where asked (see `Refusal::Advance`): the ring at `min_at`.
+    if min_at > at {
+        (k, u, first) = ring_at(min_at, (&mut j.ring, &mut j.reach))?;
+        at = min_at;
     }
-    if !end && phi_hi - phi_lo > 0.9 * TAU {
+    let from = feet.len();
+    let mut advances = 0;
+    // The ring before the last move out, to fall back on where the moved one fails.
+    let mut before: Option<(usize, f32, Ring, f32)> = None;
+    let mut last = false;
+    loop {
+        // A moved ring that fails a test below gives way to the one before it.
+        macro_rules! refuse {
+            () => {{
+                feet.truncate(from);
+                match before.take() {
+                    Some(b) => {
+                        (k, u, first, at) = b;
+                        last = true;
+                        continue;
+                    }
+                    None => return None,
+                }
+            }};
+        }
+        // The trimmed curve must keep a sample beyond the ring.
+        if k == n - 1 && (u > 0.999 || s.arc[n - 1] - at < 1e-4 * (1.0 + s.arc[n - 1])) {
+            refuse!();
+        }
+        first.vertices(table, &mut j.ring);
+        let (kc, fc, _) = project(&j.near, first.centre);
+        let phi_centre = angle_at(parent, kc, fc, first.centre);
+        let radius = parent.radii[kc] + (parent.radii[kc + 1] - parent.radii[kc]) * fc;
+        let s_centre = parent.arc[kc] + fc * (parent.arc[kc + 1] - parent.arc[kc]);
+        // The ring must sit on the tube it is welded into: just outside its surface
+        // (measured: at most 1.8 child radii from it over every junction of the bundled
+        // examples and sketches). A ring far from it only projects onto its nearest
+        // segment, as where a child tried on a sibling's tube leaves the parent well away
+        // from that sibling: the band would span the gap and cut through the parent.
+        let axis = parent.points[kc] + (parent.points[kc + 1] - parent.points[kc]) * fc;
+        if first.centre.distance(axis) - radius > 2.5 * r_child {
+            refuse!();
+        }
         feet.truncate(from);
-        return None;
+        let (mut s_lo, mut s_hi, mut phi_lo, mut phi_hi) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+        let mut end = false;
+        for &q in &j.ring {
+            let (k, f, raw) = project(&j.near, q);
+            if k == 0 && raw < 0.0 {
+                refuse!();
+            }
+            end |= k == np - 2 && raw > 1.0;
+            let rel = wrap(angle_at(parent, k, f, q) - phi_centre);
+            let sq = parent.arc[k] + f * (parent.arc[k + 1] - parent.arc[k]);
+            s_lo = s_lo.min(sq);
+            s_hi = s_hi.max(sq);
+            phi_lo = phi_lo.min(rel);
+            phi_hi = phi_hi.max(rel);
+            feet.push((sq, rel));
+        }
+        if !end && phi_hi - phi_lo > 0.9 * TAU {
+            refuse!();
+        }
+        let trim = Trim {
+            k: k as u32,
+            u,
+            ring: first,
+            at,
+            feet: from as u32,
+            count: (feet.len() - from) as u32,
+            s_centre,
+            phi_centre,
+            radius,
+            s_lo,
+            s_hi,
+            phi_lo,
+            phi_hi,
+            end,
+        };
+        // The opening's rim (its vertices at the edges of the rows and columns the
+        // footprint covers) must lie behind the ring's plane (see `weld`); else the
+        // ring is moved out along the child. Moving it by `d` moves the footprint
+        // `d cos θ` along the parent, so the rim gains on the plane only `d sin² θ`.
+        if end || last || advances == MAX_ADVANCES {
+            return Some(trim);
+        }
+        let (len, arc) = (s_hi - s_lo, parent.arc);
+        let pad = footprint_pad(len);
+        // The rows' edges: the parent's nearest rings, or rings added just beyond the
+        // footprint where those lie further than `FAR_RING` lengths (as
+        // `separating_rings` in [`super`] adds them).
+        let below = arc.partition_point(|&a| a < s_lo).checked_sub(1).map_or(s_lo - pad, |i| arc[i]);
+        let above = arc.get(arc.partition_point(|&a| a <= s_hi)).copied().unwrap_or(s_hi + pad);
+        let back = if s_lo - below > FAR_RING * len { s_lo - pad } else { below };
+        let front = if above - s_hi > FAR_RING * len { s_hi + pad } else { above };
+        // Its columns' edges, as `weld` takes whole cells.
+        let ring = columns.len() as i32;
+        let step = TAU / ring.max(3) as f32;
+        let c0 = libm::floorf((phi_centre + phi_lo) / step) as i32;
+        let c1 = libm::floorf((phi_centre + phi_hi) / step) as i32 + 1;
+        let mut ahead = f32::MIN;
+        for sq in [back, front] {
+            // A point of the parent's circle there, ahead of the ring's plane by
+            // `base + a cos φ + b sin φ`.
+            let Some((o, rv, bv, radius)) = surface_frame(parent, sq) else { continue };
+            let t = first.tangent;
+            let (base, a, b) = ((o - first.centre).dot(t), radius * rv.dot(t), radius * bv.dot(t));
+            for c in c0..=c1.min(c0 + ring) {
+                let [cos, sin] =
+                    columns.get(c.rem_euclid(ring.max(1)) as usize).copied().unwrap_or([1.0, 0.0]);
+                ahead = ahead.max(base + a * cos + b * sin);
+            }
+        }
+        let r = first.radius;
+        if ahead <= -RIM_BEHIND * r {
+            return Some(trim);
+        }
+        let axis_dir = (parent.points[kc + 1] - parent.points[kc]).normalize_or(first.tangent);
+        let sin2 = first.tangent.cross(axis_dir).length_squared().max(0.25);
+        let to = at + (ahead + 2.0 * RIM_BEHIND * r) / sin2;
+        if to > walk.max(at) + 4.0 * r_child || to > reach_out {
+            return Some(trim);
+        }
+        match ring_at(to, (&mut j.ring, &mut j.reach)) {
+            Some(next) => {
+                before = Some((k, u, first, at));
+                (k, u, first) = next;
+                at = to;
+                advances += 1;
+            }
+            None => return Some(trim),
+        }
     }
-    Some(Trim {
-        k: k as u32,
-        u,
-        ring: first,
-        at,
-        feet: from as u32,
-        count: (feet.len() - from) as u32,
-        s_centre,
-        phi_centre,
-        radius,
-        s_lo,
-        s_hi,
-        phi_lo,
-        phi_hi,
-        end,
-    })
 }
 
-/// The parent's tube as it was built: its curve's arc lengths from `offset` on (the
-/// arc length, in the coordinates of [`Trim`], of its first ring), its tube, and the
-/// positions of its vertices.
+/// The parent's ring frame at arc length `s` along its curve (as [`angle_at`] measures
+/// angles in it): the axis point, the directions of angle 0 and π/2, and the radius.
+fn surface_frame(parent: &Curve, s: f32) -> Option<(Vec3, Vec3, Vec3, f32)> {
+    let np = parent.points.len();
+    if np < 2 {
+        return None;
+    }
+    let k = parent.arc.partition_point(|&a| a <= s).saturating_sub(1).min(np - 2);
+    let len = parent.arc[k + 1] - parent.arc[k];
+    let f = ((s - parent.arc[k]) / len.max(1e-12)).clamp(0.0, 1.0);
+    let (a, b) = (parent.points[k], parent.points[k + 1]);
+    let t = parent.tangents[k].lerp(parent.tangents[k + 1], f).normalize_or((b - a).normalize_or(Vec3::Y));
+    let n = parent.normals[k].lerp(parent.normals[k + 1], f);
+    let rv = (n - t * n.dot(t)).normalize_or(parent.normals[k]);
+    let radius = parent.radii[k] + (parent.radii[k + 1] - parent.radii[k]) * f;
+    Some((a.lerp(b, f), rv, t.cross(rv), radius))
+}
+
+/// How far beyond a footprint `len` long along its parent the rings that bound its
+/// opening are added (see `separating_rings` in [`super`]).
+pub(super) fn footprint_pad(len: f32) -> f32 {
+    0.02 * len + 1e-4
+}
+
+/// The parent's tube as it was built: its curve, one sample per ring (arc lengths from
+/// `offset` on: the arc length, in the coordinates of [`Trim`], of its first ring), its
+/// tube, and the positions of its vertices.
 pub(super) struct Built<'a> {
-    pub(super) arc: &'a [f32],
+    pub(super) curve: Curve<'a>,
     pub(super) offset: f32,
     pub(super) tube: &'a Tube,
     pub(super) positions: &'a [[f32; 3]],
@@ -545,26 +698,28 @@ pub(super) fn weld(
     feet: &[(f32, f32)],
     table: &[[f32; 2]],
     claims: &[Claim],
+    rim_behind: bool,
     j: &mut JunctionScratch,
-) -> Option<Claim> {
+) -> Result<Claim, Refusal> {
     let tube = parent.tube;
     let ring = tube.ring as i32;
     let rings = tube.rings as usize;
-    if rings < 2 || parent.arc.len() != rings || ring < 3 {
-        return None;
+    let arc = parent.curve.arc;
+    if rings < 2 || arc.len() != rings || parent.curve.points.len() != rings || ring < 3 {
+        return Err(Refusal::Cannot);
     }
     let step = TAU / ring as f32;
-    let feet = feet.get(trim.feet as usize..(trim.feet + trim.count) as usize)?;
+    let feet = feet.get(trim.feet as usize..(trim.feet + trim.count) as usize).ok_or(Refusal::Cannot)?;
     let row = |s: f32| -> Option<u32> {
         let s = s - parent.offset;
         if s < 0.0 {
             return None;
         }
-        Some((parent.arc.partition_point(|&a| a <= s).saturating_sub(1)).min(rings - 2) as u32)
+        Some((arc.partition_point(|&a| a <= s).saturating_sub(1)).min(rings - 2) as u32)
     };
     let (mut row0, mut row1, mut col0, mut col1) = (u32::MAX, 0u32, i32::MAX, i32::MIN);
     for &(s, rel) in feet {
-        let r = row(s)?;
+        let r = row(s).ok_or(Refusal::Cannot)?;
         let col = libm::floorf((trim.phi_centre + rel) / step) as i32;
         row0 = row0.min(r);
         row1 = row1.max(r);
@@ -575,12 +730,12 @@ pub(super) fn weld(
         Claim { rows: [row0, rings as u32 - 2], cols: [0, ring - 1], end: true }
     } else {
         if col1 - col0 + 1 > ring - 1 {
-            return None;
+            return Err(Refusal::Cannot);
         }
         Claim { rows: [row0, row1], cols: [col0, col1], end: false }
     };
     if claims.iter().any(|c| c.touches(&claim, ring)) {
-        return None;
+        return Err(Refusal::Cannot);
     }
     j.outer.clear();
     j.inner.clear();
@@ -593,7 +748,7 @@ pub(super) fn weld(
         let o = plane(trim.ring.centre);
         for c in 0..ring as u32 {
             let v = tube.vertex(row0, c);
-            let p = Vec3::from(*parent.positions.get(v as usize)?);
+            let p = Vec3::from(*parent.positions.get(v as usize).ok_or(Refusal::Cannot)?);
             j.outer.push((v, plane(p) - o));
         }
         trim.ring.vertices(table, &mut j.ring);
@@ -606,7 +761,7 @@ pub(super) fn weld(
             // Past the seam use the repeated last column, so `u` runs on.
             let col = if m == 0 && c != c0 { ring } else { m } as u32;
             let x = (c as f32 * step - phi_c) * radius;
-            j.outer.push((tube.vertex(r, col), Vec2::new(x, parent.arc[r as usize] - sc)));
+            j.outer.push((tube.vertex(r, col), Vec2::new(x, arc[r as usize] - sc)));
         };
         for c in c0..c1 {
             push(r0, c);
@@ -625,6 +780,21 @@ pub(super) fn weld(
             feet.iter().enumerate().map(|(v, &(s, rel))| (v as u32, Vec2::new(rel * radius, s - sc))),
         );
     }
+    // The rim must lie behind the plane of the child's ring, seen along the child: a
+    // rim vertex level with it or ahead (a parent's cell reaching past a ring that
+    // leaves at a slant, beside the child's tube) pulls the band forward over the
+    // tube's first cells, and the two cross near the ring. The ring is then moved out
+    // along the child by as much, and a little more.
+    let (centre, along, r) = (trim.ring.centre, trim.ring.tangent, trim.ring.radius);
+    let ahead = j
+        .outer
+        .iter()
+        .filter_map(|&(v, _)| parent.positions.get(v as usize))
+        .map(|&p| (Vec3::from(p) - centre).dot(along))
+        .fold(f32::MIN, f32::max);
+    if rim_behind && ahead > -RIM_BEHIND * r {
+        return Err(Refusal::Advance(ahead + 2.0 * RIM_BEHIND * r));
+    }
     // Stitch around the centroid of the ring's layout (where the ring is tilted far
     // from the parent's surface its centre's projection can lie off its own outline).
     // Both loops must turn once, counter-clockwise, around it, or the band would fold
@@ -638,12 +808,12 @@ pub(super) fn weld(
         || !winds_once(&j.outer)
         || !winds_once(&j.inner)
     {
-        return None;
+        return Err(Refusal::Cannot);
     }
     if !stitch(j) {
-        return None;
+        return Err(Refusal::Cannot);
     }
-    Some(claim)
+    Ok(claim)
 }
 
 /// One corner of a band triangle: a place along the rim or the ring (its length = the

@@ -30,7 +30,7 @@ use glam::Vec3;
 
 use crate::error::MeshError;
 use crate::skeleton::Skeleton;
-use junction::{Claim, Curve, JunctionScratch, Trim};
+use junction::{Claim, Curve, JunctionScratch, Refusal, Trim};
 use leaves::{BARE_FRACTION, BARE_FRACTION_TRUNK, emit_leaves, place_leaves};
 use tube::{
     COLLAR_RINGS, MAX_SUBDIVISIONS, RING_SPACING, Scratch, Tube, branch_curve, clamp_detail, collared,
@@ -109,6 +109,10 @@ pub struct Joints {
     pub bands: Range<u32>,
 }
 
+/// Most times a child is trimmed further out when its parent's rim would reach past
+/// its ring ([`Refusal::Advance`]).
+const ADVANCES: usize = 4;
+
 /// The junctions' claims, one list per tube that children were welded into: `head[b]`
 /// is tube `b`'s latest claim, `link[c]` the claim before claim `c` on the same tube.
 struct ClaimLists {
@@ -132,28 +136,69 @@ impl ClaimLists {
         })
     }
 
-    /// Welds the child in `s`, trimmed by `trim`, into tube `owner` (built as `on`),
-    /// unless its opening would touch one already there ([`junction::weld`]); on
-    /// success the claim is kept and the child's curve trimmed.
+    /// Welds the child in `s`, trimmed by `trim`, into tube `owner` (built as `on`, its
+    /// curve `curve`, its ring's cosines and sines `columns`, and `also` the other tube
+    /// the ring must clear), unless its
+    /// opening would touch one already there ([`junction::weld`]). Where the parent's
+    /// rim would reach past the ring, the child is trimmed further out and tried
+    /// again, up to [`ADVANCES`] times, and at last welded as first trimmed. On success
+    /// the claim is kept, the child's curve trimmed, and the trim's arc length along
+    /// the child returned.
     #[allow(clippy::too_many_arguments)]
     fn weld(
         &mut self,
         owner: usize,
         on: &junction::Built,
+        curve: &Curve,
+        columns: &[[f32; 2]],
+        also: Option<&Curve>,
         trim: &Trim,
-        feet: &[(f32, f32)],
+        reach_out: f32,
+        feet: &mut Vec<(f32, f32)>,
         s: &mut Scratch,
         js: &mut JunctionScratch,
         taken: &mut Vec<Claim>,
-    ) -> bool {
+    ) -> Option<f32> {
         taken.clear();
         taken.extend(self.on(owner).copied());
-        let Some(claim) = junction::weld(on, trim, feet, &s.ring, taken, js) else { return false };
+        let mut current = *trim;
+        let mut claim = None;
+        for _ in 0..ADVANCES {
+            match junction::weld(on, &current, feet, &s.ring, taken, true, js) {
+                Ok(c) => {
+                    claim = Some(c);
+                    break;
+                }
+                Err(Refusal::Advance(d)) => {
+                    if current.at + d > reach_out {
+                        break;
+                    }
+                    match junction::trim(curve, columns, also, current.at + d, reach_out, s, js, feet) {
+                        Some(t) => current = t,
+                        None => break,
+                    }
+                }
+                Err(Refusal::Cannot) => break,
+            }
+        }
+        if claim.is_none() {
+            // As first trimmed, or else where it first leaves the parent (the trim
+            // moved out no further), the rim wherever it falls.
+            current = *trim;
+            claim = junction::weld(on, &current, feet, &s.ring, taken, false, js).ok();
+            if claim.is_none()
+                && let Some(t) = junction::trim(curve, columns, also, 0.0, 0.0, s, js, feet)
+            {
+                current = t;
+                claim = junction::weld(on, &current, feet, &s.ring, taken, false, js).ok();
+            }
+        }
+        let claim = claim?;
         self.link.push(self.head[owner]);
         self.head[owner] = self.claims.len() as u32;
         self.claims.push(claim);
-        trim.apply(s);
-        true
+        current.apply(s);
+        Some(current.at)
     }
 }
 
@@ -460,9 +505,47 @@ pub fn mesh_skeleton_painted_into(
         ring_table(&mut s, &mut tables, ring);
         rings[bi] = ring as u32;
         if let Some(p) = b.parent.filter(|&p| settings.weld && p < bi && curves.has(p)) {
-            trims[bi] = junction::trim(&curves.get(p), None, &s, &mut js, &mut feet);
+            trims[bi] = junction::trim(
+                &curves.get(p),
+                table(&mut tables, rings[p] as usize),
+                None,
+                0.0,
+                f32::INFINITY,
+                &s,
+                &mut js,
+                &mut feet,
+            );
         }
         curves.push(bi, &s);
+    }
+
+    // A ring moved out along its branch (`junction::trim`) must stay short of the
+    // openings of that branch's own children: its tube starts at the ring. Where one
+    // went past, the branch is trimmed again, moved out no further than that.
+    let mut reach_out = vec![f32::INFINITY; n];
+    for (c, t) in trims.iter().enumerate() {
+        if let (Some(t), Some(p)) = (t, skeleton.branches[c].parent) {
+            let before = t.s_lo - 2.0 * junction::footprint_pad(t.s_hi - t.s_lo);
+            reach_out[p] = reach_out[p].min(before);
+        }
+    }
+    for bi in 0..n {
+        let Some(p) = skeleton.branches[bi].parent else { continue };
+        if trims[bi].is_none_or(|t| t.at <= reach_out[bi]) {
+            continue;
+        }
+        curves.load(bi, &mut s);
+        ring_table(&mut s, &mut tables, rings[bi] as usize);
+        trims[bi] = junction::trim(
+            &curves.get(p),
+            table(&mut tables, rings[p] as usize),
+            None,
+            0.0,
+            reach_out[bi],
+            &s,
+            &mut js,
+            &mut feet,
+        );
     }
 
     // 2. Rings added to parents where two children's openings could touch: on both
@@ -507,14 +590,26 @@ pub fn mesh_skeleton_painted_into(
         let parent = b.parent.and_then(|p| Some((p, tubes.get(p).copied().flatten()?)));
         if let (Some(trim), Some((p, parent_tube))) = (&trims[bi], parent) {
             let on = junction::Built {
-                arc: built.get(p).arc,
+                curve: built.get(p),
                 offset: offsets[p],
                 tube: &parent_tube,
                 positions: &mesh.positions,
             };
-            if claims.weld(p, &on, trim, &feet, &mut s, &mut js, &mut taken) {
+            if let Some(at) = claims.weld(
+                p,
+                &on,
+                &curves.get(p),
+                table(&mut tables, rings[p] as usize),
+                None,
+                trim,
+                reach_out[bi],
+                &mut feet,
+                &mut s,
+                &mut js,
+                &mut taken,
+            ) {
                 welded[bi] = true;
-                offsets[bi] = trim.at;
+                offsets[bi] = at;
             }
         }
         // A child whose opening on its parent's side would touch a sibling's (two limbs
@@ -541,18 +636,35 @@ pub fn mesh_skeleton_painted_into(
                 }
                 tried += 1;
                 feet_alt.clear();
-                let Some(alt) = junction::trim(&sib, Some(&built.get(p)), &s, &mut js, &mut feet_alt) else {
+                let Some(alt) = junction::trim(
+                    &sib,
+                    table(&mut tables, rings[c] as usize),
+                    Some(&built.get(p)),
+                    0.0,
+                    reach_out[bi],
+                    &s,
+                    &mut js,
+                    &mut feet_alt,
+                ) else {
                     continue;
                 };
-                let on = junction::Built {
-                    arc: sib.arc,
-                    offset: 0.0,
-                    tube: &sib_tube,
-                    positions: &mesh.positions,
-                };
-                if claims.weld(c, &on, &alt, &feet_alt, &mut s, &mut js, &mut taken) {
+                let on =
+                    junction::Built { curve: sib, offset: 0.0, tube: &sib_tube, positions: &mesh.positions };
+                if let Some(at) = claims.weld(
+                    c,
+                    &on,
+                    &sib,
+                    table(&mut tables, rings[c] as usize),
+                    Some(&built.get(p)),
+                    &alt,
+                    reach_out[bi],
+                    &mut feet_alt,
+                    &mut s,
+                    &mut js,
+                    &mut taken,
+                ) {
                     welded[bi] = true;
-                    offsets[bi] = alt.at;
+                    offsets[bi] = at;
                     on_sibling += 1;
                     break;
                 }
@@ -656,15 +768,6 @@ fn ring_table(s: &mut Scratch, tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) {
     s.ring.extend_from_slice(table(tables, ring));
 }
 
-/// How many footprint lengths a parent's ring may lie beyond a child's footprint, along
-/// the parent, before [`separating_rings`] adds one at the footprint's edge. Further, the
-/// band reaches out to it in long slivers that the child's own tube passes through where
-/// it leaves at a slant (measured on the 105-stroke sketch: 286 crossing bark triangle
-/// pairs, 223 of them band against child, with no ring added for this; 16 with a ring
-/// added at every footprint, +8.6 % triangles; 16 at this threshold, +7.6 %; 19 at four
-/// lengths, 49 at eight).
-const FAR_RING: f32 = 2.0;
-
 /// Where to add rings to each parent (`(parent, arc length)`, sorted):
 ///
 /// - so that children whose openings could touch are parted by a row of cells: two
@@ -674,7 +777,7 @@ const FAR_RING: f32 = 2.0;
 ///   parent's tip gets one below, a quarter of the tip's radius further down);
 /// - so that a band stays close to its footprint: a ring just below or just above any
 ///   child's footprint where the parent's nearest ring on that side lies more than
-///   [`FAR_RING`] footprint lengths away.
+///   [`junction::FAR_RING`] footprint lengths away.
 fn separating_rings(
     skeleton: &Skeleton,
     curves: &Curves,
@@ -721,13 +824,13 @@ fn separating_rings(
         for &(_, _, c) in group {
             let Some(t) = trims[c as usize] else { continue };
             let len = t.s_hi - t.s_lo;
-            let pad = 0.02 * len + 1e-4;
+            let pad = junction::footprint_pad(len);
             // How far the parent's rings lie beyond the footprint, below and above.
             let arc = curve.arc;
             let below = arc.partition_point(|&a| a < t.s_lo).checked_sub(1).map_or(0.0, |i| t.s_lo - arc[i]);
             let above = arc.get(arc.partition_point(|&a| a <= t.s_hi)).map_or(0.0, |&a| a - t.s_hi);
             let parted = mark[c as usize];
-            if parted || below > FAR_RING * len {
+            if parted || below > junction::FAR_RING * len {
                 // Below a footprint at the tip (a point there, for a child in line with
                 // the parent), a quarter of the parent's tip radius more: within the
                 // rings' tolerance of the tip the ring would not be added, and the tip's
@@ -735,7 +838,7 @@ fn separating_rings(
                 let tip = if t.end { 0.25 * curve.radii.last().copied().unwrap_or(0.0) } else { 0.0 };
                 out.push((p, t.s_lo - pad - tip));
             }
-            if !t.end && (parted || above > FAR_RING * len) {
+            if !t.end && (parted || above > junction::FAR_RING * len) {
                 out.push((p, t.s_hi + pad));
             }
         }
@@ -819,10 +922,14 @@ fn estimate(
         // its first point beyond three parent radii of the attachment; its rings as
         // `resample` makes them.
         axis.clear();
-        axis.extend(tube::tube_axis(b, r0).map(|(p, _)| p));
-        let from = match b.parent.and_then(|p| skeleton.branches.get(p)) {
-            Some(p) if axis.len() >= 2 => {
-                let inside = 3.0 * crate::skeleton::radius_at(p, b.attach.t);
+        let parent = b.parent.and_then(|p| skeleton.branches.get(p));
+        let r_parent = parent.map_or(0.0, |p| crate::skeleton::radius_at(p, b.attach.t));
+        let way = parent
+            .map_or(Vec3::ZERO, |p| crate::skeleton::tangent_at(&p.points, b.attach.t).normalize_or_zero());
+        axis.extend(tube::tube_axis(b, r0, (r_parent + 2.0 * r0, way)).map(|(p, _)| p));
+        let from = match parent {
+            Some(_) if axis.len() >= 2 => {
+                let inside = 3.0 * r_parent;
                 axis.iter().position(|q| q.distance(b.attach.point) > inside).unwrap_or(axis.len())
             }
             _ => 0,

@@ -92,7 +92,11 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
     s.axis.clear();
     s.radii.clear();
     let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
-    for (p, r) in tube_axis(b, r0) {
+    let near = b.parent.and_then(|p| skeleton.branches.get(p)).map_or((0.0, Vec3::ZERO), |p| {
+        let axis = crate::skeleton::tangent_at(&p.points, b.attach.t).normalize_or_zero();
+        (crate::skeleton::radius_at(p, b.attach.t) + 2.0 * r0, axis)
+    });
+    for (p, r) in tube_axis(b, r0, near) {
         s.axis.push(p);
         s.radii.push(r);
     }
@@ -114,8 +118,11 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
 
 /// The axis a branch's tube is built around, with its radii: the attachment point first
 /// for a child that starts away from it (`r0` its radius), then the branch's points,
-/// each dropped when within `1e-5` of the one kept before it.
-pub(super) fn tube_axis(b: &Branch, r0: f32) -> impl Iterator<Item = (Vec3, f32)> + '_ {
+/// each dropped when within `1e-5` of the one kept before it. For such a child, points
+/// within `near.0` of the attachment (the parent's radius there and two of the child's:
+/// inside the parent or just outside it) are left out too, but for the last two, where
+/// the tube would still leave the parent's axis (`near.1`) at 30° or more.
+pub(super) fn tube_axis(b: &Branch, r0: f32, near: (f32, Vec3)) -> impl Iterator<Item = (Vec3, f32)> + '_ {
     let lead = (b.parent.is_some()
         && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25))
     .then_some((b.attach.point, r0));
@@ -132,11 +139,30 @@ pub(super) fn tube_axis(b: &Branch, r0: f32) -> impl Iterator<Item = (Vec3, f32)
             .count(),
         None => 0,
     };
+    // A child that starts away from its attachment, just outside the parent, and turns
+    // there to its way out (a brush stroke's first internode, a limb lifted off its
+    // parent's axis) bends within its own radius: its tube folded through itself on the
+    // inside of the bend (16 crossing triangle pairs at one such joint). Its tube leaves
+    // the attachment straight for the first point beyond that reach instead.
+    let close = match lead {
+        Some((at, _)) => {
+            let k = b
+                .points
+                .iter()
+                .skip(behind)
+                .take(b.points.len().saturating_sub(behind + 2))
+                .take_while(|p| p.distance(at) < near.0)
+                .count();
+            let way = b.points.get(behind + k).map_or(Vec3::ZERO, |&p| (p - at).normalize_or_zero());
+            if way.cross(near.1).length() >= 0.5 { k } else { 0 }
+        }
+        None => 0,
+    };
     let points = b
         .points
         .iter()
         .enumerate()
-        .skip(behind)
+        .skip(behind + close)
         .map(move |(k, &p)| (p, b.radii.get(k).copied().unwrap_or(r0).max(1e-5)));
     let mut last: Option<Vec3> = None;
     lead.into_iter().chain(points).filter(move |&(p, _)| {
