@@ -526,10 +526,13 @@ pub(super) fn trim(
     }
     let from = feet.len();
     let mut advances = 0;
+    // The parent's segments the ring projects onto: all those near at first, then (a
+    // ring moved out projects close to where it did) those around the last footprint.
+    let mut span = 0..j.near.len();
     // The ring before the last move out, to fall back on where the moved one fails.
     let mut before: Option<(usize, f32, Ring, f32)> = None;
     let mut last = false;
-    loop {
+    'attempt: loop {
         // A moved ring that fails a test below gives way to the one before it.
         macro_rules! refuse {
             () => {{
@@ -537,8 +540,9 @@ pub(super) fn trim(
                 match before.take() {
                     Some(b) => {
                         (k, u, first, at) = b;
+                        span = 0..j.near.len();
                         last = true;
-                        continue;
+                        continue 'attempt;
                     }
                     None => return None,
                 }
@@ -549,7 +553,8 @@ pub(super) fn trim(
             refuse!();
         }
         first.vertices(table, &mut j.ring);
-        let (kc, fc, _) = project(&j.near, first.centre);
+        let near = &j.near[span.clone()];
+        let (kc, fc, _) = project(near, first.centre);
         let phi_centre = angle_at(parent, kc, fc, first.centre);
         let radius = parent.radii[kc] + (parent.radii[kc + 1] - parent.radii[kc]) * fc;
         let s_centre = parent.arc[kc] + fc * (parent.arc[kc + 1] - parent.arc[kc]);
@@ -565,8 +570,10 @@ pub(super) fn trim(
         feet.truncate(from);
         let (mut s_lo, mut s_hi, mut phi_lo, mut phi_hi) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
         let mut end = false;
+        let (mut k_lo, mut k_hi) = (kc, kc);
         for &q in &j.ring {
-            let (k, f, raw) = project(&j.near, q);
+            let (k, f, raw) = project(near, q);
+            (k_lo, k_hi) = (k_lo.min(k), k_hi.max(k));
             if k == 0 && raw < 0.0 {
                 refuse!();
             }
@@ -638,12 +645,15 @@ pub(super) fn trim(
         }
         let axis_dir = (parent.points[kc + 1] - parent.points[kc]).normalize_or(first.tangent);
         let sin2 = first.tangent.cross(axis_dir).length_squared().max(0.25);
-        let to = at + (ahead + 2.0 * RIM_BEHIND * r) / sin2;
+        let to = at + 1.25 * (ahead + 2.0 * RIM_BEHIND * r) / sin2;
         if to > walk.max(at) + 4.0 * r_child || to > reach_out {
             return Some(trim);
         }
         match ring_at(to, (&mut j.ring, &mut j.reach)) {
             Some(next) => {
+                let lo = j.near.partition_point(|g| g.k + 1 < k_lo);
+                let hi = j.near.partition_point(|g| g.k <= k_hi + 2);
+                span = lo..hi.max(lo + 1).min(j.near.len());
                 before = Some((k, u, first, at));
                 (k, u, first) = next;
                 at = to;
