@@ -923,13 +923,10 @@ fn estimate(
         // `resample` makes them.
         axis.clear();
         let parent = b.parent.and_then(|p| skeleton.branches.get(p));
-        let r_parent = parent.map_or(0.0, |p| crate::skeleton::radius_at(p, b.attach.t));
-        let way = parent
-            .map_or(Vec3::ZERO, |p| crate::skeleton::tangent_at(&p.points, b.attach.t).normalize_or_zero());
-        axis.extend(tube::tube_axis(b, r0, (r_parent + 2.0 * r0, way)).map(|(p, _)| p));
+        axis.extend(tube::tube_axis(b, parent, r0).map(|(p, _)| p));
         let from = match parent {
-            Some(_) if axis.len() >= 2 => {
-                let inside = 3.0 * r_parent;
+            Some(p) if axis.len() >= 2 => {
+                let inside = 3.0 * crate::skeleton::radius_at(p, b.attach.t);
                 axis.iter().position(|q| q.distance(b.attach.point) > inside).unwrap_or(axis.len())
             }
             _ => 0,

@@ -92,11 +92,7 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
     s.axis.clear();
     s.radii.clear();
     let r0 = b.radii.first().copied().unwrap_or(0.01).max(1e-5);
-    let near = b.parent.and_then(|p| skeleton.branches.get(p)).map_or((0.0, Vec3::ZERO), |p| {
-        let axis = crate::skeleton::tangent_at(&p.points, b.attach.t).normalize_or_zero();
-        (crate::skeleton::radius_at(p, b.attach.t) + 2.0 * r0, axis)
-    });
-    for (p, r) in tube_axis(b, r0, near) {
+    for (p, r) in tube_axis(b, b.parent.and_then(|p| skeleton.branches.get(p)), r0) {
         s.axis.push(p);
         s.radii.push(r);
     }
@@ -119,10 +115,14 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
 /// The axis a branch's tube is built around, with its radii: the attachment point first
 /// for a child that starts away from it (`r0` its radius), then the branch's points,
 /// each dropped when within `1e-5` of the one kept before it. For such a child, points
-/// within `near.0` of the attachment (the parent's radius there and two of the child's:
-/// inside the parent or just outside it) are left out too, but for the last two, where
-/// the tube would still leave the parent's axis (`near.1`) at 30° or more.
-pub(super) fn tube_axis(b: &Branch, r0: f32, near: (f32, Vec3)) -> impl Iterator<Item = (Vec3, f32)> + '_ {
+/// within the parent's radius there and two of the child's of the attachment (inside
+/// the parent or just outside it) are left out too, but for the last two, where the
+/// tube would still leave the parent's axis at 30° or more.
+pub(super) fn tube_axis<'a>(
+    b: &'a Branch,
+    parent: Option<&Branch>,
+    r0: f32,
+) -> impl Iterator<Item = (Vec3, f32)> + 'a {
     let lead = (b.parent.is_some()
         && b.points.first().is_some_and(|p| p.distance(b.attach.point) > r0 * 0.25))
     .then_some((b.attach.point, r0));
@@ -144,19 +144,21 @@ pub(super) fn tube_axis(b: &Branch, r0: f32, near: (f32, Vec3)) -> impl Iterator
     // parent's axis) bends within its own radius: its tube folded through itself on the
     // inside of the bend (16 crossing triangle pairs at one such joint). Its tube leaves
     // the attachment straight for the first point beyond that reach instead.
-    let close = match lead {
-        Some((at, _)) => {
+    let close = match (lead, parent) {
+        (Some((at, _)), Some(parent)) => {
+            let near = crate::skeleton::radius_at(parent, b.attach.t) + 2.0 * r0;
             let k = b
                 .points
                 .iter()
                 .skip(behind)
                 .take(b.points.len().saturating_sub(behind + 2))
-                .take_while(|p| p.distance(at) < near.0)
+                .take_while(|p| p.distance(at) < near)
                 .count();
             let way = b.points.get(behind + k).map_or(Vec3::ZERO, |&p| (p - at).normalize_or_zero());
-            if way.cross(near.1).length() >= 0.5 { k } else { 0 }
+            let axis = crate::skeleton::tangent_at(&parent.points, b.attach.t).normalize_or_zero();
+            if k > 0 && way.cross(axis).length() >= 0.5 { k } else { 0 }
         }
-        None => 0,
+        _ => 0,
     };
     let points = b
         .points
