@@ -138,12 +138,12 @@ impl ClaimLists {
 
     /// Welds the child in `s`, trimmed by `trim`, into tube `owner` (built as `on`, its
     /// curve `curve`, its ring's cosines and sines `columns`, and `also` the other tube
-    /// the ring must clear), unless its
-    /// opening would touch one already there ([`junction::weld`]). Where the parent's
-    /// rim would reach past the ring, the child is trimmed further out and tried
-    /// again, up to [`ADVANCES`] times, and at last welded as first trimmed. On success
-    /// the claim is kept, the child's curve trimmed, and the trim's arc length along
-    /// the child returned.
+    /// the ring must clear), unless its opening would touch one already there
+    /// ([`junction::weld`]). Where the parent's rim would reach past the ring, the child
+    /// is trimmed further out (never past `reach_out`) and tried again, up to
+    /// [`ADVANCES`] times, and at last welded as first trimmed. On success the claim is
+    /// kept, the child's curve trimmed, and the trim's arc length along the child
+    /// returned.
     #[allow(clippy::too_many_arguments)]
     fn weld(
         &mut self,
