@@ -879,8 +879,8 @@ const FOOTPRINT_COLUMNS: f32 = 10.0;
 impl Footprint {
     /// Whether two openings on one parent lie so close that the parent's cells cannot
     /// part them: they overlap along the axis (rows are added between openings that do
-    /// not) and lie less than two columns apart around it (each opening takes whole
-    /// cells, and two that share a vertex cannot both be welded).
+    /// not) and lie less than a column apart around it (each opening takes whole cells,
+    /// and two that share a vertex cannot both be welded).
     fn crowds(&self, other: &Footprint) -> bool {
         let d = other.at - self.at;
         let along = d.dot(self.axis).abs();
