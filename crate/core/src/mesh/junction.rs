@@ -305,13 +305,20 @@ fn project(near: &[Segment], q: Vec3) -> (usize, f32, f32) {
 /// The angle of `q` around the parent's axis at segment `k`, fraction `f`, in the
 /// parent's ring frame there (the angle the tube gives column `j`: `2π j / ring`).
 fn angle_at(parent: &Curve, k: usize, f: f32, q: Vec3) -> f32 {
+    let (o, rv, bv) = frame_at(parent, k, f);
+    let d = q - o;
+    atan2(d.dot(bv), d.dot(rv))
+}
+
+/// The parent's ring frame at segment `k`, fraction `f`: the axis point there and the
+/// directions of angle 0 and π/2 (tangents and normals interpolated, the normal made
+/// square to the tangent), as the tube's columns are laid out.
+fn frame_at(parent: &Curve, k: usize, f: f32) -> (Vec3, Vec3, Vec3) {
     let (a, b) = (parent.points[k], parent.points[k + 1]);
     let t = parent.tangents[k].lerp(parent.tangents[k + 1], f).normalize_or((b - a).normalize_or(Vec3::Y));
     let n = parent.normals[k].lerp(parent.normals[k + 1], f);
     let rv = (n - t * n.dot(t)).normalize_or(parent.normals[k]);
-    let bv = t.cross(rv);
-    let d = q - a.lerp(b, f);
-    atan2(d.dot(bv), d.dot(rv))
+    (a.lerp(b, f), rv, t.cross(rv))
 }
 
 /// `atan2(y, x)` in `(−π, π]` within 1e-5 radians: the arctangent's polynomial on
@@ -617,8 +624,8 @@ pub(super) fn trim(
         // The rows' edges: the parent's nearest rings, or rings added just beyond the
         // footprint where those lie further than `FAR_RING` lengths (as
         // `separating_rings` in [`super`] adds them).
-        let below = arc.partition_point(|&a| a < s_lo).checked_sub(1).map_or(s_lo - pad, |i| arc[i]);
-        let above = arc.get(arc.partition_point(|&a| a <= s_hi)).copied().unwrap_or(s_hi + pad);
+        let (below, above) = nearest_rings(arc, s_lo, s_hi);
+        let (below, above) = (below.unwrap_or(s_lo - pad), above.unwrap_or(s_hi + pad));
         let back = if s_lo - below > FAR_RING * len { s_lo - pad } else { below };
         let front = if above - s_hi > FAR_RING * len { s_hi + pad } else { above };
         // Its columns' edges, as `weld` takes whole cells.
@@ -664,8 +671,8 @@ pub(super) fn trim(
     }
 }
 
-/// The parent's ring frame at arc length `s` along its curve (as [`angle_at`] measures
-/// angles in it): the axis point, the directions of angle 0 and π/2, and the radius.
+/// The parent's ring frame at arc length `s` along its curve ([`frame_at`]), and its
+/// radius there.
 fn surface_frame(parent: &Curve, s: f32) -> Option<(Vec3, Vec3, Vec3, f32)> {
     let np = parent.points.len();
     if np < 2 {
@@ -674,12 +681,17 @@ fn surface_frame(parent: &Curve, s: f32) -> Option<(Vec3, Vec3, Vec3, f32)> {
     let k = parent.arc.partition_point(|&a| a <= s).saturating_sub(1).min(np - 2);
     let len = parent.arc[k + 1] - parent.arc[k];
     let f = ((s - parent.arc[k]) / len.max(1e-12)).clamp(0.0, 1.0);
-    let (a, b) = (parent.points[k], parent.points[k + 1]);
-    let t = parent.tangents[k].lerp(parent.tangents[k + 1], f).normalize_or((b - a).normalize_or(Vec3::Y));
-    let n = parent.normals[k].lerp(parent.normals[k + 1], f);
-    let rv = (n - t * n.dot(t)).normalize_or(parent.normals[k]);
+    let (o, rv, bv) = frame_at(parent, k, f);
     let radius = parent.radii[k] + (parent.radii[k + 1] - parent.radii[k]) * f;
-    Some((a.lerp(b, f), rv, t.cross(rv), radius))
+    Some((o, rv, bv, radius))
+}
+
+/// The arc lengths of the parent's nearest curve samples (its rings before any are
+/// added) below `s_lo` and above `s_hi`, where there are any.
+pub(super) fn nearest_rings(arc: &[f32], s_lo: f32, s_hi: f32) -> (Option<f32>, Option<f32>) {
+    let below = arc.partition_point(|&a| a < s_lo).checked_sub(1).map(|i| arc[i]);
+    let above = arc.get(arc.partition_point(|&a| a <= s_hi)).copied();
+    (below, above)
 }
 
 /// How far beyond a footprint `len` long along its parent the rings that bound its
@@ -795,15 +807,17 @@ pub(super) fn weld(
     // leaves at a slant, beside the child's tube) pulls the band forward over the
     // tube's first cells, and the two cross near the ring. The ring is then moved out
     // along the child by as much, and a little more.
-    let (centre, along, r) = (trim.ring.centre, trim.ring.tangent, trim.ring.radius);
-    let ahead = j
-        .outer
-        .iter()
-        .filter_map(|&(v, _)| parent.positions.get(v as usize))
-        .map(|&p| (Vec3::from(p) - centre).dot(along))
-        .fold(f32::MIN, f32::max);
-    if rim_behind && ahead > -RIM_BEHIND * r {
-        return Err(Refusal::Advance(ahead + 2.0 * RIM_BEHIND * r));
+    if rim_behind {
+        let (centre, along, r) = (trim.ring.centre, trim.ring.tangent, trim.ring.radius);
+        let ahead = j
+            .outer
+            .iter()
+            .filter_map(|&(v, _)| parent.positions.get(v as usize))
+            .map(|&p| (Vec3::from(p) - centre).dot(along))
+            .fold(f32::MIN, f32::max);
+        if ahead > -RIM_BEHIND * r {
+            return Err(Refusal::Advance(ahead + 2.0 * RIM_BEHIND * r));
+        }
     }
     // Stitch around the centroid of the ring's layout (where the ring is tilted far
     // from the parent's surface its centre's projection can lie off its own outline).

@@ -827,8 +827,8 @@ fn separating_rings(
             let pad = junction::footprint_pad(len);
             // How far the parent's rings lie beyond the footprint, below and above.
             let arc = curve.arc;
-            let below = arc.partition_point(|&a| a < t.s_lo).checked_sub(1).map_or(0.0, |i| t.s_lo - arc[i]);
-            let above = arc.get(arc.partition_point(|&a| a <= t.s_hi)).map_or(0.0, |&a| a - t.s_hi);
+            let (below, above) = junction::nearest_rings(arc, t.s_lo, t.s_hi);
+            let (below, above) = (below.map_or(0.0, |a| t.s_lo - a), above.map_or(0.0, |a| a - t.s_hi));
             let parted = mark[c as usize];
             if parted || below > junction::FAR_RING * len {
                 // Below a footprint at the tip (a point there, for a child in line with
