@@ -835,13 +835,21 @@ impl Grid {
         grid
     }
 
-    /// Whether `f` holds for any segment listed in the buckets of the box `lo..hi`.
-    fn any_near(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(&Seg) -> bool) -> bool {
+    /// Whether `f` holds for any segment of a branch before `before` listed in the
+    /// buckets of the box `lo..hi`. A bucket lists its segments in the order they were
+    /// added, which is branch order, so its scan stops at the first later branch: the
+    /// twig pass tests each twig only against the twigs before it, and on a dense crown
+    /// the later ones were most of the candidates.
+    fn any_near(&self, lo: Vec3, hi: Vec3, before: u32, mut f: impl FnMut(&Seg) -> bool) -> bool {
         let mut found = false;
         self.for_cells(lo, hi, |h| {
             if !found {
                 let (a, b) = (self.start[h] as usize, self.start[h + 1] as usize);
-                found = self.items[a..b].iter().any(|&i| f(&self.segs[i as usize]));
+                found = self.items[a..b]
+                    .iter()
+                    .map(|&i| &self.segs[i as usize])
+                    .take_while(|e| e.branch < before)
+                    .any(&mut f);
             }
         });
         found
@@ -1022,8 +1030,8 @@ pub fn prune_touching_twigs(skeleton: &mut Skeleton) -> usize {
         for (k, w) in bt.points.windows(2).enumerate() {
             let r = Vec3::splat(bt.radii[k].max(bt.radii[k + 1]));
             let (lo, hi) = (w[0].min(w[1]) - r, w[0].max(w[1]) + r);
-            touch = twigs.any_near(lo, hi, |e| touches(k, arc, e))
-                || limbs.as_ref().is_some_and(|g| g.any_near(lo, hi, |e| touches(k, arc, e)));
+            touch = twigs.any_near(lo, hi, t as u32, |e| touches(k, arc, e))
+                || limbs.as_ref().is_some_and(|g| g.any_near(lo, hi, u32::MAX, |e| touches(k, arc, e)));
             if touch {
                 break;
             }

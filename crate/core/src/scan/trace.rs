@@ -521,12 +521,12 @@ pub(crate) fn scale_to_trunk(skeleton: &mut Skeleton, measured: f32) -> bool {
 }
 
 /// Finishes a traced tree as a sketched one is finished: twigs grown on the traced
-/// branches by `doc`'s twig settings, those that touch another branch dropped, radii for
-/// all of it by the allometry, generated branches shaped by the Murray angle and
-/// gravity; then the twigs that leave the scanned crown dropped (a twig any of whose
-/// points is farther than [`CROWN_REACH`] from every point of `cloud`, the placed scan,
-/// goes with what grows on it: twigs fill the crown the scan shows, they do not widen
-/// it), and every radius scaled again to the trunk the scan measured (the twigs count
+/// branches by `doc`'s twig settings, those that leave the scanned crown dropped (a twig
+/// any of whose points is farther than [`CROWN_REACH`] from every point of `cloud`, the
+/// placed scan, goes with what grows on it: twigs fill the crown the scan shows, they do
+/// not widen it), those that touch another branch dropped, radii for all of it by the
+/// allometry, generated branches shaped by the Murray angle and gravity; then the
+/// shaped twigs that leave the crown dropped, and every radius scaled again to the trunk the scan measured (the twigs count
 /// in the pipe model, so the allometry alone would thicken the trunk). Returns the twigs
 /// grown and the twigs dropped outside the crown.
 pub fn finish_traced(
@@ -546,15 +546,19 @@ pub fn finish_traced(
     }
     let report = grow_twigs(skeleton, &doc, None)?;
     let s = &doc.settings;
+    // The twigs outside the crown go before the pruning, which costs the most per twig,
+    // and once more after the shaping has moved them.
+    let mut outside = drop_twigs_outside(skeleton, cloud, CROWN_REACH);
     assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     if prune_touching_twigs(skeleton) > 0 {
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     }
     shape_generated(skeleton, s);
-    let outside = drop_twigs_outside(skeleton, cloud, CROWN_REACH);
-    if outside > 0 {
+    let shaped_outside = drop_twigs_outside(skeleton, cloud, CROWN_REACH);
+    if shaped_outside > 0 {
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     }
+    outside += shaped_outside;
     if let Some(r) = traced.report.trunk_radius {
         scale_to_trunk(skeleton, r);
     }
