@@ -15,7 +15,7 @@
 //!                  [--max-memory MB]            (as for build)
 //! treesketch trace DOC.json -o OUT.glb          trace a document's strokes over its scan and
 //!                  [--no-fill]                  fill in the rest from the automatic trace
-//! treesketch trace SCAN -o OUT.glb --auto       trace a tree in a point cloud (.xyz, .ply)
+//! treesketch trace SCAN -o OUT.glb --auto       trace a tree in a point cloud (.xyz, .ply, .las)
 //!                  [--up z|y] [--voxel M]       with no strokes, export a .glb, print stats
 //!                  [--no-twigs] [--fit]         (twigs are grown on the traced branches; --fit
 //!                                               measures the model against the scan)

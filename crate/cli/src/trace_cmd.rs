@@ -8,7 +8,7 @@
 //! - `DOC.json`: a document whose `scan` names the scan (`path` relative to the
 //!   document's folder, never outside it; `up`) and whose `trace` strokes are traced
 //!   over it (`core::scan::stroke`); with none, `--auto` traces the whole scan.
-//! - `SCAN`: a point cloud, `.xyz`/`.txt` (x y z per line) or `.ply` (ASCII or binary),
+//! - `SCAN`: a point cloud, `.xyz`/`.txt` (x y z per line), `.ply` (ASCII or binary) or `.las`,
 //!   traced with no strokes (`--auto`, `core::scan::trace`).
 //! - `--up z|y`: a scan's up axis (default `z`). The cloud is placed as
 //!   `core::scan::place` says (base centred, lowest point on the ground).

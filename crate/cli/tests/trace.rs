@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-use treesketch_core::scan::read::write_ply_binary;
+use treesketch_core::scan::read::{write_las, write_ply_binary};
 use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
 
 fn bin() -> Command {
@@ -48,19 +48,26 @@ fn assert_clean_failure(out: &Output, needle: &str) {
 }
 
 #[test]
-fn a_scanned_tree_traces_into_a_glb_from_text_and_ply() {
+fn a_scanned_tree_traces_into_a_glb_from_text_ply_and_las() {
     let pts = scan_points();
-    // As text with the scanner's z up (world y is the file's z; world z is −y).
+    // As text and as LAS, georeferenced with the scanner's z up (world y is the file's
+    // z; world z is −y).
+    let surveyed: Vec<[f64; 3]> = pts
+        .iter()
+        .map(|p| [f64::from(p[0]) + 512_000.0, -f64::from(p[2]) + 6_543_000.0, f64::from(p[1]) + 50.0])
+        .collect();
     let mut text = String::from("X Y Z intensity\n");
-    for p in &pts {
-        text.push_str(&format!("{} {} {} 17\n", p[0] + 1000.0, -p[2] + 2000.0, p[1] + 50.0));
+    for p in &surveyed {
+        text.push_str(&format!("{} {} {} 17\n", p[0], p[1], p[2]));
     }
     let xyz = dir().join("tree.xyz");
     std::fs::write(&xyz, text).unwrap();
     let ply = dir().join("tree.ply");
     std::fs::write(&ply, write_ply_binary(&pts)).unwrap();
+    let las = dir().join("tree.las");
+    std::fs::write(&las, write_las(&surveyed).unwrap()).unwrap();
     let mut heights = Vec::new();
-    for (scan, up) in [(&xyz, "z"), (&ply, "y")] {
+    for (scan, up) in [(&xyz, "z"), (&ply, "y"), (&las, "z")] {
         let glb = out_dir().join(format!("trace-{}.glb", scan.extension().unwrap().to_string_lossy()));
         let out = bin().arg("trace").arg(scan).args(["--auto", "--up", up, "-o"]).arg(&glb).output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -82,6 +89,7 @@ fn a_scanned_tree_traces_into_a_glb_from_text_and_ply() {
     }
     // The same tree whichever file and axis it came in.
     assert!((heights[0] - heights[1]).abs() < 0.05, "{heights:?}");
+    assert!((heights[0] - heights[2]).abs() < 0.05, "{heights:?}");
     assert!((5.0..7.0).contains(&heights[0]), "{heights:?}");
 }
 
@@ -108,6 +116,11 @@ fn bad_scans_are_one_line_errors() {
     let mut ply = write_ply_binary(&[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 2.0, 0.0]]);
     ply.truncate(ply.len() - 5);
     assert_clean_failure(&run(&write("cut.ply", &ply), &[]), "truncated");
+    let mut laz = write_las(&[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]).unwrap();
+    laz[104] |= 0x80;
+    assert_clean_failure(&run(&write("tree.laz", &laz), &[]), "compressed (LAZ): decompress it");
+    let las = write_las(&[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]).unwrap();
+    assert_clean_failure(&run(&write("cut.las", &las[..las.len() - 3]), &[]), "truncated");
     assert_clean_failure(&run(&d.join("missing.xyz"), &[]), "cannot read");
     assert_clean_failure(&run(&write("far.xyz", b"0 0 0\n0 0 9000\n"), &[]), "over the 1000 m");
     assert_clean_failure(&run(&write("dot.xyz", b"1 1 1\n1 1 1.001\n"), &[]), "no tree found");

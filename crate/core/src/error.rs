@@ -28,8 +28,12 @@ pub enum ScanError {
     /// The PLY header is malformed or describes data this reader does not take.
     #[error("PLY header: {0}")]
     PlyHeader(String),
-    /// The PLY body ends before the header's element counts are met.
-    #[error("the PLY file is truncated: {0}")]
+    /// The LAS header is malformed or describes data this reader does not take (LAZ,
+    /// LASzip-compressed, among them).
+    #[error("LAS header: {0}")]
+    LasHeader(String),
+    /// The file ends before the points its header announces.
+    #[error("the file is truncated: {0}")]
     Truncated(String),
     /// More points than the budget allows.
     #[error("the scan has {count} points or more, over this build's budget of {limit}")]

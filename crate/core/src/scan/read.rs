@@ -1,8 +1,16 @@
 //! Reading point clouds: text clouds (`.xyz`, `.txt`: `x y z` per line, extra columns
-//! ignored) and PLY (Turk 1994, "The PLY polygon file format"), ASCII and binary of
-//! either byte order.
+//! ignored), PLY (Turk 1994, "The PLY polygon file format"), ASCII and binary of
+//! either byte order, and LAS, the airborne and terrestrial laser scanners' exchange
+//! format (ASPRS, "LAS specification", versions 1.0 to 1.4 R15, 2019), uncompressed.
 //!
-//! Both readers keep the coordinates in `f64` (surveyed scans carry georeferenced
+//! Why LAS is read here and not through the `las` crate: that crate takes `chrono` with
+//! its clock (which on wasm32 pulls in the JavaScript bindings the core keeps out of)
+//! and `uuid`, for a header of fixed offsets and three scaled integers per point. LAZ,
+//! LAS compressed by LASzip (Isenburg 2013, "LASzip: lossless compression of LiDAR
+//! data"), is recognised and refused with a message naming the tools that decompress it;
+//! its arithmetic-coded point streams are not decoded yet.
+//!
+//! The readers keep the coordinates in `f64` (surveyed scans carry georeferenced
 //! coordinates of six or seven digits before the point, which `f32` would round to
 //! centimetres) and check the point budget as they go, so a cloud over it is refused
 //! before it is held.
@@ -12,11 +20,14 @@ use crate::error::ScanError;
 /// The raw coordinates of a cloud, as the file gives them (no placement).
 pub type RawPoints = Vec<[f64; 3]>;
 
-/// Reads a cloud from its bytes: PLY when they start with the `ply` magic line, a text
-/// cloud otherwise. At most `max_points` points are accepted.
+/// Reads a cloud from its bytes: PLY when they start with the `ply` magic line, LAS when
+/// they start with its `LASF` signature, a text cloud otherwise. At most `max_points`
+/// points are accepted.
 pub fn read_cloud(bytes: &[u8], max_points: usize) -> Result<RawPoints, ScanError> {
     let points = if bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n") {
         read_ply(bytes, max_points)?
+    } else if bytes.starts_with(b"LASF") {
+        read_las(bytes, max_points)?
     } else {
         read_xyz(bytes, max_points)?
     };
@@ -333,6 +344,151 @@ pub fn read_ply(bytes: &[u8], max_points: usize) -> Result<RawPoints, ScanError>
 }
 
 /// A list's length read as a number: a whole, non-negative count.
+/// The public header block's fields this reader uses, by byte offset (little-endian
+/// throughout; the specification's table 3 for LAS 1.4, whose first 227 bytes every
+/// version shares).
+mod las {
+    pub const VERSION_MAJOR: usize = 24;
+    pub const VERSION_MINOR: usize = 25;
+    pub const HEADER_SIZE: usize = 94;
+    pub const POINT_OFFSET: usize = 96;
+    pub const POINT_FORMAT: usize = 104;
+    pub const RECORD_LENGTH: usize = 105;
+    pub const LEGACY_COUNT: usize = 107;
+    pub const SCALE: usize = 131;
+    pub const OFFSET: usize = 155;
+    /// The shortest header (LAS 1.0 to 1.2).
+    pub const MIN_HEADER: usize = 227;
+    /// The 64-bit point count of LAS 1.4, and the header that holds it.
+    pub const COUNT_64: usize = 247;
+    pub const HEADER_14: usize = 375;
+    /// The point data format's two high bits: set by LASzip on compressed files.
+    pub const COMPRESSED: u8 = 0xC0;
+    /// Every point record starts with `X`, `Y`, `Z` as `i32`.
+    pub const XYZ_BYTES: usize = 12;
+}
+
+/// Reads an uncompressed LAS file (versions 1.0 to 1.4, any point data format: every
+/// record starts with its scaled `i32` coordinates, `X · scale + offset` metres in the
+/// scan's own reference system). The point count is the 64-bit one of a LAS 1.4 header
+/// where it is set, else the 32-bit one, and it is checked against `max_points` and the
+/// file's length before any point is read. A LAZ file (the point data format's high bits
+/// set) is refused with a message.
+pub fn read_las(bytes: &[u8], max_points: usize) -> Result<RawPoints, ScanError> {
+    let bad = |m: String| ScanError::LasHeader(m);
+    if !bytes.starts_with(b"LASF") || bytes.len() < las::MIN_HEADER {
+        return Err(bad(format!(
+            "{} bytes, shorter than the {} of a LAS header",
+            bytes.len(),
+            las::MIN_HEADER
+        )));
+    }
+    let u8_at = |at: usize| bytes.get(at).copied().unwrap_or(0);
+    let u16_at = |at: usize| bytes.get(at..at + 2).map_or(0, |b| u16::from_le_bytes([b[0], b[1]]));
+    let u32_at =
+        |at: usize| bytes.get(at..at + 4).map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    let u64_at = |at: usize| {
+        bytes.get(at..at + 8).and_then(|b| <[u8; 8]>::try_from(b).ok()).map_or(0, u64::from_le_bytes)
+    };
+    let f64_at = |at: usize| f64::from_bits(u64_at(at));
+    let (major, minor) = (u8_at(las::VERSION_MAJOR), u8_at(las::VERSION_MINOR));
+    if major != 1 || minor > 4 {
+        return Err(bad(format!("version {major}.{minor}: only LAS 1.0 to 1.4 are read")));
+    }
+    let format = u8_at(las::POINT_FORMAT);
+    if format & las::COMPRESSED != 0 {
+        return Err(bad(
+            "compressed (LAZ): decompress it to .las first, for example with `laszip -i IN.laz -o OUT.las` or `pdal translate IN.laz OUT.las`"
+                .into(),
+        ));
+    }
+    if format > 10 {
+        return Err(bad(format!("point data format {format}: only formats 0 to 10 exist")));
+    }
+    let header = usize::from(u16_at(las::HEADER_SIZE));
+    let start = u32_at(las::POINT_OFFSET) as usize;
+    let record = usize::from(u16_at(las::RECORD_LENGTH));
+    if header < las::MIN_HEADER || start < header {
+        return Err(bad(format!("a header of {header} bytes with its points from byte {start}")));
+    }
+    if record < las::XYZ_BYTES {
+        return Err(bad(format!("point records of {record} bytes, too short to hold X, Y and Z")));
+    }
+    let legacy = u64::from(u32_at(las::LEGACY_COUNT));
+    let wide = if minor >= 4 && header >= las::HEADER_14 { u64_at(las::COUNT_64) } else { 0 };
+    let count = if wide > 0 { wide } else { legacy };
+    if count > max_points as u64 {
+        return Err(ScanError::TooManyPoints {
+            count: usize::try_from(count).unwrap_or(usize::MAX),
+            limit: max_points,
+        });
+    }
+    let count = count as usize;
+    let scale = [f64_at(las::SCALE), f64_at(las::SCALE + 8), f64_at(las::SCALE + 16)];
+    let offset = [f64_at(las::OFFSET), f64_at(las::OFFSET + 8), f64_at(las::OFFSET + 16)];
+    if !scale.iter().chain(&offset).all(|v| v.is_finite()) || scale.contains(&0.0) {
+        return Err(bad(format!(
+            "scale {scale:?} and offset {offset:?}: each must be finite, the scales not 0"
+        )));
+    }
+    let end = count.checked_mul(record).and_then(|n| n.checked_add(start));
+    let Some(body) = end.and_then(|end| bytes.get(start..end)) else {
+        let held = bytes.len().saturating_sub(start) / record;
+        return Err(ScanError::Truncated(format!(
+            "the LAS header announces {count} points of {record} bytes from byte {start}; the file holds {held}"
+        )));
+    };
+    let mut points = Vec::with_capacity(count);
+    for r in body.chunks_exact(record) {
+        let mut p = [0.0f64; 3];
+        for (axis, v) in p.iter_mut().enumerate() {
+            let at = 4 * axis;
+            let raw = r.get(at..at + 4).map_or(0, |b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+            *v = f64::from(raw) * scale[axis] + offset[axis];
+        }
+        push_point(&mut points, p)?;
+    }
+    Ok(points)
+}
+
+/// Writes `points` as an uncompressed LAS 1.2 file of point data format 0 (20-byte
+/// records) with coordinates to the millimetre (for tests and the synthetic scans).
+/// `None` when a coordinate is too far from the cloud's first point for 32-bit integers
+/// of millimetres (over 2,000 km).
+pub fn write_las(points: &[[f64; 3]]) -> Option<Vec<u8>> {
+    const RECORD: u16 = 20;
+    let scale = 0.001f64;
+    let origin = points.first().copied().unwrap_or([0.0; 3]);
+    let mut out = vec![0u8; las::MIN_HEADER];
+    out[..4].copy_from_slice(b"LASF");
+    out[las::VERSION_MAJOR] = 1;
+    out[las::VERSION_MINOR] = 2;
+    out[26..36].copy_from_slice(b"treesketch");
+    out[las::HEADER_SIZE..las::HEADER_SIZE + 2].copy_from_slice(&(las::MIN_HEADER as u16).to_le_bytes());
+    out[las::POINT_OFFSET..las::POINT_OFFSET + 4].copy_from_slice(&(las::MIN_HEADER as u32).to_le_bytes());
+    out[las::RECORD_LENGTH..las::RECORD_LENGTH + 2].copy_from_slice(&RECORD.to_le_bytes());
+    let count = u32::try_from(points.len()).ok()?;
+    out[las::LEGACY_COUNT..las::LEGACY_COUNT + 4].copy_from_slice(&count.to_le_bytes());
+    for (axis, o) in origin.iter().enumerate() {
+        let at = las::SCALE + 8 * axis;
+        out[at..at + 8].copy_from_slice(&scale.to_le_bytes());
+        let at = las::OFFSET + 8 * axis;
+        out[at..at + 8].copy_from_slice(&o.to_le_bytes());
+    }
+    out.reserve(points.len() * usize::from(RECORD));
+    for p in points {
+        for (v, o) in p.iter().zip(&origin) {
+            let v = ((v - o) / scale).round();
+            if !v.is_finite() || v.abs() > f64::from(i32::MAX) {
+                return None;
+            }
+            out.extend_from_slice(&(v as i32).to_le_bytes());
+        }
+        out.extend_from_slice(&[0u8; RECORD as usize - las::XYZ_BYTES]);
+    }
+    Some(out)
+}
+
 fn list_len(n: f64) -> Result<usize, ScanError> {
     if n.is_finite() && n >= 0.0 && n.fract() == 0.0 && n < 1e9 {
         Ok(n as usize)
@@ -443,6 +599,85 @@ mod tests {
         let e = read_cloud(&le[..le.len() - 1], 10).unwrap_err();
         assert!(matches!(e, ScanError::Truncated(_)), "{e}");
         assert!(e.to_string().contains("announces 2 vertices"), "{e}");
+    }
+
+    /// A LAS 1.4 header of point data format 6 (30-byte records) holding `points`, the
+    /// 32-bit count left 0 as the specification has it for that format.
+    fn las_14(points: &[[i32; 3]], scale: f64, offset: [f64; 3]) -> Vec<u8> {
+        let mut out = vec![0u8; las::HEADER_14];
+        out[..4].copy_from_slice(b"LASF");
+        out[las::VERSION_MAJOR] = 1;
+        out[las::VERSION_MINOR] = 4;
+        out[las::HEADER_SIZE..][..2].copy_from_slice(&(las::HEADER_14 as u16).to_le_bytes());
+        // One variable-length record (54-byte header, 6 bytes of payload) before the points.
+        let start = las::HEADER_14 + 60;
+        out[las::POINT_OFFSET..][..4].copy_from_slice(&(start as u32).to_le_bytes());
+        out[las::POINT_FORMAT] = 6;
+        out[las::RECORD_LENGTH..][..2].copy_from_slice(&30u16.to_le_bytes());
+        out[las::COUNT_64..][..8].copy_from_slice(&(points.len() as u64).to_le_bytes());
+        for axis in 0..3 {
+            out[las::SCALE + 8 * axis..][..8].copy_from_slice(&scale.to_le_bytes());
+            out[las::OFFSET + 8 * axis..][..8].copy_from_slice(&offset[axis].to_le_bytes());
+        }
+        out.extend_from_slice(&[7u8; 60]);
+        for p in points {
+            for v in p {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            out.extend_from_slice(&[9u8; 18]);
+        }
+        out
+    }
+
+    #[test]
+    fn las_of_both_header_generations() {
+        // Georeferenced: six and seven digits before the point, kept to the millimetre.
+        let pts = [
+            [512_345.678, 6_543_210.5, 12.0],
+            [512_346.928, 6_543_208.0, 42.25],
+            [512_300.0, 6_543_250.0, 11.0],
+        ];
+        let las12 = write_las(&pts).unwrap();
+        assert_eq!(las12.len(), las::MIN_HEADER + 3 * 20);
+        let read = read_cloud(&las12, 10).unwrap();
+        for (a, b) in read.iter().zip(&pts) {
+            for axis in 0..3 {
+                assert!((a[axis] - b[axis]).abs() < 6e-4, "{a:?} against {b:?}");
+            }
+        }
+        // LAS 1.4, format 6: the 64-bit count, a record past the header, offsets applied.
+        let las14 = las_14(&[[100, 200, -300], [-1, 0, 1]], 0.01, [1000.0, 2000.0, 5.0]);
+        assert_eq!(read_cloud(&las14, 10).unwrap(), vec![[1001.0, 2002.0, 2.0], [999.99, 2000.0, 5.01]]);
+        assert_eq!(read_cloud(&las14, 1), Err(ScanError::TooManyPoints { count: 2, limit: 1 }));
+        let e = read_cloud(&las14[..las14.len() - 1], 10).unwrap_err();
+        assert!(matches!(e, ScanError::Truncated(_)), "{e}");
+        assert!(e.to_string().contains("announces 2 points of 30 bytes"), "{e}");
+    }
+
+    #[test]
+    fn las_header_errors() {
+        let good = las_14(&[[1, 2, 3]], 0.001, [0.0; 3]);
+        let with = |at: usize, bytes: &[u8]| {
+            let mut f = good.clone();
+            f[at..at + bytes.len()].copy_from_slice(bytes);
+            read_cloud(&f, 10).unwrap_err().to_string()
+        };
+        assert!(with(las::POINT_FORMAT, &[0x86]).contains("compressed (LAZ)"));
+        assert!(with(las::POINT_FORMAT, &[11]).contains("point data format 11"));
+        assert!(with(las::VERSION_MAJOR, &[2]).contains("version 2.4"));
+        assert!(with(las::RECORD_LENGTH, &8u16.to_le_bytes()).contains("too short"));
+        assert!(with(las::POINT_OFFSET, &10u32.to_le_bytes()).contains("its points from byte 10"));
+        assert!(with(las::SCALE + 8, &0.0f64.to_le_bytes()).contains("the scales not 0"));
+        assert!(with(las::OFFSET, &f64::NAN.to_le_bytes()).contains("must be finite"));
+        // A count whose records would run past any address: truncated, not an overflow.
+        let huge = with(las::COUNT_64, &(u64::MAX / 2).to_le_bytes());
+        assert!(huge.contains("points or more"), "{huge}");
+        let mut f = good.clone();
+        f[las::COUNT_64..][..8].copy_from_slice(&(usize::MAX / 16).to_le_bytes());
+        assert!(matches!(read_las(&f, usize::MAX), Err(ScanError::Truncated(_))));
+        assert!(read_cloud(b"LASF\x01\x02", 10).unwrap_err().to_string().contains("shorter than"));
+        // A point beyond 32-bit millimetres of the first is not written.
+        assert_eq!(write_las(&[[0.0; 3], [3.0e6, 0.0, 0.0]]), None);
     }
 
     #[test]
