@@ -6,22 +6,28 @@
 //! ```text
 //! {"branches":[{"id":n,"parent":id|null,"stroke":index|null,"points":[[x,y,z],...],
 //!               "view_proj":[16 numbers, column-major, world→clip],"viewport":[w,h]
-//!               (,"order":n,"attach_t":t on the parent,"source":"drawn|brush|multiplied",
-//!                "generated":bool,
+//!               (,"order":n,"attach_t":t on the parent,
+//!                "source":"drawn|brush|multiplied|turtle|twig|traced","generated":bool,
 //!                "radii":[...] for skeleton)}],
 //!  "metrics":{...} (,"grow":{"brushes":[{"stroke","steps","branches"}],
 //!                            "operations":[{...}]} for skeleton)}
 //! ```
 //!
+//! On a trace document (one that names a scan), `skeleton` gives the finished skeleton
+//! that `treesketch trace DOC.json` meshes, and `"trace":{"points","trace_strokes",
+//! "skipped_strokes","filled_branches","trunk_radius_m","offset"}` in place of
+//! `"metrics"` and `"grow"`; `lift`, which lifts drawn strokes, says to use those two.
+//!
 //! World is Y up; a point projects to canvas pixels as `((ndc.x+1)/2·w, (1−ndc.y)/2·h)`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde_json::{Value, json};
 use treesketch_core::camera::Camera;
 use treesketch_core::grow::{GrowReport, Grower};
 use treesketch_core::lift::{self, LiftReport};
-use treesketch_core::{Document, pipeline};
+use treesketch_core::skeleton::Skeleton;
+use treesketch_core::{Document, Tool, pipeline};
 
 /// Why a subcommand failed.
 pub enum CmdError {
@@ -99,7 +105,7 @@ fn check_output(
 pub fn lift_main(args: &[String], budget: &pipeline::Budget) -> Result<String, CmdError> {
     let (path, doc) = one_document(args)?;
     let (branches, report) =
-        lift::lift_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+        lift::lift_document(&doc).map_err(|e| CmdError::Input(with_scan_hint(&path, &doc, &e)))?;
     check_output(branches.len(), branches.iter().map(|b| b.points.len()).sum(), budget, &path)?;
     let out: Vec<Value> = branches
         .iter()
@@ -119,10 +125,26 @@ pub fn lift_main(args: &[String], budget: &pipeline::Budget) -> Result<String, C
     Ok(json!({ "branches": out, "metrics": metrics_json(&report) }).to_string())
 }
 
+/// `"PATH: ERROR"`, and for a trace document (whose trace strokes are not lifted) where
+/// its tree comes from instead.
+pub(crate) fn with_scan_hint(path: &Path, doc: &Document, e: &dyn std::fmt::Display) -> String {
+    if doc.scan.is_some() {
+        format!(
+            "{}: {e} (the document traces a scan: `treesketch trace` builds it and `treesketch skeleton` gives its skeleton)",
+            path.display()
+        )
+    } else {
+        format!("{}: {e}", path.display())
+    }
+}
+
 /// `treesketch skeleton DOC.json [--max-memory MB]`: grown within `budget`'s branches,
 /// and refused when the JSON of it would not fit in its bytes.
 pub fn skeleton_main(args: &[String], budget: &pipeline::Budget) -> Result<String, CmdError> {
     let (path, doc) = one_document(args)?;
+    if doc.scan.is_some() {
+        return traced_skeleton(&path, &doc, budget);
+    }
     let lifter =
         lift::Lifter::from_document(&doc).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
     let report = lifter.report();
@@ -131,19 +153,48 @@ pub fn skeleton_main(args: &[String], budget: &pipeline::Budget) -> Result<Strin
     let (skeleton, grown) =
         pipeline::grow_skeleton(&doc, lifter.branches(), Some(lifter.hull()), &mut grower)
             .map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))?;
+    let out = skeleton_json(&skeleton, &doc, budget, &path)?;
+    Ok(json!({ "branches": out, "metrics": metrics_json(&report), "grow": grow_json(&grown) }).to_string())
+}
+
+/// `treesketch skeleton` on a trace document: the finished skeleton that `treesketch
+/// trace DOC.json` meshes, with what the trace found (`"trace"`: points, trace strokes
+/// used and skipped, branches traced and filled in, trunk radius, and the offset the
+/// scan's coordinates were placed by) in place of the lift's metrics.
+fn traced_skeleton(path: &Path, doc: &Document, budget: &pipeline::Budget) -> Result<String, CmdError> {
+    let (traced, offset) = crate::trace_cmd::trace_document(path, doc, budget)?;
+    let out = skeleton_json(&traced.skeleton, doc, budget, path)?;
+    let r = &traced.report;
+    let trace = json!({
+        "points": r.points,
+        "trace_strokes": doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count(),
+        "skipped_strokes": r.skipped_strokes,
+        "filled_branches": r.filled,
+        "trunk_radius_m": r.trunk_radius,
+        "offset": offset,
+    });
+    Ok(json!({ "branches": out, "trace": trace }).to_string())
+}
+
+/// Every branch of `skeleton` as JSON (see the module docs), refused when that would not
+/// fit in `budget`'s bytes. A branch from a stroke carries that stroke's camera; a
+/// generated one the document's camera.
+fn skeleton_json(
+    skeleton: &Skeleton,
+    doc: &Document,
+    budget: &pipeline::Budget,
+    path: &Path,
+) -> Result<Vec<Value>, CmdError> {
     let points = skeleton.branches.iter().map(|b| b.points.len()).sum();
-    check_output(skeleton.branches.len(), points, budget, &path)?;
-    let out: Vec<Value> = skeleton
+    check_output(skeleton.branches.len(), points, budget, path)?;
+    let default_camera = doc.camera.unwrap_or_default().with_viewport(doc.canvas[0], doc.canvas[1]);
+    Ok(skeleton
         .branches
         .iter()
         .enumerate()
         .map(|(i, b)| {
-            // A branch from a stroke carries that stroke's camera; a generated one the
-            // document's camera.
-            let camera = match b.stroke {
-                Some(s) => doc.camera_for(&doc.strokes[s]),
-                None => doc.camera.unwrap_or_default().with_viewport(doc.canvas[0], doc.canvas[1]),
-            };
+            let camera =
+                b.stroke.and_then(|s| doc.strokes.get(s)).map_or(default_camera, |s| doc.camera_for(s));
             let (vp, vs) = camera_json(&camera);
             json!({
                 "id": i,
@@ -159,8 +210,7 @@ pub fn skeleton_main(args: &[String], budget: &pipeline::Budget) -> Result<Strin
                 "viewport": vs,
             })
         })
-        .collect();
-    Ok(json!({ "branches": out, "metrics": metrics_json(&report), "grow": grow_json(&grown) }).to_string())
+        .collect())
 }
 
 fn grow_json(g: &GrowReport) -> Value {

@@ -12,6 +12,7 @@
 //! treesketch lift DOC.json                      print the lifted branches and metrics (JSON)
 //!                  [--max-memory MB]            (as for build)
 //! treesketch skeleton DOC.json                  the same after radii, with per-point radii
+//!                                               (of a trace document: its traced tree)
 //!                  [--max-memory MB]            (as for build)
 //! treesketch trace DOC.json -o OUT.glb          trace a document's strokes over its scan and
 //!                  [--no-fill]                  fill in the rest from the automatic trace
@@ -217,8 +218,8 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let parse_ms = ms(t);
 
     let t = Instant::now();
-    let lifter =
-        lift::Lifter::from_document(&doc).map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
+    let lifter = lift::Lifter::from_document(&doc)
+        .map_err(|e| Failure::input(lift_cmd::with_scan_hint(&input, &doc, &e)))?;
     let report = lifter.report();
     let lift_ms = ms(t);
 

@@ -77,6 +77,70 @@ fn scan_path_within(doc: &Path, relative: &str) -> Result<PathBuf, CmdError> {
     Ok(doc.parent().unwrap_or(Path::new(".")).join(rel))
 }
 
+/// Reads the scan at `path` and places it with `up` along its up axis, within
+/// `budget`: the placed cloud and the most points the budget takes.
+fn load_scan(path: &Path, up: Up, budget: &pipeline::Budget) -> Result<(scan::Cloud, usize), CmdError> {
+    let max_points = (budget.bytes / BYTES_PER_POINT).max(1);
+    if let Ok(meta) = std::fs::metadata(path)
+        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
+    {
+        return Err(CmdError::Input(format!(
+            "{}: the scan is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
+            path.display(),
+            meta.len() >> 20,
+            budget.bytes >> 20
+        )));
+    }
+    let bytes =
+        std::fs::read(path).map_err(|e| CmdError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", path.display()));
+    let raw = scan::read_cloud(&bytes, max_points).map_err(|e| fail(&e))?;
+    drop(bytes);
+    let cloud = scan::place(&raw, up).map_err(|e| fail(&e))?;
+    Ok((cloud, max_points))
+}
+
+/// The finished skeleton of a trace document (one that names a scan), as `treesketch
+/// trace DOC.json` builds it with its default settings: its trace strokes traced over the
+/// scan and the rest filled in from the automatic trace, or with no trace strokes the
+/// automatic trace alone; then twigs, radii and the scanned trunk's radius. With the
+/// cloud's placement offset (see [`scan::place`]).
+pub(crate) fn trace_document(
+    path: &Path,
+    doc: &Document,
+    budget: &pipeline::Budget,
+) -> Result<(scan::Traced, [f64; 3]), CmdError> {
+    let source = doc.scan.as_ref().ok_or_else(|| {
+        CmdError::Input(format!(
+            "{}: the document names no scan to trace (a \"scan\": {{\"path\": …}} field)",
+            path.display()
+        ))
+    })?;
+    let scan_path = scan_path_within(path, &source.path)?;
+    let (cloud, max_points) = load_scan(&scan_path, source.up, budget)?;
+    let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", scan_path.display()));
+    let settings = TraceSettings { max_samples: max_points, ..TraceSettings::default() };
+    let mut traced = if doc.strokes.iter().any(|s| s.tool == Tool::Trace) {
+        scan::trace_strokes(
+            &cloud.points,
+            doc,
+            &StrokeSettings { fill: Some(settings), ..StrokeSettings::default() },
+        )
+    } else {
+        scan::trace_auto(&cloud.points, &settings, &doc.settings)
+    }
+    .map_err(|e| fail(&e))?;
+    scan::finish_traced(&mut traced, doc, &cloud.points).map_err(|e| fail(&e))?;
+    if traced.skeleton.branches.len() > budget.max_branches() {
+        return Err(fail(&format!(
+            "the trace found {} branches, over this build's budget of {} (--max-memory)",
+            traced.skeleton.branches.len(),
+            budget.max_branches()
+        )));
+    }
+    Ok((traced, cloud.offset))
+}
+
 fn ms(t: Instant) -> f64 {
     (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
 }
@@ -155,24 +219,8 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
         (Document::default(), input.clone())
     };
     let with_strokes = doc.strokes.iter().any(|s| s.tool == Tool::Trace);
-    let max_points = (budget.bytes / BYTES_PER_POINT).max(1);
-    if let Ok(meta) = std::fs::metadata(&scan_path)
-        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
-    {
-        return Err(CmdError::Input(format!(
-            "{}: the scan is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
-            scan_path.display(),
-            meta.len() >> 20,
-            budget.bytes >> 20
-        )));
-    }
-    let bytes = std::fs::read(&scan_path)
-        .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", scan_path.display())))?;
+    let (cloud, max_points) = load_scan(&scan_path, up, budget)?;
     let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", scan_path.display()));
-    let raw = scan::read_cloud(&bytes, max_points).map_err(|e| fail(&e))?;
-    drop(bytes);
-    let cloud = scan::place(&raw, up).map_err(|e| fail(&e))?;
-    drop(raw);
     let read_ms = ms(start);
 
     let t = Instant::now();

@@ -208,6 +208,30 @@ fn a_trace_document_traces_its_strokes_over_its_scan() {
     assert!(h > 0.95 * true_h && h < 1.1 * true_h, "height {h} against {true_h}");
     gltf::import_slice(std::fs::read(&glb).unwrap()).unwrap();
 
+    // `skeleton` gives the tree `trace` meshed: its branches, traced and twigs, with radii
+    // and the trace's figures.
+    let out = bin().arg("skeleton").arg(&doc).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let skeleton: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let branches = skeleton["branches"].as_array().unwrap();
+    assert_eq!(branches.len() as u64, stats["branches"].as_u64().unwrap());
+    let traced = branches.iter().filter(|b| b["source"] == "traced").count() as u64;
+    assert_eq!(traced, stats["traced_branches"].as_u64().unwrap());
+    assert!(branches.iter().all(|b| b["source"] == "traced" || b["source"] == "twig"));
+    assert!(
+        branches
+            .iter()
+            .all(|b| b["radii"].as_array().unwrap().len() == b["points"].as_array().unwrap().len())
+    );
+    assert_eq!(skeleton["trace"]["trace_strokes"], 6);
+    assert_eq!(skeleton["trace"]["trunk_radius_m"], stats["trunk_radius_m"]);
+    // `lift` and `build` lift drawn strokes only: they say where a trace document's tree
+    // comes from.
+    for cmd in [&["lift"][..], &["build", "-o", "never.glb"]] {
+        let out = bin().args(cmd).arg(&doc).output().unwrap();
+        assert_clean_failure(&out, "the document traces a scan: `treesketch trace` builds it");
+    }
+
     // The same document with --auto and its strokes: the strokes win; without the fill,
     // their branches alone.
     let out = bin()
