@@ -1,7 +1,9 @@
 //! Scans: reading, and the automatic trace, criterion.
 //!
-//! - `read/ply_binary_1m`: [`read_cloud`] of a binary PLY of 1,000,000 points, and
-//!   `read/xyz_text_100k`: of a text cloud of 100,000 (the file's bytes already in memory).
+//! - `read/ply_binary_1m`: [`read_cloud`] of a binary PLY of 1,000,000 points,
+//!   `read/las_1m`: of a LAS 1.2 file of the same points (point format 0, millimetres),
+//!   and `read/xyz_text_100k`: of a text cloud of 100,000 (the file's bytes already in
+//!   memory).
 //! - `trace/auto_100k`: [`trace_auto`] on a synthetic scan of the sample tree from three
 //!   scanners, about 100,000 points (the path `treesketch trace --auto` waits on before
 //!   meshing), and `trace/auto_36k` on a sparser scan of it (about 36,000).
@@ -23,7 +25,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use treesketch_core::scan::read::write_ply_binary;
+use treesketch_core::scan::read::{write_las, write_ply_binary};
 use treesketch_core::scan::synth::{ScanSettings, sample_tree, scan_skeleton};
 use treesketch_core::scan::{CloudIndex, StrokeSettings, trace_strokes, trace_strokes_in};
 use treesketch_core::scan::{TraceSettings, finish_traced, read_cloud, trace_auto};
@@ -46,6 +48,9 @@ fn bench(c: &mut Criterion) {
         .collect();
     let ply = write_ply_binary(&million);
     g.bench_function("ply_binary_1m", |b| b.iter(|| read_cloud(black_box(&ply), 2_000_000).unwrap()));
+    let wide: Vec<[f64; 3]> = million.iter().map(|p| p.map(f64::from)).collect();
+    let las = write_las(&wide).unwrap();
+    g.bench_function("las_1m", |b| b.iter(|| read_cloud(black_box(&las), 2_000_000).unwrap()));
     let text: String = million[..100_000].iter().map(|p| format!("{} {} {}\n", p[0], p[1], p[2])).collect();
     g.bench_function("xyz_text_100k", |b| {
         b.iter(|| read_cloud(black_box(text.as_bytes()), 2_000_000).unwrap())
