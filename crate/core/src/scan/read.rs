@@ -343,7 +343,6 @@ pub fn read_ply(bytes: &[u8], max_points: usize) -> Result<RawPoints, ScanError>
     Ok(points)
 }
 
-/// A list's length read as a number: a whole, non-negative count.
 /// The public header block's fields this reader uses, by byte offset (little-endian
 /// throughout; the specification's table 3 for LAS 1.4, whose first 227 bytes every
 /// version shares).
@@ -452,7 +451,7 @@ pub fn read_las(bytes: &[u8], max_points: usize) -> Result<RawPoints, ScanError>
 }
 
 /// Writes `points` as an uncompressed LAS 1.2 file of point data format 0 (20-byte
-/// records) with coordinates to the millimetre (for tests and the synthetic scans).
+/// records) with coordinates to the millimetre (for tests and benchmarks).
 /// `None` when a coordinate is too far from the cloud's first point for 32-bit integers
 /// of millimetres (over 2,000 km).
 pub fn write_las(points: &[[f64; 3]]) -> Option<Vec<u8>> {
@@ -489,6 +488,7 @@ pub fn write_las(points: &[[f64; 3]]) -> Option<Vec<u8>> {
     Some(out)
 }
 
+/// A list's length read as a number: a whole, non-negative count.
 fn list_len(n: f64) -> Result<usize, ScanError> {
     if n.is_finite() && n >= 0.0 && n.fract() == 0.0 && n < 1e9 {
         Ok(n as usize)

@@ -526,9 +526,9 @@ pub(crate) fn scale_to_trunk(skeleton: &mut Skeleton, measured: f32) -> bool {
 /// placed scan, goes with what grows on it: twigs fill the crown the scan shows, they do
 /// not widen it), those that touch another branch dropped, radii for all of it by the
 /// allometry, generated branches shaped by the Murray angle and gravity; then the
-/// shaped twigs that leave the crown dropped, and every radius scaled again to the trunk the scan measured (the twigs count
-/// in the pipe model, so the allometry alone would thicken the trunk). Returns the twigs
-/// grown and the twigs dropped outside the crown.
+/// shaped twigs that leave the crown dropped, and every radius scaled again to the trunk
+/// the scan measured (the twigs count in the pipe model, so the allometry alone would
+/// thicken the trunk). Returns the twigs grown and the twigs dropped outside the crown.
 pub fn finish_traced(
     traced: &mut Traced,
     doc: &Document,
