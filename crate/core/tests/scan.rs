@@ -1,6 +1,7 @@
 //! Synthetic scans: a known tree ray-cast from one and from three scanner positions
 //! (occlusion by the branches, 5 mm range noise, 10 % of returns lost, 1 % outliers),
-//! traced with no strokes, and the trace measured against the truth.
+//! traced with no strokes, and the trace measured against the truth; and scan files
+//! written by another implementation.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -204,4 +205,24 @@ fn a_scan_that_kept_its_ground_traces_the_tree_not_the_ground() {
     assert!(c.traced_to_true < 0.03, "{c:?}");
     assert!(c.trunk_radius_error.unwrap() < 0.1, "{c:?}");
     assert!(traced.skeleton.branches.len() <= 32, "{}", traced.skeleton.branches.len());
+}
+
+/// LAS and LAZ written by another implementation (laspy; `data/make_las.py`): a LAS 1.4
+/// file of point data format 7 reads as the points laspy reads back from it, and a LAZ
+/// file is refused as compressed.
+#[test]
+fn las_written_by_laspy_reads_as_laspy_reads_it() {
+    use treesketch_core::error::ScanError;
+    use treesketch_core::scan::read_cloud;
+    let las = read_cloud(include_bytes!("data/laspy-format7.las"), 1000).unwrap();
+    let text = read_cloud(include_bytes!("data/laspy-format7.xyz"), 1000).unwrap();
+    assert_eq!(las.len(), 40);
+    assert_eq!(las.len(), text.len());
+    for (a, b) in las.iter().zip(&text) {
+        for k in 0..3 {
+            assert!((a[k] - b[k]).abs() < 1e-6, "{a:?} against {b:?}");
+        }
+    }
+    let laz = read_cloud(include_bytes!("data/laspy-format0.laz"), 1000);
+    assert!(matches!(&laz, Err(ScanError::LasHeader(m)) if m.contains("compressed (LAZ)")), "{laz:?}");
 }
