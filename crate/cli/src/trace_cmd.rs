@@ -44,19 +44,38 @@ const BYTES_PER_POINT: usize = 160;
 /// parsed strokes and the lift's copies of them must fit) is refused unread. Shared by
 /// every command that reads a document.
 pub(crate) fn read_document(path: &Path, budget: &pipeline::Budget) -> Result<Document, CmdError> {
-    if let Ok(meta) = std::fs::metadata(path)
-        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
-    {
-        return Err(CmdError::Input(format!(
-            "{}: the document is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
-            path.display(),
-            meta.len() >> 20,
-            budget.bytes >> 20
-        )));
-    }
+    refuse_over_quarter(path, "document", budget)?;
     let text = std::fs::read_to_string(path)
         .map_err(|e| CmdError::Input(format!("cannot read {}: {e}", path.display())))?;
     Document::from_json(&text).map_err(|e| CmdError::Input(format!("{}: {e}", path.display())))
+}
+
+/// Refuses, unread, a file (the `what` of the message) larger than a quarter of
+/// `budget`.
+fn refuse_over_quarter(path: &Path, what: &str, budget: &pipeline::Budget) -> Result<(), CmdError> {
+    match std::fs::metadata(path) {
+        Ok(meta) if usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4) => {
+            Err(CmdError::Input(format!(
+                "{}: the {what} is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
+                path.display(),
+                meta.len() >> 20,
+                budget.bytes >> 20
+            )))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The scan a document names: its path (see [`scan_path_within`]) and up axis, or an
+/// error when it names none.
+fn document_scan(path: &Path, doc: &Document) -> Result<(PathBuf, Up), CmdError> {
+    let source = doc.scan.as_ref().ok_or_else(|| {
+        CmdError::Input(format!(
+            "{}: the document names no scan to trace (a \"scan\": {{\"path\": …}} field)",
+            path.display()
+        ))
+    })?;
+    Ok((scan_path_within(path, &source.path)?, source.up))
 }
 
 /// The document's scan path, relative to the document's folder; refused when it is
@@ -81,16 +100,7 @@ fn scan_path_within(doc: &Path, relative: &str) -> Result<PathBuf, CmdError> {
 /// `budget`: the placed cloud and the most points the budget takes.
 fn load_scan(path: &Path, up: Up, budget: &pipeline::Budget) -> Result<(scan::Cloud, usize), CmdError> {
     let max_points = (budget.bytes / BYTES_PER_POINT).max(1);
-    if let Ok(meta) = std::fs::metadata(path)
-        && usize::try_from(meta.len()).map_or(true, |n| n > budget.bytes / 4)
-    {
-        return Err(CmdError::Input(format!(
-            "{}: the scan is {} MB, over a quarter of this build's memory budget of {} MB (--max-memory)",
-            path.display(),
-            meta.len() >> 20,
-            budget.bytes >> 20
-        )));
-    }
+    refuse_over_quarter(path, "scan", budget)?;
     let bytes =
         std::fs::read(path).map_err(|e| CmdError::Input(format!("cannot read {}: {e}", path.display())))?;
     let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", path.display()));
@@ -110,14 +120,8 @@ pub(crate) fn trace_document(
     doc: &Document,
     budget: &pipeline::Budget,
 ) -> Result<(scan::Traced, [f64; 3]), CmdError> {
-    let source = doc.scan.as_ref().ok_or_else(|| {
-        CmdError::Input(format!(
-            "{}: the document names no scan to trace (a \"scan\": {{\"path\": …}} field)",
-            path.display()
-        ))
-    })?;
-    let scan_path = scan_path_within(path, &source.path)?;
-    let (cloud, max_points) = load_scan(&scan_path, source.up, budget)?;
+    let (scan_path, up) = document_scan(path, doc)?;
+    let (cloud, max_points) = load_scan(&scan_path, up, budget)?;
     let fail = |e: &dyn std::fmt::Display| CmdError::Input(format!("{}: {e}", scan_path.display()));
     let settings = TraceSettings { max_samples: max_points, ..TraceSettings::default() };
     let mut traced = if doc.strokes.iter().any(|s| s.tool == Tool::Trace) {
@@ -193,14 +197,8 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
             ));
         }
         let doc = read_document(&input, budget)?;
-        let source = doc.scan.clone().ok_or_else(|| {
-            CmdError::Input(format!(
-                "{}: the document names no scan to trace (a \"scan\": {{\"path\": …}} field)",
-                input.display()
-            ))
-        })?;
-        up = source.up;
-        let path = scan_path_within(&input, &source.path)?;
+        let path;
+        (path, up) = document_scan(&input, &doc)?;
         let strokes = doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count();
         if strokes == 0 && !auto {
             return Err(CmdError::Input(format!(

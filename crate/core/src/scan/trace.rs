@@ -548,13 +548,14 @@ pub fn finish_traced(
     let s = &doc.settings;
     // The twigs outside the crown go before the pruning, which costs the most per twig,
     // and once more after the shaping has moved them.
-    let mut outside = drop_twigs_outside(skeleton, cloud, CROWN_REACH);
+    let crown = crown_cells(cloud, CROWN_REACH);
+    let mut outside = drop_twigs_outside(skeleton, &crown, CROWN_REACH);
     assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     if prune_touching_twigs(skeleton) > 0 {
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     }
     shape_generated(skeleton, s);
-    let shaped_outside = drop_twigs_outside(skeleton, cloud, CROWN_REACH);
+    let shaped_outside = drop_twigs_outside(skeleton, &crown, CROWN_REACH);
     if shaped_outside > 0 {
         assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
     }
@@ -569,17 +570,23 @@ pub fn finish_traced(
 /// the gap between a crown's outer twigs.
 pub const CROWN_REACH: f32 = 0.3;
 
-/// Drops the twigs with a point farther than about `reach` from every point of `cloud`
-/// (cells of `reach` are marked where the cloud has points; a point is in reach when
-/// its cell or one next to it is marked), with what grows on them. Returns the twigs
-/// dropped.
-fn drop_twigs_outside(skeleton: &mut Skeleton, cloud: &[Vec3], reach: f32) -> usize {
-    if cloud.is_empty() {
-        return 0;
-    }
+/// The cells of size `reach` that hold a point of `cloud`, sorted, for
+/// [`drop_twigs_outside`].
+fn crown_cells(cloud: &[Vec3], reach: f32) -> Vec<u64> {
     let mut cells: Vec<u64> = cloud.iter().map(|&p| cell_key(p, reach).0).collect();
     cells.sort_unstable();
     cells.dedup();
+    cells
+}
+
+/// Drops the twigs with a point farther than about `reach` from every point of the cloud
+/// whose cells of `reach` are `cells` ([`crown_cells`]; a point is in reach when its
+/// cell or one next to it is marked), with what grows on them. Returns the twigs
+/// dropped.
+fn drop_twigs_outside(skeleton: &mut Skeleton, cells: &[u64], reach: f32) -> usize {
+    if cells.is_empty() {
+        return 0;
+    }
     let near = |p: Vec3| {
         let (_, c) = cell_key(p, reach);
         (-1..=1).any(|dx| {
