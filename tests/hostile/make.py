@@ -117,6 +117,10 @@ SMALL = {
                                                            "points": [[400, 450], [300, 100]]}]), "refused"),
     "brush-divide-by-zero.json": (doc([{"points": TRUNK}, {"tool": "lsystem", "lsystem": "n = 6\nω : A(1)\np1 : A(x) → F(x/0)[+A(x*x)]A(x-x)",
                                                            "points": [[400, 450], [300, 100]]}]), "refused"),
+    # Brackets that never close: every branch nests in the one before, so the brush's
+    # guide path runs through tens of thousands of branches.
+    "brush-unclosed-brackets.json": (doc([{"points": TRUNK}, {"tool": "lsystem", "lsystem": "n = 40\nω : A\np1 : A → F[+B][-A B A",
+                                                              "points": [[800, 450], [300, 100]]}]), "built"),
     "bush-300-short.json": (bushes(300, 120), "built"),
     "bush-300-long.json": (bushes(300, 200), "refused"),
     # Operations: deep chains, on each other, on nothing.

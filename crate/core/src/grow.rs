@@ -314,15 +314,23 @@ fn prepare(key: &Key, si: usize) -> Result<Prepared, GrowError> {
     // The guide path.
     let mut on_path = vec![false; b.len()];
     let mut path_start = vec![0.0f32; b.len()];
+    // The path's length so far is summed as points are added, in the order
+    // `polyline_length` sums them (the same value): measuring the whole path at each
+    // branch would take time quadratic in its length, and unbalanced brackets make a
+    // path of thousands of nested branches.
     let mut path: Vec<Vec3> = Vec::new();
+    let mut path_so_far = 0.0f32;
     let mut cur = first;
     loop {
         on_path[cur] = true;
-        path_start[cur] = polyline_length(&path);
+        path_start[cur] = path_so_far;
         for &p in &b[cur].points {
-            if path.last().is_none_or(|l| l.distance(p) > 1e-6) {
-                path.push(p);
+            match path.last().map(|l| l.distance(p)) {
+                Some(d) if d > 1e-6 => path_so_far += d,
+                Some(_) => continue,
+                None => {}
             }
+            path.push(p);
         }
         let dir = end_dir(&b[cur].points);
         let next = children[cur]
