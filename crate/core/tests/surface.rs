@@ -30,15 +30,17 @@ fn bark_is_closed_two_manifold_and_one_piece_per_trunk() {
         // Every child either welded or left as its own closed piece: nothing else.
         assert_eq!(m.joints.welded + m.joints.capped, children as u32, "{name}");
         assert_eq!(topo.components, trunks + m.joints.capped as usize, "{name}");
-        // Every child is welded but for a drawn limb leaving its parent right beside
-        // another (the 29-stroke sketch has one). An L-system's forks put two or three
+        // Every child is welded. Two drawn limbs leaving their parent side by side, level
+        // along it, need a parent ring fine enough for a column of cells between their
+        // openings (the 29-stroke sketch kept one capped on a 9-column ring: its parent
+        // now gets 24, `finer_rings_between_openings`). An L-system's forks put two or three
         // children at one tip, and only one can take it: the others are slid down to
         // leave from the side (`stagger_forks`), far enough that their openings clear the
         // tip's (178 of the grown example's 985 stayed capped when the slide did not
         // depend on the child's angle, 240 before the staggering). A twig whose opening
         // would share its parent's cells with another child's is not grown
         // (`prune_touching_twigs`): the oak kept one such twig capped before.
-        assert!(m.joints.capped <= 1, "{name}: {} of {children} children not welded", m.joints.capped);
+        assert_eq!(m.joints.capped, 0, "{name}: {} of {children} children not welded", m.joints.capped);
     }
 }
 

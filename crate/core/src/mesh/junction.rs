@@ -46,6 +46,9 @@
 //! parent and the earlier sibling and welded onto the sibling's tube instead
 //! (`trim`'s `also`), where its ring sits just outside that tube (a ring that only
 //! projected onto the sibling from further off would span the gap with its band).
+//! Where two openings lie side by side around the parent instead, level along it, the
+//! parent's ring is made fine enough for a column of cells to part them
+//! (`finer_rings_between_openings` in [`super`]).
 //!
 //! Thin for now: a child whose opening touches another's on both its parent and its
 //! siblings, a second child at a tip that is already taken (an L-system fork), a ring

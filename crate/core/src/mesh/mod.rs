@@ -519,6 +519,26 @@ pub fn mesh_skeleton_painted_into(
         curves.push(bi, &s);
     }
 
+    // Parents too coarse to part two openings that lie side by side around them get
+    // finer rings; their own trims and their children's are made again on them.
+    for c in finer_rings_between_openings(skeleton, &curves, &mut rings, &trims) {
+        let c = c as usize;
+        if let Some(p) = skeleton.branches[c].parent.filter(|&p| trims[c].is_some() && curves.has(p)) {
+            curves.load(c, &mut s);
+            ring_table(&mut s, &mut tables, rings[c] as usize);
+            trims[c] = junction::trim(
+                &curves.get(p),
+                table(&mut tables, rings[p] as usize),
+                None,
+                0.0,
+                f32::INFINITY,
+                &s,
+                &mut js,
+                &mut feet,
+            );
+        }
+    }
+
     // A ring moved out along its branch (`junction::trim`) must stay short of the
     // openings of that branch's own children: its tube starts at the ring. Where one
     // went past, the branch is trimmed again, moved out no further than that.
@@ -766,6 +786,112 @@ fn built_radius(built: &Curves, branch: usize) -> f32 {
 fn ring_table(s: &mut Scratch, tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) {
     s.ring.clear();
     s.ring.extend_from_slice(table(tables, ring));
+}
+
+/// Most columns a parent's ring is given to part two openings side by side on it
+/// ([`finer_rings_between_openings`]), and most times its ring count.
+const MAX_PARTING_COLUMNS: u32 = 48;
+const MAX_PARTING_FACTOR: u32 = 4;
+
+/// Makes finer (in `rings`) the ring of each parent too coarse to part two children's
+/// openings that lie side by side around it, and returns the branches to trim again:
+/// each such parent (its own ring changed) and its children that leave from its side
+/// (the columns their rims are tested against changed).
+///
+/// A child's opening takes whole cells of its parent's tube, and two openings may not
+/// share a vertex (`junction::weld`): two limbs drawn from one spot that leave on
+/// different sides of their parent, their footprints level along it and a gap narrower
+/// than two columns between them around it, cannot both be welded, and one keeps its
+/// sunk, capped tube (a knob on the limb, and its tube through the parent's). Columns at
+/// most half the gap wide leave a whole column between the two, which parts them. A
+/// parent is given them (`⌈2·2π / gap⌉` columns) when that is at most
+/// [`MAX_PARTING_COLUMNS`] and [`MAX_PARTING_FACTOR`] times its ring: a narrower gap is
+/// not worth the triangles, and two footprints that overlap around the parent are left
+/// to the weld onto the sibling's tube. Footprints apart along the parent are parted by
+/// rings instead ([`separating_rings`]).
+fn finer_rings_between_openings(
+    skeleton: &Skeleton,
+    curves: &Curves,
+    rings: &mut [u32],
+    trims: &[Option<Trim>],
+) -> Vec<u32> {
+    // Lateral openings (not at the tip), grouped by parent and sorted along it.
+    let mut kids: Vec<(u32, f32, u32)> = trims
+        .iter()
+        .enumerate()
+        .filter_map(|(c, t)| {
+            let t = t.as_ref().filter(|t| !t.end)?;
+            Some((skeleton.branches[c].parent? as u32, t.s_lo, c as u32))
+        })
+        .collect();
+    kids.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut again = Vec::new();
+    for group in kids.chunk_by(|a, b| a.0 == b.0) {
+        let p = group[0].0 as usize;
+        if !curves.has(p) {
+            continue;
+        }
+        let ring = rings[p].max(3);
+        let cap = MAX_PARTING_COLUMNS.min(MAX_PARTING_FACTOR * ring);
+        let mut needed = ring;
+        // A pair parted by the finer ring may leave another pair touching on it: again,
+        // a few times at most (each round only adds columns).
+        for _ in 0..3 {
+            let before = needed;
+            for (i, &(_, _, a)) in group.iter().enumerate() {
+                let Some(ta) = trims[a as usize] else { continue };
+                for &(_, lo_b, b) in &group[i + 1..] {
+                    let Some(tb) = trims[b as usize] else { continue };
+                    let pads = junction::footprint_pad(ta.s_hi - ta.s_lo)
+                        + junction::footprint_pad(tb.s_hi - tb.s_lo);
+                    if lo_b > ta.s_hi + pads {
+                        break;
+                    }
+                    let want = parting_columns(ta.angles(), tb.angles(), needed);
+                    if want <= cap {
+                        needed = needed.max(want);
+                    }
+                }
+            }
+            if needed == before {
+                break;
+            }
+        }
+        if needed > ring {
+            rings[p] = needed;
+            again.push(p as u32);
+            again.extend(group.iter().map(|k| k.2));
+        }
+    }
+    again
+}
+
+/// The columns a ring needs so that two openings spanning the angles `a` and `b` around
+/// it take cells that share no vertex: `n` when they already do at `n` columns (or when
+/// they overlap, which no ring parts), else enough for each gap between them to be two
+/// columns wide.
+fn parting_columns(a: [f32; 2], b: [f32; 2], n: u32) -> u32 {
+    let (ca, ha) = (0.5 * (a[0] + a[1]), 0.5 * (a[1] - a[0]));
+    let (cb, hb) = (0.5 * (b[0] + b[1]), 0.5 * (b[1] - b[0]));
+    // `b`'s centre from `a`'s, the short way round; the two gaps, each as (the angle
+    // where it starts, its width), unwrapped from `a`'s centre.
+    let d = libm::remainderf(cb - ca, TAU);
+    let gaps = if d >= 0.0 {
+        [(ca + ha, d - ha - hb), (ca + d + hb, TAU - d - ha - hb)]
+    } else {
+        [(ca + d + hb, -d - ha - hb), (ca + ha, TAU + d - ha - hb)]
+    };
+    if gaps.iter().any(|&(_, w)| w.is_nan() || w <= 0.0) {
+        return n;
+    }
+    // The cells on either side of a gap (columns `⌊angle / step⌋`) share a vertex when
+    // the one after it starts at most one column after the one before it ends.
+    let step = TAU / n.max(3) as f32;
+    let touch = |(from, w): (f32, f32)| libm::floorf((from + w) / step) <= libm::floorf(from / step) + 1.0;
+    if !gaps.iter().any(|&g| touch(g)) {
+        return n;
+    }
+    gaps.iter().map(|&(_, w)| libm::ceilf(2.0 * TAU / w) as u32).fold(n, u32::max)
 }
 
 /// Where to add rings to each parent (`(parent, arc length)`, sorted):
@@ -1186,6 +1312,59 @@ mod tests {
                 0,
                 "{behind} radii behind"
             );
+        }
+    }
+
+    #[test]
+    fn openings_a_column_apart_need_no_finer_ring() {
+        // Openings at [-0.3, 0.35] and [0.75, 1.4] radians: on 16 columns (0.39 rad) the
+        // first ends in column 0 and the second starts in column 1, sharing a vertex; 32
+        // columns leave column 2 between them.
+        assert_eq!(parting_columns([-0.3, 0.35], [0.75, 1.4], 16), 32);
+        assert_eq!(parting_columns([0.75, 1.4], [-0.3, 0.35], 16), 32, "either order");
+        assert_eq!(parting_columns([-0.3, 0.35], [0.75, 1.4], 32), 32);
+        // Already a column apart on 16: [-0.3, 0.3] ends in column 0, [0.8, 1.4] starts in 2.
+        assert_eq!(parting_columns([-0.3, 0.3], [0.8, 1.4], 16), 16);
+        // Overlapping around the parent: no ring parts them.
+        assert_eq!(parting_columns([-0.3, 0.5], [0.4, 1.4], 16), 16);
+        // Across the seam: [6.0, 6.5] and [0.45, 0.9] are 0.23 rad apart the short way
+        // round, in one column of 8; columns of at most half that take 54.
+        assert_eq!(parting_columns([6.0, 6.5], [0.45, 0.9], 8), 54);
+    }
+
+    #[test]
+    fn two_limbs_leaving_side_by_side_are_both_welded() {
+        // Two limbs leave the trunk level with each other, half a radian apart around it
+        // (between their openings), on the trunk's 16-column ring: wherever its columns
+        // fall, the trunk gets a ring fine enough for a column between the two.
+        let trunk: Vec<Vec3> = (0..10).map(|i| Vec3::new(0.0, i as f32 * 0.4, 0.0)).collect();
+        let limb = |phi: f32| -> Vec<Vec3> {
+            let d = Vec3::new(phi.cos(), 0.2, phi.sin()).normalize();
+            (0..8).map(|i| Vec3::new(0.0, 1.62, 0.0) + d * (i as f32 * 0.15)).collect()
+        };
+        let half = (0.02f32 / 0.05).asin();
+        for offset in [0.0f32, 0.1, 0.2, 0.3] {
+            let (a, b) = (offset, offset + 2.0 * half + 0.5);
+            let branch = |points: Vec<Vec3>, r: f32, parent: Option<usize>| Branch {
+                attach: Attachment { t: if parent.is_some() { 0.45 } else { 0.0 }, point: points[0] },
+                radii: vec![r; points.len()],
+                points,
+                parent,
+                stroke: None,
+                order: u32::from(parent.is_some()),
+                source: Source::Drawn,
+            };
+            let s = Skeleton {
+                branches: vec![
+                    branch(trunk.clone(), 0.05, None),
+                    branch(limb(a), 0.02, Some(0)),
+                    branch(limb(b), 0.02, Some(0)),
+                ],
+            };
+            let m = mesh_skeleton(&s, MeshSettings::default()).unwrap();
+            assert_eq!((m.joints.welded, m.joints.capped), (2, 0), "offset {offset}: {:?}", m.joints);
+            let welded = check::weld(&m.positions);
+            assert!(check::topology(&welded, bark_triangles(&m)).is_closed_manifold(), "offset {offset}");
         }
     }
 
