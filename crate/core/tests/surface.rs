@@ -77,13 +77,16 @@ fn welded_bark_has_few_crossing_triangles() {
     //   child's tube leaves its attachment straight for the first point clear of the
     //   parent instead of running out along a stub and turning within its own radius
     //   (the grown example's 72 to 0).
+    // Then (66 pairs to 19) the 29-stroke sketch's last capped limb was welded (a finer
+    // ring on its parent parts its opening from its neighbour's: 29 pairs), and two of
+    // its limbs that left their parent 4 cm apart, one running past the other's base and
+    // 0.6 mm from touching it, were bent apart part of the way where the whole bend did
+    // not fit above the junction (18 pairs; `separate_drawn`).
     // This bounds it so it cannot grow back: at most 0.1 crossing pairs per thousand bark
-    // triangles on a tree whose children are all welded (measured 0 to 0.05), and 1 on
-    // one with a capped limb (the 29-stroke sketch: 0.83, most of it that limb's sunk
-    // tube).
+    // triangles (measured 0 to 0.05 on every tree; every child is welded, see above).
     for (name, doc) in documents() {
         let m = treesketch_core::build(&doc).unwrap().mesh;
-        let bound = if m.joints.capped == 0 { 0.1 } else { 1.0 };
+        let bound = 0.1;
         let tris = bark(&m);
         let welded = check::weld(&m.positions);
         let crossings = check::crossings(&m.positions, &welded, tris);

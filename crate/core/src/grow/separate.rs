@@ -35,7 +35,9 @@
 //!   other's axis (the other runs within `asin 0.3` of the ray); then the earlier one,
 //!   when it is not an ancestor of the later. A branch that has been bent two more times
 //!   than the other of the pair (pushed back and forth between two neighbours) yields
-//!   the first try to the other. Contacts where both branches are within their guards of
+//!   the first try to the other. Where neither can make the whole move between its guard
+//!   and the contact at a slope of 1/2, the first that can make at least a quarter of it
+//!   makes as much as fits, and a later round moves the rest. Contacts where both branches are within their guards of
 //!   bases that lie together (two limbs leaving one spot) are the junction's business
 //!   and are skipped.
 //! - **How.** Each of its points `p_k` moves along its own view ray, the ray from the eye
@@ -96,6 +98,9 @@ pub const AIM: f32 = 1.1;
 /// The bump's plateau half-width is at least `D / max(sin θ, MIN_SIN)`; a bend along the
 /// view ray is not tried when the ray is within `asin(MIN_SIN)` of the other's axis.
 const MIN_SIN: f32 = 0.3;
+
+/// The least part of a move a bend too near its branch's base makes (see `plan`).
+const MIN_PART: f32 = 0.25;
 
 /// What [`separate_drawn`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -504,15 +509,18 @@ fn choose(
 ) -> Option<(usize, Bend)> {
     // Slot 1 of the contact is `j`'s, slot 0 `i`'s.
     let order = if later_first { [(j, 1usize, 0usize), (i, 0, 1)] } else { [(i, 0, 1), (j, 1, 0)] };
-    for (m, me, other) in order {
-        let o = if m == j { i } else { j };
-        // Bending an ancestor of the other moves the other with it.
-        if is_ancestor(skeleton, m, o) {
-            continue;
-        }
-        let stretch = close_stretch(skeleton, m, o, c.arc[me]);
-        if let Some(bend) = plan(eyes[m], layout.guard[m], c, me, other, stretch) {
-            return Some((m, bend));
+    // The whole move if either can make it, else part of it (see `plan`).
+    for partial in [false, true] {
+        for (m, me, other) in order {
+            let o = if m == j { i } else { j };
+            // Bending an ancestor of the other moves the other with it.
+            if is_ancestor(skeleton, m, o) {
+                continue;
+            }
+            let stretch = close_stretch(skeleton, m, o, c.arc[me]);
+            if let Some(bend) = plan(eyes[m], layout.guard[m], c, me, other, stretch, partial) {
+                return Some((m, bend));
+            }
         }
     }
     None
@@ -559,11 +567,26 @@ fn close_stretch(skeleton: &Skeleton, m: usize, o: usize, arc: f32) -> (f32, f32
 /// there, or when moving along the view ray would hardly move it off the other's axis
 /// (the other runs along the ray).
 ///
+/// With `partial`, a contact too near the base for the whole move at a slope of 1/2
+/// gets as much of it as fits, when that is at least [`MIN_PART`] of it: the next round
+/// finds the contact again from the new place and moves the rest (two limbs leaving
+/// a limb a few centimetres apart, the later one running past the other's base: on
+/// the 29-stroke sketch such a pair stayed 0.6 mm from touching, and their tubes
+/// crossed in 18 triangle pairs).
+///
 /// With `w` the separation of the nearest points and `v` the view ray, both taken across
 /// the other's axis (direction `t`: `x⊥ = x − (x·t) t`), moving by `δ v` gives the distance
 /// `|w⊥ + δ v⊥|` from the axis's line; `δ` is the root of `|w⊥ + δ v⊥|² = D²` on the side
 /// the branch is already on.
-fn plan(eye: Vec3, guard: f32, c: &Contact, me: usize, other: usize, stretch: (f32, f32)) -> Option<Bend> {
+fn plan(
+    eye: Vec3,
+    guard: f32,
+    c: &Contact,
+    me: usize,
+    other: usize,
+    stretch: (f32, f32),
+    partial: bool,
+) -> Option<Bend> {
     let (p, q) = (c.point[me], c.point[other]);
     let view = (p - eye).normalize_or_zero();
     if view == Vec3::ZERO {
@@ -578,19 +601,24 @@ fn plan(eye: Vec3, guard: f32, c: &Contact, me: usize, other: usize, stretch: (f
         return None;
     }
     let root = (b * b - a * k).max(0.0).sqrt();
-    let delta = if b.abs() > 1e-6 * target * a.sqrt() && b < 0.0 { (-b - root) / a } else { (-b + root) / a };
+    let mut delta =
+        if b.abs() > 1e-6 * target * a.sqrt() && b < 0.0 { (-b - root) / a } else { (-b + root) / a };
     if delta.abs() <= 1e-9 {
         return None;
     }
+    // The rise must fit between the guard and the contact, at a slope of at most 1/2.
+    let s = c.arc[me];
+    let room = s - guard;
+    if room < 2.0 * delta.abs() {
+        if !(partial && 0.5 * room >= MIN_PART * delta.abs()) {
+            return None;
+        }
+        delta = delta.signum() * 0.5 * room;
+    }
+    let min_rise = 2.0 * delta.abs();
     let sin = c.tangent[me].cross(t).length();
     let half = target / sin.max(MIN_SIN);
     let ramp = (4.0 * delta.abs()).max(2.0 * target);
-    // The rise must fit between the guard and the contact, at a slope of at most 1/2.
-    let min_rise = 2.0 * delta.abs();
-    let s = c.arc[me];
-    if s - guard < min_rise {
-        return None;
-    }
     let rise_end = (stretch.0.min(s - half)).max(guard + min_rise).min(s);
     let rise_start = (rise_end - ramp).max(guard);
     let fall_start = stretch.1.max(s + half);
@@ -1206,6 +1234,42 @@ mod tests {
         assert_eq!(prune_touching_twigs(&mut s), 1);
         assert_eq!(s.branches.len(), 4);
         assert_eq!(s.branches[2].points[1].x, -0.125, "the twig behind is kept");
+    }
+
+    #[test]
+    fn a_contact_near_the_base_is_bent_part_of_the_way() {
+        // Two limbs that leave their parent a few centimetres apart, the later one
+        // running past the other's base (as measured on the 29-stroke sketch): the later
+        // one's whole bend does not fit between its guard and the contact at a slope of
+        // 1/2, so it is bent by as much as fits, and no further.
+        let c = Contact {
+            arc: [0.0234, 0.0534],
+            point: [Vec3::new(0.3208, 3.5973, 0.5342), Vec3::new(0.3277, 3.5907, 0.5331)],
+            tangent: [
+                Vec3::new(0.437, 0.565, -0.700).normalize(),
+                Vec3::new(0.678, 0.718, -0.156).normalize(),
+            ],
+            clearance: 0.0132,
+            distance: 0.0096,
+            touching: false,
+        };
+        // Seen along rays that make the angle they made on the sketch with the earlier
+        // limb's axis (|v⊥|² = 0.4), across the gap between the two.
+        let t = c.tangent[0];
+        let across = t.cross(c.point[1] - c.point[0]).normalize();
+        let view = (t * 0.6f32.sqrt() + across * 0.4f32.sqrt()).normalize();
+        let eye = c.point[1] - view * 10.0;
+        let guard = 0.0246;
+        let stretch = (c.arc[1], c.arc[1]);
+        assert!(plan(eye, guard, &c, 1, 0, stretch, false).is_none(), "the whole bend does not fit");
+        let bend = plan(eye, guard, &c, 1, 0, stretch, true).expect("part of it does");
+        let room = c.arc[1] - guard;
+        assert!((bend.delta.abs() - 0.5 * room).abs() < 1e-6, "{bend:?}");
+        assert!(bend.knots[0] >= guard - 1e-6, "the rise starts at the guard at the earliest: {bend:?}");
+        assert!(bend.knots[1] <= c.arc[1] + 1e-6, "{bend:?}");
+        // A contact with no room at all above the guard is not bent.
+        let tight = Contact { arc: [c.arc[0], guard + 1e-4], ..c };
+        assert!(plan(eye, guard, &tight, 1, 0, (tight.arc[1], tight.arc[1]), true).is_none());
     }
 
     #[test]
