@@ -124,6 +124,9 @@ pub struct Settings {
     pub gravity: f32,
     /// Fine branching grown automatically on the drawn branches (see [`Twigs`]).
     pub twigs: Twigs,
+    /// Whether pen pressure, on strokes that recorded it ([`Stroke::pressure`]), sets a
+    /// drawn branch's radius along it (`crate::skeleton::Pressure`).
+    pub pressure_radius: bool,
 }
 
 /// Fine branching grown on drawn (and multiplied) branches, so that a few strokes give a
@@ -248,6 +251,7 @@ impl Default for Settings {
             murray_angle: false,
             gravity: 0.0,
             twigs: Twigs::default(),
+            pressure_radius: true,
         }
     }
 }

@@ -24,7 +24,8 @@ use crate::mesh::{
     mesh_skeleton_painted_into,
 };
 use crate::skeleton::{
-    Branch, RadiusSettings, Skeleton, Source, assign_radii_grown, assign_radii_with, shape_generated,
+    Branch, Pressure, RadiusSettings, Skeleton, Source, assign_radii_pressed, assign_radii_with,
+    shape_generated,
 };
 
 /// What one build may use: branches, mesh vertices and bytes, checked by the stages as
@@ -109,7 +110,8 @@ pub fn skeleton_from_lift(lifted: &[LiftedBranch], settings: &Settings) -> Skele
 
 /// The skeleton of a document: its drawn branches, then what its brush strokes grow and
 /// its operations copy (with `grower`'s cached derivations), then radii for all of it by
-/// the allometry ([`assign_radii_grown`]: generated tips get `twig_radius`), then drawn
+/// the allometry ([`assign_radii_pressed`]: generated tips get `twig_radius`, drawn
+/// branches follow their strokes' pen pressure where the settings say so), then drawn
 /// limbs that come too close bent apart along their view rays ([`separate_drawn`]: they
 /// still project onto their strokes; the twigs are grown again on moved limbs), then
 /// twigs that touch another branch dropped ([`prune_touching_twigs`]) and the radii
@@ -171,7 +173,8 @@ fn grow_raw(
     let mut skeleton = drawn_skeleton(lifted);
     let report = grower.grow(&mut skeleton, doc, hull)?;
     let s = &doc.settings;
-    assign_radii_grown(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+    let pressure = pressure_of(doc);
+    assign_radii_pressed(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius), &pressure);
     Ok((skeleton, report))
 }
 
@@ -189,8 +192,9 @@ fn finish_skeleton(
     regrow: bool,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
     let s = &doc.settings;
+    let pressure = pressure_of(doc);
     let radii = |skeleton: &mut Skeleton| {
-        assign_radii_grown(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius));
+        assign_radii_pressed(skeleton, radius_settings(s), s.allometry, Some(s.twig_radius), &pressure);
     };
     // L-system forks: all but one child at a tip leave from the parent's side, so the
     // mesher can weld each (the radii above a moved child stay as they were: a little
@@ -249,6 +253,12 @@ fn finish_skeleton(
     report.separation.forks_staggered = forks;
     shape_generated(&mut skeleton, &doc.settings);
     Ok((skeleton, report))
+}
+
+/// The pen pressure along the document's drawn branches, or none when its settings turn
+/// it off ([`Settings::pressure_radius`]).
+pub fn pressure_of(doc: &Document) -> Pressure {
+    if doc.settings.pressure_radius { Pressure::of(&doc.strokes) } else { Pressure::default() }
 }
 
 /// The radius settings of the document settings.
@@ -507,6 +517,29 @@ mod tests {
         doc.strokes.truncate(2);
         let a = build_incremental(&doc, &mut cache).unwrap();
         assert_eq!(a.skeleton, build(&doc).unwrap().skeleton);
+    }
+
+    #[test]
+    fn pen_pressure_sets_a_drawn_limbs_radius_unless_turned_off() {
+        let doc = |pressure: &str, on: bool| {
+            Document::from_json(&format!(
+                r#"{{"settings":{{"pressure_radius":{on},"twigs":{{"enabled":false}}}},"strokes":[
+                    {{"points":[[400,560],[402,400],[398,200]]}},
+                    {{"points":[[400,380],[520,260],[600,220]]{pressure}}}]}}"#
+            ))
+            .unwrap()
+        };
+        let limb = |d: &Document| build(d).unwrap().skeleton.branches[1].radii.clone();
+        let plain = limb(&doc("", true));
+        let firm = limb(&doc(r#","pressure":[1,1,1]"#, true));
+        let light = limb(&doc(r#","pressure":[0,0.1,0.2]"#, true));
+        assert_eq!(plain.len(), firm.len());
+        assert!(firm.iter().zip(&plain).all(|(f, p)| f > p), "{firm:?} vs {plain:?}");
+        assert!(light.iter().zip(&plain).all(|(l, p)| l < p), "{light:?} vs {plain:?}");
+        // Light at the base, firmer towards the tip: the limb thins less than it would.
+        assert!(light[0] / plain[0] < light[light.len() - 1] / plain[plain.len() - 1]);
+        // Turned off, the pressure is kept in the document and does nothing.
+        assert_eq!(limb(&doc(r#","pressure":[1,1,1]"#, false)), limb(&doc("", false)));
     }
 
     #[test]

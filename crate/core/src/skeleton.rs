@@ -8,7 +8,9 @@
 //! Radii come from [`assign_radii_with`], run from the tips down, with the exponent of
 //! the document's allometry: the pipe model (Shinozaki et al. 1964, "da
 //! Vinci's rule") `r_p² = Σ r_c²`, or Murray's law with the exponent measured on trees,
-//! `r_p^2.49 = Σ r_c^2.49`. [`assign_radii`] is the pipe model.
+//! `r_p^2.49 = Σ r_c^2.49`. [`assign_radii`] is the pipe model. Pen pressure, on strokes
+//! that recorded it, scales a drawn branch's radii along it ([`Pressure`],
+//! [`assign_radii_pressed`]), and the scaled radii are what its parent's rule adds up.
 //!
 //! [`shape_generated`] then shapes the branches a generator made (never drawn ones):
 //! the Murray branching angle (Qiu 2009, §4.4.1, after Murray 1926: `cos θ = (r_p⁴ + r_c⁴ −
@@ -18,7 +20,7 @@
 
 use glam::{Mat3, Vec3};
 
-use crate::document::{Allometry, Settings};
+use crate::document::{Allometry, Settings, Stroke};
 
 /// One branch: a polyline with radii, linked to its parent.
 #[derive(Clone, Debug, PartialEq)]
@@ -219,6 +221,82 @@ pub fn assign_radii_with(skeleton: &mut Skeleton, settings: RadiusSettings, allo
     assign_radii_grown(skeleton, settings, allometry, None);
 }
 
+/// Radius factor at zero pen pressure; it rises linearly to `1` at half pressure (what a
+/// pointer that senses no pressure reports while pressed) and `2 − PRESSURE_AT_ZERO` at
+/// full pressure.
+pub const PRESSURE_AT_ZERO: f32 = 0.5;
+
+/// Pen pressure along the drawn branches, as radius factors: a drawn branch
+/// ([`Source::Drawn`]) from a stroke with [`Stroke::pressure`] has its radius at arc
+/// fraction `u` multiplied by `PRESSURE_AT_ZERO + 2 (1 − PRESSURE_AT_ZERO) p(u)`, `p(u)`
+/// the pressure interpolated at the same fraction of the stroke's length on screen (a
+/// lifted branch follows its stroke's points in order; foreshortening shifts where the
+/// fractions fall by a little). A firmer stroke makes a thicker limb, a lighter one a
+/// thinner limb, as a brush does on paper.
+#[derive(Clone, Debug, Default)]
+pub struct Pressure {
+    /// Per stroke: `(arc fraction on screen, radius factor)` at each of its points,
+    /// empty for a stroke without pressure.
+    profiles: Vec<Vec<(f32, f32)>>,
+}
+
+impl Pressure {
+    /// The profiles of `strokes` (a document's, in order).
+    pub fn of(strokes: &[Stroke]) -> Self {
+        let profiles = strokes
+            .iter()
+            .map(|st| {
+                let Some(p) = st.pressure.as_deref().filter(|p| p.len() == st.points.len() && p.len() >= 2)
+                else {
+                    return Vec::new();
+                };
+                let mut arc = 0.0f32;
+                let mut out = Vec::with_capacity(p.len());
+                for (k, (&q, &pk)) in st.points.iter().zip(p).enumerate() {
+                    if k > 0 {
+                        let o = st.points[k - 1];
+                        arc += (q[0] - o[0]).hypot(q[1] - o[1]);
+                    }
+                    let pk = if pk.is_finite() { pk.clamp(0.0, 1.0) } else { 0.5 };
+                    out.push((arc, PRESSURE_AT_ZERO + 2.0 * (1.0 - PRESSURE_AT_ZERO) * pk));
+                }
+                if arc <= 0.0 || !arc.is_finite() {
+                    return Vec::new();
+                }
+                for e in &mut out {
+                    e.0 /= arc;
+                }
+                out
+            })
+            .collect();
+        Self { profiles }
+    }
+
+    /// Whether no stroke has pressure.
+    pub fn is_empty(&self) -> bool {
+        self.profiles.iter().all(Vec::is_empty)
+    }
+
+    /// The profile that applies to a branch of `source` from `stroke`, if any.
+    fn profile(&self, source: Source, stroke: Option<usize>) -> Option<&[(f32, f32)]> {
+        if source != Source::Drawn {
+            return None;
+        }
+        self.profiles.get(stroke?).map(Vec::as_slice).filter(|p| !p.is_empty())
+    }
+
+    /// The radius factor of `profile` at arc fraction `u` (linear between points).
+    fn at(profile: &[(f32, f32)], u: f32) -> f32 {
+        let k = profile.partition_point(|e| e.0 < u);
+        match (k.checked_sub(1).and_then(|i| profile.get(i)), profile.get(k)) {
+            (Some(a), Some(b)) if b.0 > a.0 => a.1 + (b.1 - a.1) * ((u - a.0) / (b.0 - a.0)),
+            (_, Some(b)) => b.1,
+            (Some(a), None) => a.1,
+            (None, None) => 1.0,
+        }
+    }
+}
+
 /// [`assign_radii_with`], with generated branches ([`Source::is_generated`]) given their
 /// own tip radius `twig` and no taper of their own: a generator's twigs are far thinner
 /// than the limbs a person draws, and their thickness below the tips comes from the
@@ -230,6 +308,20 @@ pub fn assign_radii_grown(
     settings: RadiusSettings,
     allometry: Allometry,
     twig: Option<f32>,
+) {
+    assign_radii_pressed(skeleton, settings, allometry, twig, &Pressure::default());
+}
+
+/// [`assign_radii_grown`], each drawn branch's radii scaled by its stroke's pen
+/// `pressure` along it: at every point, and at its base where its parent adds it up, so
+/// a firmly drawn limb thickens what carries it. A child still never starts thicker
+/// than its parent.
+pub fn assign_radii_pressed(
+    skeleton: &mut Skeleton,
+    settings: RadiusSettings,
+    allometry: Allometry,
+    twig: Option<f32>,
+    pressure: &Pressure,
 ) {
     let e = allometry_exponent(allometry);
     let pipe = allometry == Allometry::Pipe;
@@ -259,7 +351,8 @@ pub fn assign_radii_grown(
         let b = &skeleton.branches[i];
         let (tip, taper) = own_tip(i, b);
         let own = tip + taper * polyline_length(&b.points);
-        base[i] = own.max(root(child_sum[i]));
+        let pressed = pressure.profile(b.source, b.stroke).map_or(1.0, |p| Pressure::at(p, 0.0));
+        base[i] = own.max(root(child_sum[i])) * pressed;
         if let Some(p) = b.parent.filter(|&p| p < i) {
             child_sum[p] += power(base[i]);
         }
@@ -330,8 +423,10 @@ pub fn assign_radii_grown(
                 *sum += share * (1.0 - smoothstep(x));
             }
         }
+        let pressed = pressure.profile(b.source, b.stroke);
         for (r, &sum) in b.radii.iter_mut().zip(&sums) {
-            *r = (tip + taper * (len - *r).max(0.0)).max(root(sum));
+            let k = pressed.map_or(1.0, |p| Pressure::at(p, *r / len));
+            *r = (tip + taper * (len - *r).max(0.0)).max(root(sum)) * k;
         }
     }
     // A child never starts thicker than its parent at the attachment point.
@@ -592,6 +687,111 @@ mod tests {
             order: parent.map_or(0, |_| 1),
             source: Source::Drawn,
         }
+    }
+
+    #[test]
+    fn pressure_factors_follow_the_stroke() {
+        let stroke = |pressure: Option<Vec<f32>>| Stroke {
+            points: vec![[0.0, 0.0], [10.0, 0.0], [40.0, 0.0]],
+            pressure,
+            ..Stroke::default()
+        };
+        let p = Pressure::of(&[stroke(None), stroke(Some(vec![0.0, 0.5, 1.0]))]);
+        assert!(!p.is_empty());
+        assert!(p.profile(Source::Drawn, Some(0)).is_none(), "no pressure recorded");
+        assert!(p.profile(Source::Twig, Some(1)).is_none(), "only drawn branches");
+        let prof = p.profile(Source::Drawn, Some(1)).unwrap();
+        // Points at 0, 1/4 and 1 of the stroke's length; factors 0.5, 1 and 1.5.
+        for (u, want) in [(0.0, 0.5), (0.125, 0.75), (0.25, 1.0), (0.625, 1.25), (1.0, 1.5), (2.0, 1.5)] {
+            assert!((Pressure::at(prof, u) - want).abs() < 1e-6, "{u}: {}", Pressure::at(prof, u));
+        }
+        assert!(Pressure::of(&[stroke(None)]).is_empty());
+    }
+
+    #[test]
+    fn a_firmer_stroke_draws_a_thicker_limb_a_lighter_one_a_thinner() {
+        // A tall trunk, so that its own taper keeps it far thicker than the limb (which
+        // is then never scaled down to fit it).
+        let trunk =
+            Branch { stroke: Some(0), ..branch(vec![Vec3::ZERO, Vec3::Y, Vec3::Y * 10.0], None, 0.0) };
+        let limb =
+            Branch { stroke: Some(1), ..branch(vec![Vec3::Y, Vec3::new(1.0, 2.0, 0.0)], Some(0), 0.1) };
+        let settings = RadiusSettings { tip_radius: 0.01, taper: 0.02 };
+        let plain = {
+            let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
+            assign_radii(&mut s, settings);
+            s
+        };
+        let pressed = |p: f32| {
+            let strokes = [
+                Stroke { points: vec![[0.0, 0.0], [0.0, 10.0]], ..Stroke::default() },
+                Stroke {
+                    points: vec![[0.0, 0.0], [5.0, 5.0]],
+                    pressure: Some(vec![p, p]),
+                    ..Stroke::default()
+                },
+            ];
+            let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
+            assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
+            s
+        };
+        // Half pressure is what a pointer without pressure reports: the same radii.
+        assert_eq!(pressed(0.5), plain);
+        let (firm, light) = (pressed(0.9), pressed(0.1));
+        for (k, &r) in plain.branches[1].radii.iter().enumerate() {
+            assert!((firm.branches[1].radii[k] - 1.4 * r).abs() < 1e-6, "{k}");
+            assert!((light.branches[1].radii[k] - 0.6 * r).abs() < 1e-6, "{k}");
+        }
+        // The trunk was drawn without pressure: its radii are its own.
+        assert_eq!(firm.branches[0], plain.branches[0]);
+        // A firm trunk under a light limb: the trunk thickens, the limb thins.
+        let strokes = [
+            Stroke {
+                points: vec![[0.0, 0.0], [0.0, 10.0]],
+                pressure: Some(vec![1.0, 1.0]),
+                ..Stroke::default()
+            },
+            Stroke {
+                points: vec![[0.0, 0.0], [5.0, 5.0]],
+                pressure: Some(vec![0.0, 0.0]),
+                ..Stroke::default()
+            },
+        ];
+        let mut s = Skeleton { branches: vec![trunk, limb] };
+        assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
+        assert!((s.branches[0].radii[0] - 1.5 * plain.branches[0].radii[0]).abs() < 1e-6);
+        assert!((s.branches[1].radii[0] - 0.5 * plain.branches[1].radii[0]).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_firm_limb_on_a_slender_trunk_thickens_it_by_the_pipe_model() {
+        // The limb's base is what the trunk's rule adds up, pressed: the trunk below the
+        // fork is at least as thick as the firmer limb, and a child never starts thicker
+        // than its parent.
+        let trunk = Branch { stroke: Some(0), ..branch(vec![Vec3::ZERO, Vec3::Y, Vec3::Y * 1.2], None, 0.0) };
+        let limb =
+            Branch { stroke: Some(1), ..branch(vec![Vec3::Y, Vec3::new(2.0, 3.0, 0.0)], Some(0), 0.8) };
+        let settings = RadiusSettings { tip_radius: 0.01, taper: 0.02 };
+        let run = |p: f32| {
+            let strokes = [
+                Stroke { points: vec![[0.0, 0.0], [0.0, 10.0]], ..Stroke::default() },
+                Stroke {
+                    points: vec![[0.0, 0.0], [5.0, 5.0]],
+                    pressure: Some(vec![p, p]),
+                    ..Stroke::default()
+                },
+            ];
+            let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
+            assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
+            s
+        };
+        let (plain, firm) = (run(0.5), run(1.0));
+        assert!(
+            firm.branches[0].radii[0] > 1.2 * plain.branches[0].radii[0],
+            "the trunk carries the firmer limb"
+        );
+        let at = radius_at(&firm.branches[0], firm.branches[1].attach.t);
+        assert!(firm.branches[1].radii[0] <= 0.95 * at + 1e-6);
     }
 
     #[test]
