@@ -11,7 +11,7 @@
 #   wasm-bindgen tests in headless Chromium, on WebGPU and on WebGL2
 #   end-to-end: the built app served, driven with real pointer events (playwright-core);
 #   a page killed while it builds reopens the drawing in safe mode; the hostile corpus
-#   through the wasm API
+#   through the wasm API; pen strokes (pressure kept, a firmer stroke a thicker branch)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO="$PWD"

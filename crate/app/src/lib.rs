@@ -49,6 +49,11 @@ pub trait Host {
     fn keep_good(&self, _json: &str) -> Result<(), String> {
         Ok(())
     }
+    /// The pressure of the pen on the canvas, in `[0, 1]`, as its last pointer event
+    /// reported it: `None` when the pointer is not a pen (a mouse or a finger).
+    fn pen_pressure(&self) -> Option<f32> {
+        None
+    }
 }
 
 /// How the app starts after the page died while building: the drawing (the latest
@@ -217,6 +222,11 @@ pub struct TreesketchApp {
     lighting: treesketch_render::Lighting,
     tool: ToolMode,
     drawing: Option<Vec<[f32; 2]>>,
+    /// Pen pressure at each point of `drawing`, while `drawing_pen` (the stroke started
+    /// with a pen): sampled when each point's event is handled, so the points of one
+    /// frame share the pressure the pen last reported.
+    drawing_pressure: Vec<f32>,
+    drawing_pen: bool,
     host: Box<dyn Host>,
     inbox: Inbox,
     widget_rects: WidgetRects,
@@ -364,6 +374,8 @@ impl TreesketchApp {
             lighting: treesketch_render::Lighting::default(),
             tool: ToolMode::Draw,
             drawing: None,
+            drawing_pressure: Vec::new(),
+            drawing_pen: false,
             host: options.host,
             inbox: options.inbox,
             widget_rects: options.widget_rects,
@@ -854,6 +866,10 @@ impl TreesketchApp {
         any_drag_start |= r.drag_started();
         any_drag_stop |= r.drag_stopped();
         changed |= r.changed();
+        changed |= ui
+            .checkbox(&mut settings.pressure_radius, "pen pressure sets radius")
+            .on_hover_text("A pen stroke drawn harder makes a thicker branch, a lighter one a thinner branch")
+            .changed();
         if let Some((a, b, c)) = egui::CollapsingHeader::new("Leaves & allometry")
             .show(ui, |ui| Self::leaf_settings(ui, &mut settings))
             .body_returned
@@ -986,6 +1002,10 @@ impl TreesketchApp {
                     if primary_draws && rect.contains(*pos) && ctx.layer_id_at(*pos) == Some(layer) =>
                 {
                     self.drawing = Some(vec![to_local(*pos, rect)]);
+                    let pen = self.host.pen_pressure();
+                    self.drawing_pen = pen.is_some();
+                    self.drawing_pressure.clear();
+                    self.drawing_pressure.push(pen.unwrap_or(0.5));
                 }
                 egui::Event::PointerButton { pos, button: PointerButton::Primary, pressed: true, .. }
                     if self.tool == ToolMode::Select
@@ -995,15 +1015,19 @@ impl TreesketchApp {
                     self.select_at(to_local(*pos, rect), &camera);
                 }
                 egui::Event::PointerMoved(pos) => {
-                    if let Some(points) = self.drawing.as_mut() {
-                        push_point(points, to_local(*pos, rect));
+                    if let Some(points) = self.drawing.as_mut()
+                        && push_point(points, to_local(*pos, rect))
+                    {
+                        push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
                     }
                 }
                 egui::Event::PointerButton {
                     pos, button: PointerButton::Primary, pressed: false, ..
                 } => {
                     if let Some(mut points) = self.drawing.take() {
-                        push_point(&mut points, to_local(*pos, rect));
+                        if push_point(&mut points, to_local(*pos, rect)) {
+                            push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
+                        }
                         finished = Some(points);
                     }
                 }
@@ -1031,7 +1055,18 @@ impl TreesketchApp {
                     ToolMode::Leaf => {
                         Stroke { points, camera: Some(camera), tool: Tool::Leaf, ..Stroke::default() }
                     }
-                    _ => Stroke { points, camera: Some(camera), tool: Tool::Branch, ..Stroke::default() },
+                    _ => {
+                        // Pen pressure goes with a drawn branch (it sets its radius).
+                        let pressure = (self.drawing_pen && self.drawing_pressure.len() == points.len())
+                            .then(|| self.drawing_pressure.clone());
+                        Stroke {
+                            points,
+                            pressure,
+                            camera: Some(camera),
+                            tool: Tool::Branch,
+                            ..Stroke::default()
+                        }
+                    }
                 };
                 self.add_stroke(stroke);
             } else {
@@ -1317,10 +1352,21 @@ fn build_budget(limits: Option<wgpu::Limits>) -> treesketch_core::pipeline::Budg
 }
 
 /// Appends a stroke point unless it repeats the last one.
-fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) {
-    if points.last().is_none_or(|l| (l[0] - q[0]).hypot(l[1] - q[1]) >= 0.5) {
+/// Adds `q` to a stroke unless it lies within half a pixel of the last point; whether
+/// it was added.
+fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {
+    let add = points.last().is_none_or(|l| (l[0] - q[0]).hypot(l[1] - q[1]) >= 0.5);
+    if add {
         points.push(q);
     }
+    add
+}
+
+/// Adds the pen's pressure for a point just added: what the pen reports, or, where the
+/// host reported none for this event (no pen event came in between), the last value.
+fn push_pressure(pressure: &mut Vec<f32>, now: Option<f32>) {
+    let p = now.or(pressure.last().copied()).unwrap_or(0.5);
+    pressure.push(if p.is_finite() { p.clamp(0.0, 1.0) } else { 0.5 });
 }
 
 fn to_local(p: Pos2, rect: Rect) -> [f32; 2] {

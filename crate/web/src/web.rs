@@ -1,6 +1,6 @@
 //! The wasm32 implementation (see the crate docs).
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
 use treesketch_app::{ExportKind, Host, Inbox, Incoming, Options, TreesketchApp, WidgetRects};
@@ -14,6 +14,42 @@ pub struct Handle {
     widget_rects: WidgetRects,
     canvas: web_sys::HtmlCanvasElement,
     owns_canvas: bool,
+    /// The canvas's listener that reads pen pressure ([`PenListener`]).
+    pen: PenListener,
+}
+
+/// Reads the pen's pressure from the canvas's pointer events into the host
+/// ([`Host::pen_pressure`]). It listens in the capture phase, so it runs before the
+/// runner's own listeners on the canvas: on a press the app handles the event inside
+/// the runner's listener, and reads the pressure this one has just stored.
+struct PenListener {
+    callback: Closure<dyn FnMut(web_sys::PointerEvent)>,
+}
+
+impl PenListener {
+    const EVENTS: [&'static str; 2] = ["pointerdown", "pointermove"];
+
+    fn install(canvas: &web_sys::HtmlCanvasElement, pen: Rc<Cell<Option<f32>>>) -> Result<Self, JsError> {
+        let callback = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
+            pen.set((e.pointer_type() == "pen").then(|| e.pressure()));
+        });
+        for name in Self::EVENTS {
+            canvas
+                .add_event_listener_with_callback_and_bool(name, callback.as_ref().unchecked_ref(), true)
+                .map_err(|e| js_err(format!("could not listen for {name}: {e:?}")))?;
+        }
+        Ok(Self { callback })
+    }
+
+    fn remove(&self, canvas: &web_sys::HtmlCanvasElement) {
+        for name in Self::EVENTS {
+            let _ = canvas.remove_event_listener_with_callback_and_bool(
+                name,
+                self.callback.as_ref().unchecked_ref(),
+                true,
+            );
+        }
+    }
 }
 
 fn js_err(msg: impl std::fmt::Display) -> JsError {
@@ -100,7 +136,9 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     let inbox = Inbox::default();
     let widget_rects = WidgetRects::default();
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
-    let host = WebHost { inbox: inbox.clone(), repaint: repaint.clone(), autosave_key, storage };
+    let pen: Rc<Cell<Option<f32>>> = Rc::default();
+    let host =
+        WebHost { inbox: inbox.clone(), repaint: repaint.clone(), autosave_key, storage, pen: pen.clone() };
     let app_options = Options {
         document: initial,
         host: Box::new(host),
@@ -109,6 +147,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         recovery,
     };
 
+    let pen = PenListener::install(&canvas, pen)?;
     let runner = eframe::WebRunner::new();
     let web_options = eframe::WebOptions::default();
     runner
@@ -131,7 +170,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
             app_runner.app_mut::<TreesketchApp>().page_leaving();
         })
         .map_err(|e| js_err(format!("could not listen for pagehide: {e:?}")))?;
-    Ok(Handle { runner, widget_rects, canvas, owns_canvas })
+    Ok(Handle { runner, widget_rects, canvas, owns_canvas, pen })
 }
 
 #[wasm_bindgen]
@@ -264,6 +303,7 @@ impl Handle {
 
     /// Stops the app and removes the canvas it created.
     pub fn destroy(&self) {
+        self.pen.remove(&self.canvas);
         self.runner.destroy();
         if self.owns_canvas {
             self.canvas.remove();
@@ -298,9 +338,16 @@ struct WebHost {
     repaint: Rc<RefCell<Option<egui::Context>>>,
     autosave_key: Option<String>,
     storage: Option<web_sys::Storage>,
+    /// The pen's pressure as its last pointer event on the canvas reported it
+    /// ([`PenListener`]).
+    pen: Rc<Cell<Option<f32>>>,
 }
 
 impl Host for WebHost {
+    fn pen_pressure(&self) -> Option<f32> {
+        self.pen.get()
+    }
+
     fn download(&self, filename: &str, mime: &str, bytes: &[u8]) {
         let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
         let array = js_sys::Array::new();

@@ -1,0 +1,72 @@
+// Pen input, as a person with a tablet draws: pen strokes sent through the DevTools
+// protocol (pointer type "pen", with a pressure), so the page gets the pointer events a
+// tablet's pen gives. The same trunk drawn hard and drawn lightly: the pressure is kept
+// in the document and the hard one is visibly thicker; a mouse stroke keeps no pressure
+// and lies between the two. One backend: the capture does not depend on it (the radius
+// is the core's, tested natively).
+//
+// usage: node --test tests/e2e/pen.test.mjs   (after scripts/build-web.sh)
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { click, draw, launch, log, measure, rect, shoot, stats, until } from "./lib.mjs";
+
+test("pen pressure is recorded and sets a drawn branch's radius", { timeout: 300_000 }, async () => {
+  const { browser, base, close } = await launch("WebGPU");
+  try {
+    const page = await browser.newPage({ viewport: { width: 1200, height: 800 } });
+    const errors = [];
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(`${base}/`);
+    await page.waitForFunction(() => window.treesketch && JSON.parse(window.treesketch.stats()).frames > 0, null, { timeout: 60_000 });
+    const view = await rect(page, "view");
+    const cdp = await page.context().newCDPSession(page);
+    const send = (type, [x, y], extra) =>
+      cdp.send("Input.dispatchMouseEvent", { type, x: view.x + x, y: view.y + y, pointerType: "pen", ...extra });
+    // A pen stroke through `points` at `force`, six moves per segment.
+    const pen = async (points, force) => {
+      await send("mouseMoved", points[0], { buttons: 0, force: 0 });
+      await send("mousePressed", points[0], { button: "left", buttons: 1, clickCount: 1, force });
+      for (let i = 1; i < points.length; i++) {
+        const [a, b] = [points[i - 1], points[i]];
+        for (let k = 1; k <= 6; k++) {
+          const p = [a[0] + ((b[0] - a[0]) * k) / 6, a[1] + ((b[1] - a[1]) * k) / 6];
+          await send("mouseMoved", p, { button: "left", buttons: 1, force });
+        }
+      }
+      await send("mouseReleased", points.at(-1), { button: "left", buttons: 0, clickCount: 1, force: 0 });
+      await page.waitForTimeout(200);
+    };
+    const cx = view.w / 2;
+    const trunk = [[cx, view.h * 0.9], [cx - 2, view.h * 0.6], [cx + 2, view.h * 0.35], [cx, view.h * 0.15]];
+    // Draws the trunk on an empty drawing with `how`; the saved stroke and the bark pixels.
+    const once = async (name, how) => {
+      await click(page, "New");
+      await until(page, (x) => x.strokes === 0);
+      await how();
+      const s = await until(page, (x) => x.strokes === 1);
+      assert.equal(s.strokes, 1, `${name}: one stroke recorded: ${JSON.stringify(s)}`);
+      await page.waitForTimeout(300);
+      const shot = await measure(page, await shoot(page, view, `pen-${name}.png`));
+      const stroke = JSON.parse(await page.evaluate(() => window.treesketch.save())).strokes[0];
+      return { stroke, bark: shot.bark };
+    };
+    const firm = await once("firm", () => pen(trunk, 0.95));
+    const light = await once("light", () => pen(trunk, 0.1));
+    const mouse = await once("mouse", () => draw(page, view, trunk));
+    log(`bark pixels: firm ${firm.bark}, mouse ${mouse.bark}, light ${light.bark}`);
+    for (const [name, r, want] of [["firm", firm, 0.95], ["light", light, 0.1]]) {
+      const p = r.stroke.pressure;
+      assert.ok(Array.isArray(p), `${name}: the pen stroke keeps its pressure: ${JSON.stringify(r.stroke).slice(0, 300)}`);
+      assert.equal(p.length, r.stroke.points.length, `${name}: one pressure per point`);
+      assert.ok(p.every((v) => Math.abs(v - want) < 0.02), `${name}: pressure ${want} along the stroke: ${JSON.stringify(p)}`);
+    }
+    assert.equal(mouse.stroke.pressure, undefined, "a mouse stroke keeps no pressure");
+    assert.ok(firm.bark > 1.2 * light.bark, `the firm trunk is thicker: ${firm.bark} against ${light.bark} bark pixels`);
+    assert.ok(light.bark < mouse.bark && mouse.bark < firm.bark, `the mouse's trunk lies between: ${light.bark} < ${mouse.bark} < ${firm.bark}`);
+    const s = await stats(page);
+    assert.equal(s.strokes, 1);
+    assert.deepEqual(errors, [], "no page errors");
+  } finally {
+    await close();
+  }
+});
