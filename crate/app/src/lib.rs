@@ -1351,7 +1351,6 @@ fn build_budget(limits: Option<wgpu::Limits>) -> treesketch_core::pipeline::Budg
     budget
 }
 
-/// Appends a stroke point unless it repeats the last one.
 /// Adds `q` to a stroke unless it lies within half a pixel of the last point; whether
 /// it was added.
 fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {

@@ -21,8 +21,10 @@ pub struct Handle {
 /// Reads the pen's pressure from the canvas's pointer events into the host
 /// ([`Host::pen_pressure`]). It listens in the capture phase, so it runs before the
 /// runner's own listeners on the canvas: on a press the app handles the event inside
-/// the runner's listener, and reads the pressure this one has just stored.
+/// the runner's listener, and reads the pressure this one has just stored. Its
+/// listeners go when it is dropped (a handle freed) or the app is destroyed.
 struct PenListener {
+    canvas: web_sys::HtmlCanvasElement,
     callback: Closure<dyn FnMut(web_sys::PointerEvent)>,
 }
 
@@ -33,22 +35,35 @@ impl PenListener {
         let callback = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
             pen.set((e.pointer_type() == "pen").then(|| e.pressure()));
         });
+        let listener = Self { canvas: canvas.clone(), callback };
         for name in Self::EVENTS {
-            canvas
-                .add_event_listener_with_callback_and_bool(name, callback.as_ref().unchecked_ref(), true)
+            // On failure `listener` is dropped, which removes what was added.
+            listener
+                .canvas
+                .add_event_listener_with_callback_and_bool(
+                    name,
+                    listener.callback.as_ref().unchecked_ref(),
+                    true,
+                )
                 .map_err(|e| js_err(format!("could not listen for {name}: {e:?}")))?;
         }
-        Ok(Self { callback })
+        Ok(listener)
     }
 
-    fn remove(&self, canvas: &web_sys::HtmlCanvasElement) {
+    fn remove(&self) {
         for name in Self::EVENTS {
-            let _ = canvas.remove_event_listener_with_callback_and_bool(
+            let _ = self.canvas.remove_event_listener_with_callback_and_bool(
                 name,
                 self.callback.as_ref().unchecked_ref(),
                 true,
             );
         }
+    }
+}
+
+impl Drop for PenListener {
+    fn drop(&mut self) {
+        self.remove();
     }
 }
 
@@ -147,7 +162,6 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         recovery,
     };
 
-    let pen = PenListener::install(&canvas, pen)?;
     let runner = eframe::WebRunner::new();
     let web_options = eframe::WebOptions::default();
     runner
@@ -170,6 +184,8 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
             app_runner.app_mut::<TreesketchApp>().page_leaving();
         })
         .map_err(|e| js_err(format!("could not listen for pagehide: {e:?}")))?;
+    // In the capture phase it runs before the runner's listeners whenever it is added.
+    let pen = PenListener::install(&canvas, pen)?;
     Ok(Handle { runner, widget_rects, canvas, owns_canvas, pen })
 }
 
@@ -303,7 +319,7 @@ impl Handle {
 
     /// Stops the app and removes the canvas it created.
     pub fn destroy(&self) {
-        self.pen.remove(&self.canvas);
+        self.pen.remove();
         self.runner.destroy();
         if self.owns_canvas {
             self.canvas.remove();
