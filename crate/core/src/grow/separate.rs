@@ -37,9 +37,9 @@
 //!   than the other of the pair (pushed back and forth between two neighbours) yields
 //!   the first try to the other. Where neither can make the whole move between its guard
 //!   and the contact at a slope of 1/2, the first that can make at least a quarter of it
-//!   makes as much as fits, and a later round moves the rest. Contacts where both branches are within their guards of
-//!   bases that lie together (two limbs leaving one spot) are the junction's business
-//!   and are skipped.
+//!   makes as much as fits, and a later round moves the rest. Contacts where both
+//!   branches are within their guards of bases that lie together (two limbs leaving one
+//!   spot) are the junction's business and are skipped.
 //! - **How.** Each of its points `p_k` moves along its own view ray, the ray from the eye
 //!   of the camera the stroke was drawn under through `p_k`, by `δ · w(s_k)`: `s_k` is the
 //!   arc length from the base and `w` a bump that rises smoothly (smoothstep) over
