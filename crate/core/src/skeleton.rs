@@ -708,6 +708,21 @@ mod tests {
         assert!(Pressure::of(&[stroke(None)]).is_empty());
     }
 
+    /// A trunk (stroke 0) and a limb on it (stroke 1) given radii with the trunk's and
+    /// the limb's strokes at pen pressures `trunk_p` and `limb_p` (`None`: no pressure).
+    fn pressed(trunk: &Branch, limb: &Branch, trunk_p: Option<f32>, limb_p: Option<f32>) -> Skeleton {
+        let stroke = |end: [f32; 2], p: Option<f32>| Stroke {
+            points: vec![[0.0, 0.0], end],
+            pressure: p.map(|p| vec![p, p]),
+            ..Stroke::default()
+        };
+        let strokes = [stroke([0.0, 10.0], trunk_p), stroke([5.0, 5.0], limb_p)];
+        let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
+        let settings = RadiusSettings { tip_radius: 0.01, taper: 0.02 };
+        assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
+        s
+    }
+
     #[test]
     fn a_firmer_stroke_draws_a_thicker_limb_a_lighter_one_a_thinner() {
         // A tall trunk, so that its own taper keeps it far thicker than the limb (which
@@ -716,28 +731,11 @@ mod tests {
             Branch { stroke: Some(0), ..branch(vec![Vec3::ZERO, Vec3::Y, Vec3::Y * 10.0], None, 0.0) };
         let limb =
             Branch { stroke: Some(1), ..branch(vec![Vec3::Y, Vec3::new(1.0, 2.0, 0.0)], Some(0), 0.1) };
-        let settings = RadiusSettings { tip_radius: 0.01, taper: 0.02 };
-        let plain = {
-            let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
-            assign_radii(&mut s, settings);
-            s
-        };
-        let pressed = |p: f32| {
-            let strokes = [
-                Stroke { points: vec![[0.0, 0.0], [0.0, 10.0]], ..Stroke::default() },
-                Stroke {
-                    points: vec![[0.0, 0.0], [5.0, 5.0]],
-                    pressure: Some(vec![p, p]),
-                    ..Stroke::default()
-                },
-            ];
-            let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
-            assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
-            s
-        };
+        let plain = pressed(&trunk, &limb, None, None);
         // Half pressure is what a pointer without pressure reports: the same radii.
-        assert_eq!(pressed(0.5), plain);
-        let (firm, light) = (pressed(0.9), pressed(0.1));
+        assert_eq!(pressed(&trunk, &limb, None, Some(0.5)), plain);
+        let (firm, light) =
+            (pressed(&trunk, &limb, None, Some(0.9)), pressed(&trunk, &limb, None, Some(0.1)));
         for (k, &r) in plain.branches[1].radii.iter().enumerate() {
             assert!((firm.branches[1].radii[k] - 1.4 * r).abs() < 1e-6, "{k}");
             assert!((light.branches[1].radii[k] - 0.6 * r).abs() < 1e-6, "{k}");
@@ -745,20 +743,7 @@ mod tests {
         // The trunk was drawn without pressure: its radii are its own.
         assert_eq!(firm.branches[0], plain.branches[0]);
         // A firm trunk under a light limb: the trunk thickens, the limb thins.
-        let strokes = [
-            Stroke {
-                points: vec![[0.0, 0.0], [0.0, 10.0]],
-                pressure: Some(vec![1.0, 1.0]),
-                ..Stroke::default()
-            },
-            Stroke {
-                points: vec![[0.0, 0.0], [5.0, 5.0]],
-                pressure: Some(vec![0.0, 0.0]),
-                ..Stroke::default()
-            },
-        ];
-        let mut s = Skeleton { branches: vec![trunk, limb] };
-        assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
+        let s = pressed(&trunk, &limb, Some(1.0), Some(0.0));
         assert!((s.branches[0].radii[0] - 1.5 * plain.branches[0].radii[0]).abs() < 1e-6);
         assert!((s.branches[1].radii[0] - 0.5 * plain.branches[1].radii[0]).abs() < 1e-6);
     }
@@ -771,21 +756,8 @@ mod tests {
         let trunk = Branch { stroke: Some(0), ..branch(vec![Vec3::ZERO, Vec3::Y, Vec3::Y * 1.2], None, 0.0) };
         let limb =
             Branch { stroke: Some(1), ..branch(vec![Vec3::Y, Vec3::new(2.0, 3.0, 0.0)], Some(0), 0.8) };
-        let settings = RadiusSettings { tip_radius: 0.01, taper: 0.02 };
-        let run = |p: f32| {
-            let strokes = [
-                Stroke { points: vec![[0.0, 0.0], [0.0, 10.0]], ..Stroke::default() },
-                Stroke {
-                    points: vec![[0.0, 0.0], [5.0, 5.0]],
-                    pressure: Some(vec![p, p]),
-                    ..Stroke::default()
-                },
-            ];
-            let mut s = Skeleton { branches: vec![trunk.clone(), limb.clone()] };
-            assign_radii_pressed(&mut s, settings, Allometry::Pipe, None, &Pressure::of(&strokes));
-            s
-        };
-        let (plain, firm) = (run(0.5), run(1.0));
+        let (plain, firm) =
+            (pressed(&trunk, &limb, None, Some(0.5)), pressed(&trunk, &limb, None, Some(1.0)));
         assert!(
             firm.branches[0].radii[0] > 1.2 * plain.branches[0].radii[0],
             "the trunk carries the firmer limb"

@@ -524,18 +524,8 @@ pub fn mesh_skeleton_painted_into(
     for c in finer_rings_between_openings(skeleton, &curves, &mut rings, &trims) {
         let c = c as usize;
         if let Some(p) = skeleton.branches[c].parent.filter(|&p| trims[c].is_some() && curves.has(p)) {
-            curves.load(c, &mut s);
-            ring_table(&mut s, &mut tables, rings[c] as usize);
-            trims[c] = junction::trim(
-                &curves.get(p),
-                table(&mut tables, rings[p] as usize),
-                None,
-                0.0,
-                f32::INFINITY,
-                &s,
-                &mut js,
-                &mut feet,
-            );
+            let trim = Retrim { curves: &curves, rings: &rings, child: c, parent: p };
+            trims[c] = trim.again(f32::INFINITY, &mut tables, &mut s, &mut js, &mut feet);
         }
     }
 
@@ -554,18 +544,8 @@ pub fn mesh_skeleton_painted_into(
         if trims[bi].is_none_or(|t| t.at <= reach_out[bi]) {
             continue;
         }
-        curves.load(bi, &mut s);
-        ring_table(&mut s, &mut tables, rings[bi] as usize);
-        trims[bi] = junction::trim(
-            &curves.get(p),
-            table(&mut tables, rings[p] as usize),
-            None,
-            0.0,
-            reach_out[bi],
-            &s,
-            &mut js,
-            &mut feet,
-        );
+        let trim = Retrim { curves: &curves, rings: &rings, child: bi, parent: p };
+        trims[bi] = trim.again(reach_out[bi], &mut tables, &mut s, &mut js, &mut feet);
     }
 
     // 2. Rings added to parents where two children's openings could touch: on both
@@ -786,6 +766,32 @@ fn built_radius(built: &Curves, branch: usize) -> f32 {
 fn ring_table(s: &mut Scratch, tables: &mut Vec<Vec<[f32; 2]>>, ring: usize) {
     s.ring.clear();
     s.ring.extend_from_slice(table(tables, ring));
+}
+
+/// A child already trimmed once (step 1 of meshing), to trim against its parent again
+/// on the rings as they are now: its curve is loaded back from `curves`.
+struct Retrim<'a> {
+    curves: &'a Curves,
+    rings: &'a [u32],
+    child: usize,
+    parent: usize,
+}
+
+impl Retrim<'_> {
+    /// [`junction::trim`] of the child, its ring moved out no further than `reach_out`.
+    fn again(
+        &self,
+        reach_out: f32,
+        tables: &mut Vec<Vec<[f32; 2]>>,
+        s: &mut Scratch,
+        js: &mut JunctionScratch,
+        feet: &mut Vec<(f32, f32)>,
+    ) -> Option<Trim> {
+        self.curves.load(self.child, s);
+        ring_table(s, tables, self.rings[self.child] as usize);
+        let columns = table(tables, self.rings[self.parent] as usize);
+        junction::trim(&self.curves.get(self.parent), columns, None, 0.0, reach_out, s, js, feet)
+    }
 }
 
 /// Most columns a parent's ring is given to part two openings side by side on it
