@@ -9,9 +9,11 @@ pub const EXAMPLES: &[(&str, &str)] = &[
     ("minimal", include_str!("../../../static/examples/minimal.json")),
 ];
 
-/// The JSON of a bundled example by name.
+/// The JSON of a bundled example by name, or by its file's name (`"grown"` for
+/// `"grown (L-system brush)"`).
 pub fn example(name: &str) -> Option<&'static str> {
-    EXAMPLES.iter().find(|(n, _)| *n == name).map(|(_, json)| *json)
+    let short = |n: &str| n.split(" (").next().unwrap_or(n).to_owned();
+    EXAMPLES.iter().find(|(n, _)| *n == name || short(n) == name).map(|(_, json)| *json)
 }
 
 #[cfg(test)]
@@ -22,5 +24,14 @@ mod tests {
             let doc = treesketch_core::Document::from_json(json).unwrap_or_else(|e| panic!("{name}: {e}"));
             treesketch_core::build(&doc).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
+    }
+
+    #[test]
+    fn examples_are_found_by_name_or_file_name() {
+        let grown = super::example("grown (L-system brush)").unwrap();
+        assert_eq!(super::example("grown"), Some(grown));
+        assert_eq!(super::example("oak"), Some(include_str!("../../../static/examples/oak.json")));
+        assert_eq!(super::example("grown (L-system"), None);
+        assert_eq!(super::example("maple"), None);
     }
 }

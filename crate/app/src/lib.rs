@@ -54,6 +54,14 @@ pub trait Host {
     fn pen_pressure(&self) -> Option<f32> {
         None
     }
+    /// A committed edit (a stroke drawn or changed, a setting, an undo or a redo, a
+    /// document the person opened; not the host's own [`TreesketchApp::load_json`]):
+    /// the document as it now stands (JSON), told after it is autosaved and before it
+    /// is built. The web widget's `change` event.
+    fn changed(&self, _json: &str) {}
+    /// A build of the document failed: the error's message (the drawing is kept). The
+    /// web widget's `error` event.
+    fn build_failed(&self, _message: &str) {}
 }
 
 /// How the app starts after the page died while building: the drawing (the latest
@@ -106,6 +114,10 @@ pub struct Options {
     pub widget_rects: WidgetRects,
     /// Start in safe mode (the page died while building this document).
     pub recovery: Option<Recovery>,
+    /// A viewer: the 3D view alone, without the side panel, the pointer orbiting and
+    /// zooming and never drawing, and no undo or redo keys. Its document changes only
+    /// through the host ([`TreesketchApp::load_json`]).
+    pub viewer: bool,
 }
 
 impl Default for Options {
@@ -116,6 +128,7 @@ impl Default for Options {
             inbox: Inbox::default(),
             widget_rects: WidgetRects::default(),
             recovery: None,
+            viewer: false,
         }
     }
 }
@@ -133,6 +146,29 @@ pub enum ToolMode {
     Select,
     /// Primary drag orbits.
     Orbit,
+}
+
+impl ToolMode {
+    /// Every tool, in the order the side panel lists them.
+    pub const ALL: [ToolMode; 5] =
+        [ToolMode::Draw, ToolMode::Brush, ToolMode::Leaf, ToolMode::Select, ToolMode::Orbit];
+
+    /// The tool's name in the widget API (`setTool`, the `tool` attribute): "draw",
+    /// "brush", "leaf", "select" or "orbit".
+    pub fn name(self) -> &'static str {
+        match self {
+            ToolMode::Draw => "draw",
+            ToolMode::Brush => "brush",
+            ToolMode::Leaf => "leaf",
+            ToolMode::Select => "select",
+            ToolMode::Orbit => "orbit",
+        }
+    }
+
+    /// The tool named `name` ([`ToolMode::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.name() == name)
+    }
 }
 
 /// How the .glb is written.
@@ -221,6 +257,10 @@ pub struct TreesketchApp {
     /// How the 3D view is lit, and whether it shows the ground.
     lighting: treesketch_render::Lighting,
     tool: ToolMode,
+    /// Whether this is a viewer ([`Options::viewer`]).
+    viewer: bool,
+    /// Set while the host's own [`TreesketchApp::load_json`] is applied.
+    hosted_edit: bool,
     drawing: Option<Vec<[f32; 2]>>,
     /// Pen pressure at each point of `drawing`, while `drawing_pen` (the stroke started
     /// with a pen): sampled when each point's event is handled, so the points of one
@@ -372,7 +412,9 @@ impl TreesketchApp {
             mesh_dirty: true,
             orbit: Orbit::default(),
             lighting: treesketch_render::Lighting::default(),
-            tool: ToolMode::Draw,
+            tool: if options.viewer { ToolMode::Orbit } else { ToolMode::Draw },
+            viewer: options.viewer,
+            hosted_edit: false,
             drawing: None,
             drawing_pressure: Vec::new(),
             drawing_pen: false,
@@ -492,9 +534,20 @@ impl TreesketchApp {
         self.doc.to_json()
     }
 
-    /// Replaces the document with one parsed from JSON. On error the current drawing
-    /// stays untouched and the error is returned.
+    /// Replaces the document with one parsed from JSON, as the host asks (undoable). On
+    /// error the current drawing stays untouched and the error is returned. The host
+    /// is not told of it as a change ([`Host::changed`]): a widget that follows
+    /// another's changes does not echo them back.
     pub fn load_json(&mut self, text: &str) -> Result<(), String> {
+        let doc = Document::from_json(text).map_err(|e| e.to_string())?;
+        self.hosted_edit = true;
+        self.set_document(doc);
+        self.hosted_edit = false;
+        Ok(())
+    }
+
+    /// Opens a document the person chose (JSON; undoable), told to the host as a change.
+    fn open_json(&mut self, text: &str) -> Result<(), String> {
         let doc = Document::from_json(text).map_err(|e| e.to_string())?;
         self.set_document(doc);
         Ok(())
@@ -573,6 +626,32 @@ impl TreesketchApp {
         }
         let t = treesketch_core::texture::Textures::generate().map_err(|e| e.to_string())?;
         Ok(self.textures.get_or_init(|| t))
+    }
+
+    /// The tool in use.
+    pub fn tool(&self) -> ToolMode {
+        self.tool
+    }
+
+    /// Chooses the tool, as the side panel's buttons do. A viewer only orbits: any other
+    /// tool is refused there.
+    pub fn set_tool(&mut self, tool: ToolMode) -> Result<(), String> {
+        if self.viewer && tool != ToolMode::Orbit {
+            return Err(format!("a viewer only orbits: the {} tool is for the editor", tool.name()));
+        }
+        if tool != self.tool {
+            // As the side panel's buttons switch it (a stroke in progress goes on).
+            self.tool = tool;
+            if let Some(ctx) = &self.ctx {
+                ctx.request_repaint();
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether this is a viewer ([`Options::viewer`]).
+    pub fn is_viewer(&self) -> bool {
+        self.viewer
     }
 
     /// Chooses how [`TreesketchApp::export_glb`] writes the file.
@@ -671,8 +750,12 @@ impl TreesketchApp {
     }
 
     fn autosave(&mut self) {
-        if let Err(e) = self.host.autosave(&self.doc.to_json()) {
+        let json = self.doc.to_json();
+        if let Err(e) = self.host.autosave(&json) {
             self.status = Some(Status { text: format!("autosave failed: {e}"), error: true });
+        }
+        if !self.hosted_edit {
+            self.host.changed(&json);
         }
     }
 
@@ -708,7 +791,9 @@ impl TreesketchApp {
             }
             Err(e) => {
                 self.built = None;
-                self.build_error = Some(e.to_string());
+                let message = e.to_string();
+                self.host.build_failed(&message);
+                self.build_error = Some(message);
             }
         }
         self.mesh_dirty = true;
@@ -782,7 +867,7 @@ impl TreesketchApp {
         };
         for item in items {
             match item {
-                Incoming::Open { name, text } => match self.load_json(&text) {
+                Incoming::Open { name, text } => match self.open_json(&text) {
                     Ok(()) => self.status = Some(Status { text: format!("opened {name}"), error: false }),
                     Err(e) => {
                         self.status = Some(Status {
@@ -1147,10 +1232,12 @@ impl TreesketchApp {
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         self.confirm_drawn();
         self.handle_inbox();
-        self.shortcuts(ui.ctx());
-        egui::Panel::left("treesketch-side").resizable(false).exact_size(240.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
-        });
+        if !self.viewer {
+            self.shortcuts(ui.ctx());
+            egui::Panel::left("treesketch-side").resizable(false).exact_size(240.0).show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
+            });
+        }
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
         self.upload_mesh();
         let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
@@ -1745,6 +1832,95 @@ mod tests {
         a.handle_inbox();
         assert!(a.document().strokes.len() > 5);
         assert!(a.built().is_some());
+    }
+
+    /// A host that writes down the changes and build failures it is told of.
+    #[derive(Clone, Default)]
+    struct Told(std::sync::Arc<std::sync::Mutex<Vec<String>>>);
+
+    impl Host for Told {
+        fn download(&self, _: &str, _: &str, _: &[u8]) {}
+        fn pick_document(&self) {}
+        fn changed(&self, json: &str) {
+            let n = Document::from_json(json).unwrap().strokes.len();
+            self.0.lock().unwrap().push(format!("changed {n}"));
+        }
+        fn build_failed(&self, message: &str) {
+            self.0.lock().unwrap().push(format!("failed {message}"));
+        }
+    }
+
+    #[test]
+    fn the_host_is_told_of_edits_but_not_of_its_own_loads() {
+        let told = Told::default();
+        let inbox = Inbox::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("minimal").map(str::to_owned),
+            host: Box::new(told.clone()),
+            inbox: inbox.clone(),
+            ..Options::default()
+        });
+        // Opening the app is no edit.
+        assert!(told.0.lock().unwrap().is_empty());
+        a.add_stroke(Stroke { points: vec![[400.0, 300.0], [300.0, 200.0]], ..Stroke::default() });
+        a.undo();
+        // The host's own load is not told back to it, and a person's open is.
+        a.load_json(examples::example("oak").unwrap()).unwrap();
+        let oak = a.document().strokes.len();
+        inbox.lock().unwrap().push(Incoming::Open {
+            name: "min.json".into(),
+            text: examples::example("minimal").unwrap().into(),
+        });
+        a.handle_inbox();
+        a.undo();
+        assert_eq!(
+            *told.0.lock().unwrap(),
+            ["changed 4", "changed 3", "changed 3", format!("changed {oak}").as_str()]
+        );
+    }
+
+    #[test]
+    fn the_host_is_told_when_a_build_fails() {
+        let told = Told::default();
+        let mut a = TreesketchApp::headless(Options { host: Box::new(told.clone()), ..Options::default() });
+        // It parses, and its brush names a preset there is not: the build fails.
+        let doc = r#"{"strokes": [{"points": [[400, 545], [400, 330], [401, 115]]},
+            {"tool": "lsystem", "lsystem": "baobab", "points": [[400, 450], [300, 100]]}]}"#;
+        a.load_json(doc).unwrap();
+        assert_eq!(a.document().strokes.len(), 2, "the drawing is kept");
+        let told = told.0.lock().unwrap();
+        assert_eq!(told.len(), 1, "{told:?}");
+        assert!(told[0].starts_with("failed ") && told[0].contains("baobab"), "{told:?}");
+        assert_eq!(a.build_error(), Some(&told[0]["failed ".len()..]));
+    }
+
+    #[test]
+    fn a_viewer_draws_no_panel_and_only_orbits() {
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("minimal").map(str::to_owned),
+            viewer: true,
+            ..Options::default()
+        });
+        assert!(a.is_viewer());
+        assert_eq!(a.tool(), ToolMode::Orbit);
+        assert!(a.set_tool(ToolMode::Draw).is_err());
+        assert_eq!(a.tool(), ToolMode::Orbit);
+        let ctx = egui::Context::default();
+        frame(&mut a, &ctx);
+        let rects = a.widget_rects.lock().unwrap();
+        assert!(rects.contains_key("view"), "{:?}", rects.keys().collect::<Vec<_>>());
+        assert!(!rects.contains_key("Export .glb") && !rects.contains_key("tool:draw"));
+        drop(rects);
+        // An editor lists its panel's buttons, and takes any tool.
+        let mut e = app();
+        frame(&mut e, &ctx);
+        assert!(e.widget_rects.lock().unwrap().contains_key("tool:draw"));
+        for t in ToolMode::ALL {
+            e.set_tool(t).unwrap();
+            assert_eq!(e.tool(), t);
+            assert_eq!(ToolMode::from_name(t.name()), Some(t));
+        }
+        assert_eq!(ToolMode::from_name("pencil"), None);
     }
 
     #[test]
