@@ -19,9 +19,17 @@
 //! its tree is drawn. A mount that finds the mark standing (the page died in that
 //! build) opens the drawing in safe mode: shown as flat strokes, not built, with a
 //! banner offering "Undo last edit", "Reduce detail", "Build anyway" and "Download
-//! document"; `stats().safe` says so. Every mount
-//! owns its own app, history and GPU resources; nothing is global. It fetches nothing
-//! from the network.
+//! document"; `stats().safe` says so. `viewer` (default false): the 3D view alone, no
+//! side panel, the pointer orbiting and never drawing, and no autosave unless
+//! `autosave` is true. `tool` (`"draw"`, `"brush"`, `"leaf"`, `"select"` or `"orbit"`):
+//! the tool to start with. Callbacks, each called inside the app's frame (defer what
+//! they do: the handle is busy until the frame ends): `onChange(json)` after every
+//! committed edit, with the document (not after the page's own `load`); `onError(code,
+//! message)` when a build fails (`code` is `"build"`; the drawing is kept);
+//! `onExport(filename, mime, bytes)` when the person saves a file from the panel.
+//! Every mount owns its own app, history and GPU resources; nothing is global. It
+//! fetches nothing from the network. `web/treesketch.js` registers the `<tree-sketch>`
+//! element on top of this (see `docs/WIDGET.md`).
 //!
 //! Only wasm32 has content; on other targets the crate is empty so that the workspace
 //! builds everywhere.

@@ -3,7 +3,7 @@
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
-use treesketch_app::{ExportKind, Host, Inbox, Incoming, Options, TreesketchApp, WidgetRects};
+use treesketch_app::{ExportKind, Host, Inbox, Incoming, Options, ToolMode, TreesketchApp, WidgetRects};
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
@@ -71,12 +71,24 @@ fn js_err(msg: impl std::fmt::Display) -> JsError {
     JsError::new(&msg.to_string())
 }
 
+/// The tool called `name` ([`ToolMode::name`]), or an error that lists the names.
+fn tool_named(name: &str) -> Result<ToolMode, JsError> {
+    ToolMode::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = ToolMode::ALL.iter().map(|t| t.name()).collect();
+        js_err(format!("unknown tool {name:?}: one of {}", names.join(", ")))
+    })
+}
+
 fn get_str(options: &JsValue, key: &str) -> Option<String> {
     js_sys::Reflect::get(options, &JsValue::from_str(key)).ok().and_then(|v| v.as_string())
 }
 
 fn get_bool(options: &JsValue, key: &str) -> Option<bool> {
     js_sys::Reflect::get(options, &JsValue::from_str(key)).ok().and_then(|v| v.as_bool())
+}
+
+fn get_function(options: &JsValue, key: &str) -> Option<js_sys::Function> {
+    js_sys::Reflect::get(options, &JsValue::from_str(key)).ok().and_then(|v| v.dyn_into().ok())
 }
 
 thread_local! {
@@ -108,6 +120,18 @@ fn default_autosave_key(window: &web_sys::Window, element: &web_sys::Element) ->
     format!("treesketch:{path}#{n}")
 }
 
+/// The bundled example called `name` (a document, JSON), or undefined.
+#[wasm_bindgen]
+pub fn example(name: &str) -> Option<String> {
+    treesketch_app::examples::example(name).map(str::to_owned)
+}
+
+/// The names of the bundled examples.
+#[wasm_bindgen(js_name = exampleNames)]
+pub fn example_names() -> Vec<String> {
+    treesketch_app::examples::EXAMPLES.iter().map(|(name, _)| (*name).to_owned()).collect()
+}
+
 /// Mounts the app on `element` (a `<canvas>`, or any element to hold a new canvas that
 /// fills it). Resolves to a [`Handle`] once the GPU is set up.
 #[wasm_bindgen]
@@ -129,7 +153,13 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         }
     };
 
-    let autosave_key = if get_bool(&options, "autosave").unwrap_or(true) {
+    let viewer = get_bool(&options, "viewer").unwrap_or(false);
+    let tool = match get_str(&options, "tool") {
+        Some(name) => Some(tool_named(&name)?),
+        None => None,
+    };
+    // A viewer shows what it is given: it autosaves only when asked to.
+    let autosave_key = if get_bool(&options, "autosave").unwrap_or(!viewer) {
         Some(get_str(&options, "autosaveKey").unwrap_or_else(|| default_autosave_key(&window, &element)))
     } else {
         None
@@ -152,14 +182,23 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     let widget_rects = WidgetRects::default();
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
     let pen: Rc<Cell<Option<f32>>> = Rc::default();
-    let host =
-        WebHost { inbox: inbox.clone(), repaint: repaint.clone(), autosave_key, storage, pen: pen.clone() };
+    let host = WebHost {
+        inbox: inbox.clone(),
+        repaint: repaint.clone(),
+        autosave_key,
+        storage,
+        pen: pen.clone(),
+        on_change: get_function(&options, "onChange"),
+        on_error: get_function(&options, "onError"),
+        on_export: get_function(&options, "onExport"),
+    };
     let app_options = Options {
         document: initial,
         host: Box::new(host),
         inbox,
         widget_rects: widget_rects.clone(),
         recovery,
+        viewer,
     };
 
     let runner = eframe::WebRunner::new();
@@ -170,7 +209,11 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
             web_options,
             Box::new(move |cc| {
                 *repaint.borrow_mut() = Some(cc.egui_ctx.clone());
-                Ok(Box::new(TreesketchApp::new(cc, app_options)))
+                let mut app = TreesketchApp::new(cc, app_options);
+                if let Some(tool) = tool {
+                    app.set_tool(tool)?;
+                }
+                Ok(Box::new(app))
             }),
         )
         .await
@@ -229,6 +272,29 @@ impl Handle {
         Ok(js_sys::Uint8Array::from(bytes.as_slice()))
     }
 
+    /// Undoes the last edit (nothing when there is none).
+    pub fn undo(&self) -> Result<(), JsError> {
+        self.with_app(|a| a.undo())
+    }
+
+    /// Redoes the last undone edit (nothing when there is none).
+    pub fn redo(&self) -> Result<(), JsError> {
+        self.with_app(|a| a.redo())
+    }
+
+    /// Chooses the tool: "draw", "brush", "leaf", "select" or "orbit" (a viewer only
+    /// orbits; another name throws).
+    #[wasm_bindgen(js_name = setTool)]
+    pub fn set_tool(&self, name: &str) -> Result<(), JsError> {
+        let tool = tool_named(name)?;
+        self.with_app(|a| a.set_tool(tool))?.map_err(js_err)
+    }
+
+    /// The tool in use ([`Handle::set_tool`]'s names).
+    pub fn tool(&self) -> Result<String, JsError> {
+        self.with_app(|a| a.tool().name().to_owned())
+    }
+
     /// The graphics backend: "WebGPU" or "WebGL2".
     pub fn backend(&self) -> Result<String, JsError> {
         self.with_app(|a| a.backend().to_owned())
@@ -264,6 +330,8 @@ impl Handle {
                 "error": a.build_error(),
                 "gpuErrors": a.gpu_errors_seen(),
                 "status": a.status_text(),
+                "viewer": a.is_viewer(),
+                "tool": a.tool().name(),
             })
             .to_string()
         })
@@ -294,7 +362,10 @@ impl Handle {
                 a.device()
             })?
             .ok_or_else(|| js_err("no GPU"))?;
-        for _ in 0..500 {
+        // The copy waits behind the frames queued before it, on this page's every mount
+        // (a software-rendered frame of a dense crown takes seconds).
+        let deadline = js_sys::Date::now() + READ_PIXELS_TIMEOUT_MS;
+        while js_sys::Date::now() < deadline {
             if slot.lock().is_ok_and(|g| g.is_some()) {
                 break;
             }
@@ -327,6 +398,9 @@ impl Handle {
     }
 }
 
+/// How long [`Handle::read_pixels`] waits for the GPU's copy.
+const READ_PIXELS_TIMEOUT_MS: f64 = 60_000.0;
+
 async fn sleep_ms(ms: i32) {
     let promise = js_sys::Promise::new(&mut |resolve, _| {
         if let Some(w) = web_sys::window() {
@@ -357,6 +431,10 @@ struct WebHost {
     /// The pen's pressure as its last pointer event on the canvas reported it
     /// ([`PenListener`]).
     pen: Rc<Cell<Option<f32>>>,
+    /// The page's callbacks (mount options `onChange`, `onError`, `onExport`).
+    on_change: Option<js_sys::Function>,
+    on_error: Option<js_sys::Function>,
+    on_export: Option<js_sys::Function>,
 }
 
 impl Host for WebHost {
@@ -364,7 +442,28 @@ impl Host for WebHost {
         self.pen.get()
     }
 
+    // The callbacks run inside the app's frame, while it is borrowed: the page's
+    // module defers what it does with them (the element dispatches its events in a
+    // microtask), so that a listener may call the handle. A callback that throws is
+    // the page's error, not the app's.
+    fn changed(&self, json: &str) {
+        if let Some(f) = &self.on_change {
+            let _ = f.call1(&JsValue::NULL, &JsValue::from_str(json));
+        }
+    }
+
+    fn build_failed(&self, message: &str) {
+        if let Some(f) = &self.on_error {
+            let _ = f.call2(&JsValue::NULL, &JsValue::from_str("build"), &JsValue::from_str(message));
+        }
+    }
+
     fn download(&self, filename: &str, mime: &str, bytes: &[u8]) {
+        if let Some(f) = &self.on_export {
+            let array = js_sys::Uint8Array::from(bytes);
+            let (name, mime) = (JsValue::from_str(filename), JsValue::from_str(mime));
+            let _ = f.call3(&JsValue::NULL, &name, &mime, &array);
+        }
         let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
         let array = js_sys::Array::new();
         array.push(&js_sys::Uint8Array::from(bytes).buffer());
