@@ -20,6 +20,6 @@ if command -v wasm-opt >/dev/null && [ "${TREESKETCH_WASM_OPT:-0}" = 1 ]; then
   wasm-opt -O2 --all-features dist/pkg/treesketch_web_bg.wasm -o dist/pkg/treesketch_web_bg.opt.wasm
   mv dist/pkg/treesketch_web_bg.opt.wasm dist/pkg/treesketch_web_bg.wasm
 fi
-cp web/index.html web/treesketch.js dist/
+cp web/index.html web/main.js web/treesketch.js web/demo.html web/demo.css web/demo.js dist/
 cp -r static/examples dist/examples
 echo "built dist/ ($(du -h dist/pkg/treesketch_web_bg.wasm | cut -f1) wasm)"

@@ -1,6 +1,8 @@
 // A small static file server for the built app (dist/), bound to 127.0.0.1.
 // usage: node scripts/serve.mjs DIR PORT
 //
+// Pages go out with a strict Content-Security-Policy (`CSP` below).
+//
 // Text and the .wasm are sent compressed when the browser accepts it: Brotli (quality 5,
 // under a second for the 8.5 MB .wasm, then kept) or else gzip, each file compressed once
 // per version (path, size and modification time) and kept in memory. The .wasm goes out
@@ -24,6 +26,13 @@ const types = {
   ".css": "text/css",
   ".txt": "text/plain; charset=utf-8",
 };
+
+/**
+ * The policy every page is sent with: scripts only from this origin (no inline script,
+ * no `eval`), WebAssembly compiled from them (`'wasm-unsafe-eval'`), no plugins and no
+ * `<base>`. The app and the widget run under it, as on a page that is strict.
+ */
+export const CSP = "script-src 'self' 'wasm-unsafe-eval'; object-src 'none'; base-uri 'none'";
 
 /** Types worth compressing (PNGs already are). */
 const compressible = new Set([".html", ".js", ".mjs", ".wasm", ".json", ".glb", ".css", ".txt"]);
@@ -65,6 +74,7 @@ export function start(dir, port) {
       }
       const ext = extname(path);
       const headers = { "content-type": types[ext] ?? "application/octet-stream", "cache-control": "no-cache" };
+      if (ext === ".html") headers["content-security-policy"] = CSP;
       const enc = compressible.has(ext) && info.size > 1024 ? negotiate(req.headers["accept-encoding"]) : null;
       let body;
       if (enc) {

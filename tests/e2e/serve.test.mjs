@@ -1,6 +1,7 @@
 // The app's file server (scripts/serve.mjs): compressed responses where the browser
 // accepts them (Brotli, else gzip), the same bytes once decoded, the .wasm as
-// application/wasm so that it compiles while it downloads, and nothing outside its folder.
+// application/wasm so that it compiles while it downloads, pages under a strict
+// Content-Security-Policy, and nothing outside its folder.
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { request } from "node:http";
@@ -8,7 +9,7 @@ import { mkdtemp, writeFile, mkdir } from "node:fs/promises";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import { brotliDecompressSync, gunzipSync } from "node:zlib";
-import { start, negotiate } from "../../scripts/serve.mjs";
+import { CSP, start, negotiate } from "../../scripts/serve.mjs";
 
 function get(port, path, headers = {}) {
   return new Promise((ok, fail) => {
@@ -66,6 +67,11 @@ test("serves compressed files that decode to the same bytes", async () => {
     assert.equal(page.status, 200);
     assert.equal(page.headers["content-encoding"], undefined);
     assert.match(page.body.toString(), /<title>t<\/title>/);
+    // Pages carry the strict policy; scripts need none.
+    assert.equal(page.headers["content-security-policy"], CSP);
+    assert.match(CSP, /script-src 'self' 'wasm-unsafe-eval'/);
+    assert.doesNotMatch(CSP, /unsafe-inline|'unsafe-eval'/);
+    assert.equal(gz.headers["content-security-policy"], undefined);
     // A changed file is compressed again.
     const script2 = Buffer.from("export const b = 2;\n".repeat(6000));
     await writeFile(join(dir, "app.js"), script2);

@@ -1,0 +1,207 @@
+// The `<tree-sketch>` element on a page, as a web developer uses it: the demo page
+// (web/demo.html) puts an editor and a viewer side by side, served under a strict
+// Content-Security-Policy. Driven with real pointer events: a stroke drawn in the
+// editor reaches the viewer through the editor's `change` event; the viewer orbits and
+// never draws; attributes, methods and the `error` event; styles do not cross the
+// shadow root; an element taken off the page and put back mounts again.
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { writeFileSync } from "node:fs";
+import { join } from "node:path";
+import { launch, log, measure, out } from "./lib.mjs";
+
+/** Runs `f(element, arg)` in the page on the element with id `id`. */
+const on = (page, id, f, arg) => page.locator(`#${id}`).evaluate(f, arg);
+
+for (const backend of ["WebGPU", "WebGL2"]) {
+  test(`<tree-sketch>: an editor and a viewer on one page, on ${backend}`, { timeout: 600_000 }, async () => {
+    const { browser, base, close } = await launch(backend);
+    try {
+      const context = await browser.newContext({ viewport: { width: 1300, height: 760 } });
+      // Every event the elements send, and every policy violation, from the start.
+      await context.addInitScript(() => {
+        window.events = [];
+        for (const name of ["ready", "change", "error", "export"]) {
+          document.addEventListener(name, (e) => {
+            if (e.target?.localName !== "tree-sketch") return;
+            const d = { ...e.detail };
+            if (d.document) d.strokes = JSON.parse(d.document).strokes.length;
+            delete d.document;
+            delete d.bytes;
+            window.events.push({ name, id: e.target.id, ...d });
+          });
+        }
+        window.violations = [];
+        document.addEventListener("securitypolicyviolation", (e) => window.violations.push(`${e.violatedDirective} ${e.blockedURI}`));
+      });
+      const page = await context.newPage();
+      const errors = [];
+      page.on("pageerror", (e) => errors.push(String(e)));
+      const response = await page.goto(`${base}/demo.html`);
+      assert.match(response.headers()["content-security-policy"], /^script-src 'self' 'wasm-unsafe-eval'/);
+      const events = () => page.evaluate(() => window.events);
+      // Until `count` events called `name` have come.
+      const waitFor = (name, count, what) =>
+        page
+          .waitForFunction(([name, count]) => window.events.filter((e) => e.name === name).length >= count, [name, count], {
+            timeout: 120_000,
+          })
+          .catch(async () => assert.fail(`${what}; events: ${JSON.stringify(await events())}`));
+      await waitFor("ready", 2, "both elements are ready");
+      let ev = await events();
+      for (const id of ["editor", "viewer"]) {
+        assert.deepEqual(ev.filter((e) => e.name === "ready" && e.id === id).map((e) => e.backend), [backend], id);
+      }
+      log(`both ready on ${backend}`);
+      const stats = (id) => on(page, id, (el) => el.stats());
+      const until = async (id, pred, what) => {
+        const deadline = Date.now() + 90_000;
+        let s;
+        do {
+          s = await stats(id);
+          if (pred(s)) return s;
+          await page.waitForTimeout(100);
+        } while (Date.now() < deadline);
+        assert.fail(`${what}: ${JSON.stringify(s)}`);
+      };
+      const oak = await until("editor", (s) => s.triangles > 1000 && s.frames > 0, "the editor shows the oak");
+      await until("viewer", (s) => s.triangles === oak.triangles && s.frames > 0, "the viewer shows the oak");
+      const [editorStats, viewerStats] = [await stats("editor"), await stats("viewer")];
+      assert.equal(editorStats.viewer, false);
+      assert.equal(editorStats.tool, "draw");
+      assert.equal(viewerStats.viewer, true);
+      assert.equal(viewerStats.tool, "orbit");
+
+      // The canvases live in the shadow roots; a page rule on canvases does not reach them.
+      assert.equal(await page.evaluate(() => document.querySelectorAll("canvas").length), 0);
+      await page.addStyleTag({ content: "canvas { visibility: hidden !important; } .status { color: red; }" });
+      const inside = await on(page, "editor", (el) => {
+        const c = el.shadowRoot.querySelector("canvas");
+        return { visibility: getComputedStyle(c).visibility, width: c.width, css: c.getBoundingClientRect().width };
+      });
+      assert.equal(inside.visibility, "visible");
+      assert.ok(inside.width >= inside.css, `the canvas follows its box (${inside.width} for ${inside.css} CSS pixels)`);
+
+      // The panel is the editor's alone.
+      const widget = (id, name) => on(page, id, (el, name) => {
+        const r = el.handle.widgetRect(name);
+        const c = el.shadowRoot.querySelector("canvas").getBoundingClientRect();
+        return r ? { x: c.x + r[0], y: c.y + r[1], w: r[2], h: r[3] } : null;
+      }, name);
+      assert.ok(await widget("editor", "tool:draw"));
+      assert.equal(await widget("viewer", "tool:draw"), null);
+      assert.equal(await widget("viewer", "Export .glb"), null);
+      const editorView = await widget("editor", "view");
+      const viewerView = await widget("viewer", "view");
+      assert.ok(editorView && viewerView);
+
+      // A stroke drawn in the editor with the mouse: one `change`, and the viewer follows.
+      const drawIn = async (view, points) => {
+        await page.mouse.move(view.x + points[0][0] * view.w, view.y + points[0][1] * view.h);
+        await page.mouse.down();
+        for (const [x, y] of points.slice(1)) await page.mouse.move(view.x + x * view.w, view.y + y * view.h, { steps: 6 });
+        await page.mouse.up();
+      };
+      const shootView = async (view, file) => {
+        const png = await page.screenshot({ clip: { x: view.x, y: view.y, width: view.w, height: view.h } });
+        writeFileSync(join(out, file), png);
+        return png;
+      };
+      const viewerBefore = await shootView(viewerView, `widget-${backend}-viewer-before.png`);
+      await drawIn(editorView, [[0.5, 0.62], [0.42, 0.5], [0.3, 0.38], [0.2, 0.3]]);
+      await waitFor("change", 1, "the editor sends a change");
+      const drawn = await until("editor", (s) => s.strokes === oak.strokes + 1 && s.frames > 0, "the stroke is in the editor");
+      await until("viewer", (s) => s.strokes === oak.strokes + 1 && s.triangles === drawn.triangles, "the viewer follows");
+      ev = await events();
+      const changes = ev.filter((e) => e.name === "change");
+      assert.deepEqual(changes, [{ name: "change", id: "editor", strokes: oak.strokes + 1 }], "one change, not echoed by the viewer");
+      log(`drawn: ${oak.strokes} → ${drawn.strokes} strokes, ${drawn.triangles} triangles in both`);
+      await page.waitForTimeout(1500);
+      const viewerAfter = await shootView(viewerView, `widget-${backend}-viewer-followed.png`);
+      await shootView({ x: 0, y: 0, w: 1300, h: 760 }, `widget-${backend}-page.png`);
+      const followed = await measure(page, viewerAfter, viewerBefore);
+      assert.ok(followed.changed > 0.002, `the viewer's picture shows the new limb (${followed.changed} changed)`);
+      assert.ok(followed.leaf > 2000 && followed.bark > 200, `the viewer shows a tree (${JSON.stringify(followed)})`);
+
+      // A drag in the viewer orbits: the picture turns, the drawing stays.
+      await drawIn(viewerView, [[0.3, 0.5], [0.45, 0.5], [0.6, 0.5]]);
+      await page.waitForTimeout(1500);
+      const orbited = await shootView(viewerView, `widget-${backend}-viewer-orbited.png`);
+      const turned = await measure(page, orbited, viewerAfter);
+      assert.ok(turned.changed > 0.02, `the viewer orbits (${turned.changed} changed)`);
+      assert.equal((await stats("viewer")).strokes, oak.strokes + 1, "the viewer did not draw");
+      assert.equal((await events()).filter((e) => e.name === "change").length, 1);
+
+      // Methods: undo and redo (each a change), the screenshot's PNG, the tool.
+      await on(page, "editor", (el) => el.undo());
+      await until("editor", (s) => s.strokes === oak.strokes, "undone");
+      await on(page, "editor", (el) => el.redo());
+      await until("editor", (s) => s.strokes === oak.strokes + 1, "redone");
+      const shot = await on(page, "viewer", async (el) => {
+        const blob = await el.screenshot();
+        const bmp = await createImageBitmap(blob);
+        const c = el.shadowRoot.querySelector("canvas");
+        return { type: blob.type, width: bmp.width, height: bmp.height, canvas: [c.width, c.height] };
+      });
+      assert.equal(shot.type, "image/png");
+      assert.ok(shot.width > 100 && shot.height > 100 && shot.width <= shot.canvas[0] && shot.height <= shot.canvas[1], JSON.stringify(shot));
+      await on(page, "editor", (el) => el.setAttribute("tool", "orbit"));
+      assert.equal((await stats("editor")).tool, "orbit");
+      const refused = await on(page, "viewer", (el) => {
+        try {
+          el.setTool("draw");
+          return null;
+        } catch (e) {
+          return String(e.message);
+        }
+      });
+      assert.match(refused ?? "", /viewer only orbits/);
+      const glb = await on(page, "editor", (el) => {
+        const b = el.exportGlb("instanced-quantized");
+        return [b.length, String.fromCharCode(...b.slice(0, 4))];
+      });
+      assert.equal(glb[1], "glTF");
+
+      // Attributes: another example in the viewer; an unknown one is an `error` event
+      // and keeps the drawing.
+      const minimal = JSON.parse(await on(page, "viewer", (el) => { el.setAttribute("example", "minimal"); return JSON.stringify(el.stats()); }));
+      assert.ok(minimal.strokes < oak.strokes, `the viewer opened the minimal example (${minimal.strokes} strokes)`);
+      await on(page, "editor", (el) => el.setAttribute("example", "maple"));
+      await waitFor("error", 1, "an unknown example is an error");
+      ev = await events();
+      const error = ev.find((e) => e.name === "error");
+      assert.equal(error.id, "editor");
+      assert.equal(error.code, "load");
+      assert.match(error.message, /maple/);
+      assert.equal((await stats("editor")).strokes, oak.strokes + 1, "the drawing is kept");
+
+      // Off the page, the element lets its app go; put back, it mounts again (from its
+      // attributes) and the viewer was never disturbed.
+      await on(page, "editor", (el) => {
+        window.removed = el;
+        el.remove();
+      });
+      assert.deepEqual(
+        await page.evaluate(() => [window.removed.shadowRoot.querySelector("canvas"), window.removed.handle]),
+        [null, null],
+      );
+      assert.equal(await page.evaluate(() => document.getElementById("viewer").handle !== null), true);
+      await page.evaluate(() => {
+        const el = document.createElement("tree-sketch");
+        el.id = "editor";
+        el.setAttribute("example", "minimal");
+        el.style.height = "520px";
+        document.querySelector("main").prepend(el);
+      });
+      await waitFor("ready", 3, "the new element is ready");
+      const again = await until("editor", (s) => s.strokes === minimal.strokes && s.triangles > 0, "mounted again");
+      assert.equal(again.tool, "draw");
+      assert.equal((await stats("viewer")).strokes, minimal.strokes);
+
+      assert.deepEqual(await page.evaluate(() => window.violations), [], "nothing broke the page's policy");
+      assert.deepEqual(errors, [], "no page errors");
+    } finally {
+      await close();
+    }
+  });
+}
