@@ -32,6 +32,16 @@ export async function mount(element, options = {}) {
   return mountWasm(element, options);
 }
 
+/**
+ * The size of the module's memory in bytes (loads the wasm module): every mount on the
+ * page shares it, and it never shrinks, so a page can check that mounting and removing
+ * widgets does not make it grow without end.
+ */
+export async function wasmMemoryBytes() {
+  const exports = await loadModule();
+  return exports.memory.buffer.byteLength;
+}
+
 /** The bundled examples' names (loads the wasm module). */
 export async function examples() {
   await loadModule();

@@ -3,7 +3,8 @@
 // Content-Security-Policy. Driven with real pointer events: a stroke drawn in the
 // editor reaches the viewer through the editor's `change` event; the viewer orbits and
 // never draws; attributes, methods and the `error` event; styles do not cross the
-// shadow root; an element taken off the page and put back mounts again.
+// shadow root; an element taken off the page and put back mounts again, 20 times over
+// without its memory growing.
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { writeFileSync } from "node:fs";
@@ -197,6 +198,37 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       const again = await until("editor", (s) => s.strokes === minimal.strokes && s.triangles > 0, "mounted again");
       assert.equal(again.tool, "draw");
       assert.equal((await stats("viewer")).strokes, minimal.strokes);
+
+      // Mounted and taken off 20 times: the page's memory and elements stop growing,
+      // and the other element's GPU context lives on (a browser drops its oldest WebGL
+      // context once a page holds 16).
+      const cycle = () =>
+        page.evaluate(async () => {
+          const { wasmMemoryBytes } = await import("./treesketch.js");
+          const el = document.getElementById("viewer");
+          const readies = window.events.filter((e) => e.name === "ready").length;
+          el.remove();
+          document.querySelector("main").append(el);
+          while (window.events.filter((e) => e.name === "ready").length === readies) {
+            await new Promise((r) => setTimeout(r, 20));
+          }
+          const canvases = [...document.querySelectorAll("tree-sketch")].map((t) => t.shadowRoot.querySelectorAll("canvas").length);
+          return { memory: await wasmMemoryBytes(), canvases, inputs: document.querySelectorAll("input").length };
+        });
+      const cycles = [];
+      for (let i = 0; i < 20; i++) cycles.push(await cycle());
+      log(`20 mounts: wasm memory ${cycles.map((c) => (c.memory / 2 ** 20).toFixed(0)).join(" ")} MiB`);
+      for (const c of cycles) assert.deepEqual(c.canvases, [1, 1]);
+      assert.equal(cycles[19].inputs, cycles[4].inputs, "no elements left behind");
+      const grown = cycles[19].memory - cycles[4].memory;
+      assert.ok(grown <= 8 * 2 ** 20, `memory grew ${grown} bytes over the last 15 mounts`);
+      const still = await stats("editor");
+      assert.equal(still.gpuErrors, 0, "the editor's GPU context lives on");
+      await on(page, "editor", (el) => el.setTool("orbit"));
+      await until("editor", (s) => s.frames > still.frames, "the editor still draws");
+      await page.waitForTimeout(1000);
+      const editorAfter = await measure(page, await shootView(await widget("editor", "view"), `widget-${backend}-editor-after-mounts.png`));
+      assert.ok(editorAfter.leaf > 2000 && editorAfter.bark > 100, `the editor's canvas still shows its tree (${JSON.stringify(editorAfter)})`);
 
       assert.deepEqual(await page.evaluate(() => window.violations), [], "nothing broke the page's policy");
       assert.deepEqual(errors, [], "no page errors");
