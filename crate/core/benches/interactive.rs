@@ -15,7 +15,10 @@
 //!   incremental lift of the new stroke, growth (cached), twigs, radii and the welded
 //!   mesh (the app's rebuild after a stroke), into the buffers of the build before it
 //!   as the app does, the leaves listed for the renderer to place
-//!   ([`BuildCache::leaves_listed`]). Target ≤ 50 ms.
+//!   ([`BuildCache::leaves_listed`]), the trims of children that did not change copied
+//!   from the build before ([`BuildCache::junctions`]). Target ≤ 50 ms.
+//! - `interactive/commit_stroke_anew`: the same with nothing kept of the
+//!   build before's junctions: the general path.
 //! - `interactive/export_click`: that build's mesh to .glb bytes with the textures made
 //!   once (the app's Export), its listed leaves written into its buffers first as the
 //!   app does. Target ≤ 100 ms.
@@ -116,6 +119,15 @@ fn interactive(c: &mut Criterion) {
         let b0 = build_incremental(d, &mut before).unwrap();
         before.recycle(b0);
     }
+    {
+        let mut c = before.clone();
+        let b = build_incremental(&committed, &mut c).unwrap();
+        let (copied, found) = c.junctions.last_build();
+        println!("commit: {copied} trims copied from the build before, {found} found anew");
+        // Without the build before's junctions: the same mesh.
+        let mut cold = BuildCache { junctions: Default::default(), ..before.clone() };
+        assert_eq!(build_incremental(&committed, &mut cold).unwrap().mesh, b.mesh);
+    }
     // The app meshes a commit into the previous build's buffers, whose memory is already
     // faulted in, so each run's spare is given their room (not timed).
     g.bench_function("commit_stroke", |b| {
@@ -123,6 +135,25 @@ fn interactive(c: &mut Criterion) {
             || {
                 let mut c = before.clone();
                 c.spare = grow_cases::resident(&before.spare);
+                c
+            },
+            // The cache is handed back so that it is dropped outside the timing, as the
+            // app keeps it.
+            |mut c| {
+                let built = build_incremental(black_box(&committed), &mut c).unwrap();
+                (built, c)
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    // The general path: the same commit with nothing kept of the build before's
+    // junctions (every child's way out of its parent found anew).
+    g.bench_function("commit_stroke_anew", |b| {
+        b.iter_batched(
+            || {
+                let mut c = before.clone();
+                c.spare = grow_cases::resident(&before.spare);
+                c.junctions = Default::default();
                 c
             },
             // The cache is handed back so that it is dropped outside the timing, as the

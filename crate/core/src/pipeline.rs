@@ -20,8 +20,8 @@ use crate::grow::{
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
-    LeafPaint, LeafSettings, Mesh, MeshSettings, check_fits, mesh_skeleton_painted,
-    mesh_skeleton_painted_into,
+    JunctionMemo, LeafPaint, LeafSettings, Mesh, MeshSettings, check_fits, mesh_skeleton_memo_into,
+    mesh_skeleton_painted, mesh_skeleton_painted_into,
 };
 use crate::skeleton::{
     Branch, Pressure, RadiusSettings, Skeleton, Source, assign_radii_pressed, assign_radii_with,
@@ -358,6 +358,9 @@ pub struct BuildCache {
     /// triangles, and the exporter writes them out when a file is asked for. Off (the
     /// default), every build writes them.
     pub leaves_listed: bool,
+    /// Where the last build's children left their parents, for the next build to copy
+    /// where they did not change ([`JunctionMemo`]).
+    pub junctions: JunctionMemo,
 }
 
 impl BuildCache {
@@ -398,6 +401,7 @@ pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built
         spare,
         welded,
         &cache.budget,
+        Some(&mut cache.junctions),
     )
 }
 
@@ -415,7 +419,17 @@ pub fn build_lifted_into(
     budget: &Budget,
 ) -> Result<Built, Error> {
     let welded = Meshing { weld: true, leaf_vertices: true };
-    build_from(doc, lifter.branches().to_vec(), lifter.report(), lifter.hull(), grower, mesh, welded, budget)
+    build_from(
+        doc,
+        lifter.branches().to_vec(),
+        lifter.report(),
+        lifter.hull(),
+        grower,
+        mesh,
+        welded,
+        budget,
+        None,
+    )
 }
 
 /// The build of a preview that is rebuilt on every pointer move while a stroke is drawn:
@@ -438,7 +452,7 @@ pub fn build_preview_into(
 ) -> Result<Built, Error> {
     let LiftPreview { branches, hull, report, .. } = preview;
     let preview = Meshing { weld: false, leaf_vertices: false };
-    build_from(doc, branches, report, &hull, grower, mesh, preview, budget)
+    build_from(doc, branches, report, &hull, grower, mesh, preview, budget, None)
 }
 
 /// How [`build_from`] meshes: [`MeshSettings::weld`] (off only for the live preview, which
@@ -459,6 +473,7 @@ fn build_from(
     mut mesh: Mesh,
     meshing: Meshing,
     budget: &Budget,
+    junctions: Option<&mut JunctionMemo>,
 ) -> Result<Built, Error> {
     grower.max_branches = Some(budget.max_branches());
     let Meshing { weld, leaf_vertices } = meshing;
@@ -479,7 +494,9 @@ fn build_from(
     }
     // The preview does not grow again on limbs moved apart (see `finish_skeleton`).
     let (skeleton, grow) = finish_skeleton(doc, &lifted, Some(hull), grower, skeleton, grow, weld)?;
-    mesh_skeleton_painted_into(&skeleton, settings, &paint, &mut mesh)?;
+    // An error before the mesh leaves the memo as it was: it still describes the last
+    // build that meshed.
+    mesh_skeleton_memo_into(&skeleton, settings, &paint, &mut mesh, junctions)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 

@@ -439,3 +439,52 @@ fn multiplied_document_round_trips_and_lists_generated_branches() {
     assert!(sk.branches.iter().any(|b| b.source.is_generated()));
     let _ = grow::DEFAULT_PRESET;
 }
+
+#[test]
+fn a_commit_copies_the_junctions_of_unchanged_branches_and_meshes_the_same() {
+    // The brush-grown example, and a limb drawn from its trunk as the next edit.
+    let mut doc = Document::from_json(include_str!("../../../static/examples/grown.json")).unwrap();
+    let [x, y] = doc.strokes[0].points[doc.strokes[0].points.len() / 2];
+    let last =
+        Stroke { points: vec![[x, y], [x + 60.0, y - 40.0], [x + 120.0, y - 70.0]], ..Stroke::default() };
+    let mut cache = BuildCache::default();
+    let first = build_incremental(&doc, &mut cache).unwrap();
+    let (copied, found) = cache.junctions.last_build();
+    assert_eq!(copied, 0, "nothing to copy on a first build");
+    assert!(found > 100, "{found} trims");
+    cache.recycle(first);
+    // The limb: most children are as they were.
+    doc.strokes.push(last);
+    let kept = build_incremental(&doc, &mut cache).unwrap();
+    let (copied, found) = cache.junctions.last_build();
+    assert!(copied > found && found > 0, "{copied} copied, {found} found");
+    assert_eq!(kept.mesh, build(&doc).unwrap().mesh);
+    cache.recycle(kept);
+    // The same document again: every trim copied.
+    let again = build_incremental(&doc, &mut cache).unwrap();
+    let (copied, found) = cache.junctions.last_build();
+    assert!(copied > 100 && found == 0, "{copied} copied, {found} found");
+    assert_eq!(again.mesh, build(&doc).unwrap().mesh);
+    cache.recycle(again);
+    // Finer detail changes most curves (not the shortest twigs', on the fewest rings):
+    // few copied, and the mesh is the fresh one.
+    doc.settings.detail *= 1.5;
+    let finer = build_incremental(&doc, &mut cache).unwrap();
+    let (copied, found) = cache.junctions.last_build();
+    assert!(copied < found / 4, "{copied} copied, {found} found");
+    assert_eq!(finer.mesh, build(&doc).unwrap().mesh);
+}
+
+#[test]
+fn a_leaf_setting_changed_copies_every_junction() {
+    let mut doc = Document::from_json(include_str!("../../../static/examples/oak.json")).unwrap();
+    let mut cache = BuildCache::default();
+    let first = build_incremental(&doc, &mut cache).unwrap();
+    cache.recycle(first);
+    // A slider dragged: the same branches with other leaves.
+    doc.settings.leaf_density *= 0.5;
+    let thinner = build_incremental(&doc, &mut cache).unwrap();
+    let (copied, found) = cache.junctions.last_build();
+    assert!(copied > 500 && found == 0, "{copied} copied, {found} found");
+    assert_eq!(thinner.mesh, build(&doc).unwrap().mesh);
+}

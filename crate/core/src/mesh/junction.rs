@@ -416,6 +416,16 @@ pub(super) struct Trim {
 }
 
 impl Trim {
+    /// Where its footprint lies in the `feet` it was found with.
+    pub(super) fn feet_range(&self) -> std::ops::Range<usize> {
+        self.feet as usize..(self.feet + self.count) as usize
+    }
+
+    /// The same trim, its footprint copied to `feet[at ..]`.
+    pub(super) fn with_feet_at(self, at: usize) -> Trim {
+        Trim { feet: at as u32, ..self }
+    }
+
     /// The footprint's angles around the parent, absolute: `[φc + lo, φc + hi]`.
     pub(super) fn angles(&self) -> [f32; 2] {
         [self.phi_centre + self.phi_lo, self.phi_centre + self.phi_hi]

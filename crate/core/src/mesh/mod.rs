@@ -203,7 +203,7 @@ impl ClaimLists {
 }
 
 /// Every meshed branch's curve, flat, as its tube was built.
-#[derive(Default)]
+#[derive(Clone, Debug, Default)]
 struct Curves {
     points: Vec<Vec3>,
     tangents: Vec<Vec3>,
@@ -257,6 +257,107 @@ impl Curves {
             arc: &self.arc[r],
         }
     }
+}
+
+/// Where each child left its parent's tube on an earlier build (step 1 of
+/// [`mesh_skeleton_memo_into`]: the walk out of the parent's tube that the [`junction`]
+/// docs describe), kept for the next build. That walk is a function of the child's
+/// curve and its parent's alone (their samples, frames, radii and arc lengths, and the
+/// ring counts of both): a child whose curve and whose parent's are the same to the bit
+/// as on the earlier build leaves where it did, and its trim and footprint are copied
+/// instead of found again. The mesh is the same, byte for byte, as without the memo.
+///
+/// What it spares depends on the edit. A limb drawn onto a brush-grown tree leaves the
+/// brush's branches as they were (95 % of the trims of the 10,000-branch interactive
+/// scene are copied); a leaf setting changed leaves every branch as it was. A limb drawn
+/// onto a tree of drawn limbs moves the crown's hull, so the twigs grow again everywhere
+/// and nearly nothing is copied.
+#[derive(Clone, Debug, Default)]
+pub struct JunctionMemo {
+    /// The earlier build's curves, rings and parents, as step 1 made them.
+    curves: Curves,
+    rings: Vec<u32>,
+    /// Each branch's parent where its trim was found, else `u32::MAX`.
+    parents: Vec<u32>,
+    trims: Vec<Option<Trim>>,
+    feet: Vec<(f32, f32)>,
+    /// `(curve_key, branch)` of every branch meshed, sorted.
+    index: Vec<(u64, u32)>,
+    /// Children whose trim was copied on the last build, and those found anew.
+    copied: u32,
+    found: u32,
+}
+
+impl JunctionMemo {
+    /// Children whose trim the last build copied, and those it found anew.
+    pub fn last_build(&self) -> (u32, u32) {
+        (self.copied, self.found)
+    }
+
+    /// The branch of the earlier build whose curve was `curve` to the bit, on rings of
+    /// `ring` (its key `key`, [`curve_key`]).
+    fn same_as(&self, key: u64, curve: &Curve, ring: u32) -> Option<u32> {
+        let from = self.index.partition_point(|&(k, _)| k < key);
+        self.index.get(from..)?.iter().take_while(|&&(k, _)| k == key).map(|&(_, j)| j).find(|&j| {
+            self.rings.get(j as usize) == Some(&ring) && same_curve(&self.curves.get(j as usize), curve)
+        })
+    }
+
+    /// The trim, and its footprint, that the earlier build found for its branch `child`
+    /// on its branch `parent`, if it tried that pair.
+    fn trim_of(&self, child: u32, parent: u32) -> Option<(Option<Trim>, &[Foot])> {
+        if self.parents.get(child as usize) != Some(&parent) {
+            return None;
+        }
+        let trim = *self.trims.get(child as usize)?;
+        let feet = match &trim {
+            Some(t) => self.feet.get(t.feet_range())?,
+            None => &[],
+        };
+        Some((trim, feet))
+    }
+}
+
+/// One vertex of a trim's footprint: the parent's arc length and the angle around it
+/// relative to the footprint's centre.
+type Foot = (f32, f32);
+
+/// A key for a branch's curve (its samples and radii) and its ring count: FNV-1a over
+/// their bits. Equal curves have equal keys; [`JunctionMemo::find`] compares the
+/// curves themselves.
+fn curve_key(s: &Scratch, ring: u32) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut mix = |x: u32| h = (h ^ u64::from(x)).wrapping_mul(0x0000_0100_0000_01b3);
+    mix(ring);
+    for p in &s.curve {
+        mix(p.x.to_bits());
+        mix(p.y.to_bits());
+        mix(p.z.to_bits());
+    }
+    for r in &s.curve_r {
+        mix(r.to_bits());
+    }
+    h
+}
+
+/// Whether two curves are the same to the bit.
+fn same_curve(a: &Curve, b: &Curve) -> bool {
+    fn vecs(a: &[Vec3], b: &[Vec3]) -> bool {
+        a.len() == b.len()
+            && a.iter().zip(b).all(|(p, q)| {
+                p.x.to_bits() == q.x.to_bits()
+                    && p.y.to_bits() == q.y.to_bits()
+                    && p.z.to_bits() == q.z.to_bits()
+            })
+    }
+    fn floats(a: &[f32], b: &[f32]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+    vecs(a.points, b.points)
+        && vecs(a.tangents, b.tangents)
+        && vecs(a.normals, b.normals)
+        && floats(a.radii, b.radii)
+        && floats(a.arc, b.arc)
 }
 
 impl Mesh {
@@ -451,6 +552,20 @@ pub fn mesh_skeleton_painted_into(
     paint: &LeafPaint,
     out: &mut Mesh,
 ) -> Result<(), MeshError> {
+    mesh_skeleton_memo_into(skeleton, settings, paint, out, None)
+}
+
+/// [`mesh_skeleton_painted_into`], copying the trims of children that did not change
+/// from `memo` (the build before's), and leaving this build's there for the next
+/// ([`JunctionMemo`]). The result is the same. On error the memo is left empty.
+pub fn mesh_skeleton_memo_into(
+    skeleton: &Skeleton,
+    settings: MeshSettings,
+    paint: &LeafPaint,
+    out: &mut Mesh,
+    mut memo: Option<&mut JunctionMemo>,
+) -> Result<(), MeshError> {
+    let earlier = memo.as_deref_mut().map(std::mem::take);
     let mut mesh = std::mem::take(out);
     mesh.clear();
     let limit = settings.max_vertices.min(MAX_VERTICES);
@@ -487,6 +602,12 @@ pub fn mesh_skeleton_painted_into(
     let mut trims: Vec<Option<Trim>> = vec![None; n];
     let mut feet: Vec<(f32, f32)> = Vec::new();
     let mut tables: Vec<Vec<[f32; 2]>> = Vec::new();
+    // For the memo: each branch's key, the earlier build's branch with the same curve,
+    // each tried child's parent, and how many trims were copied.
+    let mut keys: Vec<(u64, u32)> = Vec::new();
+    let mut tried = if memo.is_some() { vec![u32::MAX; n] } else { Vec::new() };
+    let mut same = if earlier.is_some() { vec![u32::MAX; n] } else { Vec::new() };
+    let mut copies = 0u32;
     for (bi, b) in skeleton.branches.iter().enumerate() {
         if !branch_curve(skeleton, bi, detail, &mut s) {
             continue;
@@ -504,20 +625,55 @@ pub fn mesh_skeleton_painted_into(
         let ring = ring_segments(r0, max_r, settings.radial_segments, detail);
         ring_table(&mut s, &mut tables, ring);
         rings[bi] = ring as u32;
+        // The earlier build's branch with this very curve, if any.
+        if memo.is_some() {
+            let key = curve_key(&s, rings[bi]);
+            keys.push((key, bi as u32));
+            if let Some(e) = &earlier {
+                let curve = Curve {
+                    points: &s.curve,
+                    tangents: &s.tangents,
+                    normals: &s.normals,
+                    radii: &s.curve_r,
+                    arc: &s.arc,
+                };
+                same[bi] = e.same_as(key, &curve, rings[bi]).unwrap_or(u32::MAX);
+            }
+        }
         if let Some(p) = b.parent.filter(|&p| settings.weld && p < bi && curves.has(p)) {
-            trims[bi] = junction::trim(
-                &curves.get(p),
-                table(&mut tables, rings[p] as usize),
-                None,
-                0.0,
-                f32::INFINITY,
-                &s,
-                &mut js,
-                &mut feet,
-            );
+            // Copied where this child and its parent are the earlier build's `j` and `pj`,
+            // and it tried `j` on `pj`.
+            let copied = match (&earlier, same.get(bi), same.get(p)) {
+                (Some(e), Some(&j), Some(&pj)) if j != u32::MAX && pj != u32::MAX => e.trim_of(j, pj),
+                _ => None,
+            };
+            trims[bi] = match copied {
+                Some((trim, from)) => {
+                    let at = feet.len();
+                    feet.extend_from_slice(from);
+                    copies += 1;
+                    trim.map(|t| t.with_feet_at(at))
+                }
+                None => junction::trim(
+                    &curves.get(p),
+                    table(&mut tables, rings[p] as usize),
+                    None,
+                    0.0,
+                    f32::INFINITY,
+                    &s,
+                    &mut js,
+                    &mut feet,
+                ),
+            };
+            if memo.is_some() {
+                tried[bi] = p as u32;
+            }
         }
         curves.push(bi, &s);
     }
+    // What the next build may copy: step 1 as it stands now (the passes below change
+    // the rings and some trims, and only append to the feet).
+    let step_one = memo.is_some().then(|| (rings.clone(), trims.clone()));
 
     // Parents too coarse to part two openings that lie side by side around them get
     // finer rings; their own trims and their children's are made again on them.
@@ -738,6 +894,12 @@ pub fn mesh_skeleton_painted_into(
     }
     if settings.leaf_vertices {
         mesh.write_leaves()?;
+    }
+    if let (Some(memo), Some((rings, trims))) = (memo, step_one) {
+        keys.sort_unstable();
+        let found = tried.iter().filter(|&&p| p != u32::MAX).count() as u32 - copies;
+        *memo =
+            JunctionMemo { curves, rings, parents: tried, trims, feet, index: keys, copied: copies, found };
     }
     *out = mesh;
     Ok(())
