@@ -163,6 +163,15 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       });
       assert.equal(glb[1], "glTF");
 
+      // The panel's Export: the file goes to the page as an `export` event too.
+      const exportButton = await widget("editor", "Export .glb");
+      await page.mouse.click(exportButton.x + exportButton.w / 2, exportButton.y + exportButton.h / 2);
+      await waitFor("export", 1, "the panel's export is an event");
+      const exported = await page.evaluate(() => window.events.find((e) => e.name === "export"));
+      assert.equal(exported.id, "editor");
+      assert.match(exported.filename, /\.glb$/);
+      assert.equal(exported.mime, "model/gltf-binary");
+
       // Attributes: another example in the viewer; an unknown one is an `error` event
       // and keeps the drawing.
       const minimal = JSON.parse(await on(page, "viewer", (el) => { el.setAttribute("example", "minimal"); return JSON.stringify(el.stats()); }));
@@ -175,6 +184,19 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       assert.equal(error.code, "load");
       assert.match(error.message, /maple/);
       assert.equal((await stats("editor")).strokes, oak.strokes + 1, "the drawing is kept");
+
+      // A document's URL in the viewer; one that is not there is an `error` event that
+      // keeps the drawing.
+      await on(page, "viewer", (el) => el.setAttribute("src", "./examples/side-view.json"));
+      const sideView = JSON.parse(await (await page.request.get(`${base}/examples/side-view.json`)).text());
+      await until("viewer", (s) => s.strokes === sideView.strokes.length && s.triangles > 0, "the viewer opened src");
+      await on(page, "viewer", (el) => el.setAttribute("src", "./examples/no-such-tree.json"));
+      await waitFor("error", 2, "a missing src is an error");
+      const missing = (await events()).filter((e) => e.name === "error")[1];
+      assert.deepEqual([missing.id, missing.code], ["viewer", "load"]);
+      assert.match(missing.message, /no-such-tree\.json: 404/);
+      assert.equal((await stats("viewer")).strokes, sideView.strokes.length, "the viewer kept its drawing");
+      await on(page, "viewer", (el) => el.removeAttribute("src"));
 
       // Off the page, the element lets its app go; put back, it mounts again (from its
       // attributes) and the viewer was never disturbed.
@@ -197,7 +219,7 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       await waitFor("ready", 3, "the new element is ready");
       const again = await until("editor", (s) => s.strokes === minimal.strokes && s.triangles > 0, "mounted again");
       assert.equal(again.tool, "draw");
-      assert.equal((await stats("viewer")).strokes, minimal.strokes);
+      assert.equal((await stats("viewer")).strokes, sideView.strokes.length, "the viewer was not disturbed");
 
       // Mounted and taken off 20 times: the page's memory and elements stop growing,
       // and the other element's GPU context lives on (a browser drops its oldest WebGL
