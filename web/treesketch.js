@@ -97,7 +97,8 @@ export class TreeSketchElement extends HTMLElement {
   #generation = 0;
   #ready = null;
   #resolveReady = null;
-  /** Errors the app reported while it started, sent once `ready` is. */
+  /** Whether a mount is under way, and the errors reported meanwhile (sent after it). */
+  #mounting = false;
   #pending = [];
 
   constructor() {
@@ -201,8 +202,15 @@ export class TreeSketchElement extends HTMLElement {
     this.dispatchEvent(new CustomEvent(name, { detail, bubbles: true, composed: true }));
   }
 
+  /** An `error` event; while the app is mounting, held until it is ready (or failed). */
   #error(code, message) {
-    this.#emit("error", { code, message });
+    if (this.#mounting) this.#pending.push([code, message]);
+    else this.#emit("error", { code, message });
+  }
+
+  #flushErrors() {
+    this.#mounting = false;
+    for (const [code, message] of this.#pending.splice(0)) this.#emit("error", { code, message });
   }
 
   /** Runs `f`; what it throws becomes an `error` event with `code`. */
@@ -237,6 +245,7 @@ export class TreeSketchElement extends HTMLElement {
 
   async #start() {
     const generation = ++this.#generation;
+    this.#mounting = true;
     const box = document.createElement("div");
     box.className = "box";
     const status = document.createElement("div");
@@ -266,8 +275,7 @@ export class TreeSketchElement extends HTMLElement {
         autosaveKey: key ?? undefined,
         tool: tool ?? undefined,
         onChange: (json) => later(() => this.#emit("change", { document: json })),
-        onError: (code, message) =>
-          later(() => (this.#handle ? this.#error(code, message) : this.#pending.push([code, message]))),
+        onError: (code, message) => later(() => this.#error(code, message)),
         onExport: (filename, mime, bytes) => later(() => this.#emit("export", { filename, mime, bytes })),
       });
       if (generation !== this.#generation) {
@@ -280,18 +288,20 @@ export class TreeSketchElement extends HTMLElement {
       const backend = handle.backend();
       this.#resolveReady(this);
       this.#emit("ready", { backend });
-      for (const [code, message] of this.#pending.splice(0)) this.#error(code, message);
+      this.#flushErrors();
     } catch (e) {
       if (generation !== this.#generation) return;
       const message = String(e?.message ?? e);
       status.textContent = `treesketch could not start: ${message}`;
       status.className = "status error";
+      this.#flushErrors();
       this.#error("mount", message);
     }
   }
 
   #stop() {
     this.#generation++;
+    this.#mounting = false;
     this.#pending = [];
     if (this.#handle) {
       this.#handle.destroy();
