@@ -323,7 +323,7 @@ impl JunctionMemo {
 type Foot = (f32, f32);
 
 /// A key for a branch's curve (its samples and radii) and its ring count: FNV-1a over
-/// their bits. Equal curves have equal keys; [`JunctionMemo::find`] compares the
+/// their bits. Equal curves have equal keys; [`JunctionMemo::same_as`] compares the
 /// curves themselves.
 fn curve_key(s: &Scratch, ring: u32) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
