@@ -84,7 +84,8 @@ const REMOUNT = new Set(["mode", "readonly", "autosave-key"]);
  *
  * Events (CustomEvents that bubble out of the shadow root): `ready` ({backend}),
  * `change` ({document}: JSON, after every committed edit the person makes),
- * `export` ({filename, mime, bytes}: a file saved from the panel), `error` ({code,
+ * `export` ({filename, mime, bytes}: a file saved from the panel), `select` ({stroke}:
+ * the selected stroke's index, or null), `error` ({code,
  * message}: `mount`, `load` or `build`).
  */
 export class TreeSketchElement extends HTMLElement {
@@ -277,6 +278,7 @@ export class TreeSketchElement extends HTMLElement {
         onChange: (json) => later(() => this.#emit("change", { document: json })),
         onError: (code, message) => later(() => this.#error(code, message)),
         onExport: (filename, mime, bytes) => later(() => this.#emit("export", { filename, mime, bytes })),
+        onSelect: (stroke) => later(() => this.#emit("select", { stroke })),
       });
       if (generation !== this.#generation) {
         handle.destroy();

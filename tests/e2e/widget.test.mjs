@@ -22,7 +22,7 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       // Every event the elements send, and every policy violation, from the start.
       await context.addInitScript(() => {
         window.events = [];
-        for (const name of ["ready", "change", "error", "export"]) {
+        for (const name of ["ready", "change", "error", "export", "select"]) {
           document.addEventListener(name, (e) => {
             if (e.target?.localName !== "tree-sketch") return;
             const d = { ...e.detail };
@@ -123,6 +123,14 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       const followed = await measure(page, viewerAfter, viewerBefore);
       assert.ok(followed.changed > 0.002, `the viewer's picture shows the new limb (${followed.changed} changed)`);
       assert.ok(followed.leaf > 2000 && followed.bark > 200, `the viewer shows a tree (${JSON.stringify(followed)})`);
+
+      // The Select tool: a click on the new limb selects its stroke, a `select` event.
+      await on(page, "editor", (el) => el.setTool("select"));
+      await page.mouse.click(editorView.x + 0.3 * editorView.w, editorView.y + 0.38 * editorView.h);
+      await waitFor("select", 1, "a click with the Select tool is a select event");
+      const selected = (await events()).find((e) => e.name === "select");
+      assert.deepEqual([selected.id, selected.stroke], ["editor", oak.strokes], "the new limb's stroke");
+      await on(page, "editor", (el) => el.setTool("draw"));
 
       // A drag in the viewer orbits: the picture turns, the drawing stays.
       await drawIn(viewerView, [[0.3, 0.5], [0.45, 0.5], [0.6, 0.5]]);

@@ -62,6 +62,9 @@ pub trait Host {
     /// A build of the document failed: the error's message (the drawing is kept). The
     /// web widget's `error` event.
     fn build_failed(&self, _message: &str) {}
+    /// The selection changed: the selected stroke's index, or `None` (told once a
+    /// frame, after the frame that changed it). The web widget's `select` event.
+    fn selected(&self, _stroke: Option<usize>) {}
 }
 
 /// How the app starts after the page died while building: the drawing (the latest
@@ -261,6 +264,8 @@ pub struct TreesketchApp {
     viewer: bool,
     /// Set while the host's own [`TreesketchApp::load_json`] is applied.
     hosted_edit: bool,
+    /// The selection the host was last told of ([`Host::selected`]).
+    told_selection: Option<usize>,
     drawing: Option<Vec<[f32; 2]>>,
     /// Pen pressure at each point of `drawing`, while `drawing_pen` (the stroke started
     /// with a pen): sampled when each point's event is handled, so the points of one
@@ -415,6 +420,7 @@ impl TreesketchApp {
             tool: if options.viewer { ToolMode::Orbit } else { ToolMode::Draw },
             viewer: options.viewer,
             hosted_edit: false,
+            told_selection: None,
             drawing: None,
             drawing_pressure: Vec::new(),
             drawing_pen: false,
@@ -1239,6 +1245,10 @@ impl TreesketchApp {
             });
         }
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
+        if self.selected != self.told_selection {
+            self.told_selection = self.selected;
+            self.host.selected(self.selected);
+        }
         self.upload_mesh();
         let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
         self.gpu_errors_seen += reported.len() as u64;
@@ -1892,6 +1902,41 @@ mod tests {
         assert_eq!(told.len(), 1, "{told:?}");
         assert!(told[0].starts_with("failed ") && told[0].contains("baobab"), "{told:?}");
         assert_eq!(a.build_error(), Some(&told[0]["failed ".len()..]));
+    }
+
+    #[test]
+    fn the_host_is_told_when_the_selection_changes() {
+        #[derive(Clone, Default)]
+        struct Selections(std::sync::Arc<std::sync::Mutex<Vec<Option<usize>>>>);
+        impl Host for Selections {
+            fn download(&self, _: &str, _: &str, _: &[u8]) {}
+            fn pick_document(&self) {}
+            fn selected(&self, stroke: Option<usize>) {
+                self.0.lock().unwrap().push(stroke);
+            }
+        }
+        let told = Selections::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("minimal").map(str::to_owned),
+            host: Box::new(told.clone()),
+            ..Options::default()
+        });
+        let ctx = egui::Context::default();
+        frame(&mut a, &ctx);
+        assert!(told.0.lock().unwrap().is_empty(), "nothing selected, nothing told");
+        // A brush stroke drawn is selected (the rule editor edits it); undone, it is not.
+        let n = a.document().strokes.len();
+        a.add_stroke(Stroke {
+            tool: Tool::Lsystem,
+            lsystem: Some("bush".into()),
+            points: vec![[400.0, 400.0], [300.0, 250.0]],
+            ..Stroke::default()
+        });
+        frame(&mut a, &ctx);
+        frame(&mut a, &ctx);
+        a.undo();
+        frame(&mut a, &ctx);
+        assert_eq!(*told.0.lock().unwrap(), [Some(n), None]);
     }
 
     #[test]

@@ -26,7 +26,8 @@
 //! they do: the handle is busy until the frame ends): `onChange(json)` after every
 //! committed edit, with the document (not after the page's own `load`); `onError(code,
 //! message)` when a build fails (`code` is `"build"`; the drawing is kept);
-//! `onExport(filename, mime, bytes)` when the person saves a file from the panel.
+//! `onExport(filename, mime, bytes)` when the person saves a file from the panel;
+//! `onSelect(stroke)` when the selection changes (the stroke's index, or null).
 //! Every mount owns its own app, history and GPU resources; nothing is global. It
 //! fetches nothing from the network. `web/treesketch.js` registers the `<tree-sketch>`
 //! element on top of this (see `docs/WIDGET.md`).

@@ -191,6 +191,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         on_change: get_function(&options, "onChange"),
         on_error: get_function(&options, "onError"),
         on_export: get_function(&options, "onExport"),
+        on_select: get_function(&options, "onSelect"),
     };
     let app_options = Options {
         document: initial,
@@ -431,10 +432,12 @@ struct WebHost {
     /// The pen's pressure as its last pointer event on the canvas reported it
     /// ([`PenListener`]).
     pen: Rc<Cell<Option<f32>>>,
-    /// The page's callbacks (mount options `onChange`, `onError`, `onExport`).
+    /// The page's callbacks (mount options `onChange`, `onError`, `onExport`,
+    /// `onSelect`).
     on_change: Option<js_sys::Function>,
     on_error: Option<js_sys::Function>,
     on_export: Option<js_sys::Function>,
+    on_select: Option<js_sys::Function>,
 }
 
 impl Host for WebHost {
@@ -449,6 +452,12 @@ impl Host for WebHost {
     fn changed(&self, json: &str) {
         if let Some(f) = &self.on_change {
             let _ = f.call1(&JsValue::NULL, &JsValue::from_str(json));
+        }
+    }
+
+    fn selected(&self, stroke: Option<usize>) {
+        if let Some(f) = &self.on_select {
+            let _ = f.call1(&JsValue::NULL, &stroke.map_or(JsValue::NULL, |s| JsValue::from(s as u32)));
         }
     }
 
