@@ -291,28 +291,22 @@ fn main() {
         let b0 = treesketch_core::pipeline::build_incremental(d, &mut before).unwrap();
         before.recycle(b0);
     }
-    let ms = median_ms_batched(
-        11,
-        || {
-            let mut c = before.clone();
-            c.spare = grow_cases::resident(&before.spare);
-            c
-        },
-        |mut c| (treesketch_core::pipeline::build_incremental(&committed, &mut c).unwrap(), c),
-    );
-    out.push(format!("\"commit_stroke\":{{\"ms\":{ms:.3}}}"));
-    // The general path: nothing kept of the build before's junctions.
-    let ms = median_ms_batched(
-        11,
-        || {
-            let mut c = before.clone();
-            c.spare = grow_cases::resident(&before.spare);
-            c.junctions = Default::default();
-            c
-        },
-        |mut c| (treesketch_core::pipeline::build_incremental(&committed, &mut c).unwrap(), c),
-    );
-    out.push(format!("\"commit_stroke_anew\":{{\"ms\":{ms:.3}}}"));
+    // The general path, `commit_stroke_anew`: nothing kept of the build before's junctions.
+    for (name, keep_junctions) in [("commit_stroke", true), ("commit_stroke_anew", false)] {
+        let ms = median_ms_batched(
+            11,
+            || {
+                let mut c = before.clone();
+                c.spare = grow_cases::resident(&before.spare);
+                if !keep_junctions {
+                    c.junctions = Default::default();
+                }
+                c
+            },
+            |mut c| (treesketch_core::pipeline::build_incremental(&committed, &mut c).unwrap(), c),
+        );
+        out.push(format!("\"{name}\":{{\"ms\":{ms:.3}}}"));
+    }
     let built = treesketch_core::pipeline::build_incremental(&with_brush, &mut before).unwrap();
     let textures = treesketch_core::texture::Textures::generate().unwrap();
     // The app's Export: the build's listed leaves written into its buffers, then the file.

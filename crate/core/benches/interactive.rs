@@ -129,42 +129,30 @@ fn interactive(c: &mut Criterion) {
         assert_eq!(build_incremental(&committed, &mut cold).unwrap().mesh, b.mesh);
     }
     // The app meshes a commit into the previous build's buffers, whose memory is already
-    // faulted in, so each run's spare is given their room (not timed).
-    g.bench_function("commit_stroke", |b| {
-        b.iter_batched(
-            || {
-                let mut c = before.clone();
-                c.spare = grow_cases::resident(&before.spare);
-                c
-            },
-            // The cache is handed back so that it is dropped outside the timing, as the
-            // app keeps it.
-            |mut c| {
-                let built = build_incremental(black_box(&committed), &mut c).unwrap();
-                (built, c)
-            },
-            criterion::BatchSize::LargeInput,
-        )
-    });
-    // The general path: the same commit with nothing kept of the build before's
-    // junctions (every child's way out of its parent found anew).
-    g.bench_function("commit_stroke_anew", |b| {
-        b.iter_batched(
-            || {
-                let mut c = before.clone();
-                c.spare = grow_cases::resident(&before.spare);
-                c.junctions = Default::default();
-                c
-            },
-            // The cache is handed back so that it is dropped outside the timing, as the
-            // app keeps it.
-            |mut c| {
-                let built = build_incremental(black_box(&committed), &mut c).unwrap();
-                (built, c)
-            },
-            criterion::BatchSize::LargeInput,
-        )
-    });
+    // faulted in, so each run's spare is given their room (not timed). The general path,
+    // `commit_stroke_anew`, keeps nothing of the build before's junctions (every child's
+    // way out of its parent found anew).
+    for (name, keep_junctions) in [("commit_stroke", true), ("commit_stroke_anew", false)] {
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || {
+                    let mut c = before.clone();
+                    c.spare = grow_cases::resident(&before.spare);
+                    if !keep_junctions {
+                        c.junctions = Default::default();
+                    }
+                    c
+                },
+                // The cache is handed back so that it is dropped outside the timing, as the
+                // app keeps it.
+                |mut c| {
+                    let built = build_incremental(black_box(&committed), &mut c).unwrap();
+                    (built, c)
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
 
     let built =
         build_incremental(&with_brush, &mut BuildCache { leaves_listed: true, ..BuildCache::default() })
