@@ -5,6 +5,7 @@ pub const EXAMPLES: &[(&str, &str)] = &[
     ("oak", include_str!("../../../static/examples/oak.json")),
     ("grown (L-system brush)", include_str!("../../../static/examples/grown.json")),
     ("twin-birches", include_str!("../../../static/examples/twin-birches.json")),
+    ("pine", include_str!("../../../static/examples/pine.json")),
     ("side-view", include_str!("../../../static/examples/side-view.json")),
     ("minimal", include_str!("../../../static/examples/minimal.json")),
 ];

@@ -339,6 +339,18 @@ impl TreesketchApp {
             stop |= r.drag_stopped();
             changed |= r.changed();
         };
+        // A species sets the look and the leaf and twig settings that suit it; each
+        // can be changed after.
+        let mut species = s.species;
+        egui::ComboBox::from_label("species").selected_text(species_label(species)).show_ui(ui, |ui| {
+            for option in treesketch_core::document::Species::ALL {
+                ui.selectable_value(&mut species, option, species_label(option));
+            }
+        });
+        if species != s.species {
+            *s = species.habit(s);
+            picked = true;
+        }
         track(ui.checkbox(&mut s.leaves, "leaves"));
         let kinds = ["alternate", "opposite", "decussate", "whorled", "spiral"];
         let current = match s.leaf_arrangement {
@@ -397,6 +409,17 @@ impl TreesketchApp {
         track(ui.checkbox(&mut s.murray_angle, "Murray angle (grown)"));
         track(ui.add(egui::Slider::new(&mut s.gravity, -1.0..=1.0).text("gravity (grown)")));
         (start, stop, changed || picked)
+    }
+}
+
+/// What the species menu shows for `species`.
+fn species_label(species: treesketch_core::document::Species) -> &'static str {
+    use treesketch_core::document::Species;
+    match species {
+        Species::Broadleaf => "broadleaf",
+        Species::Birch => "birch",
+        Species::RedOak => "red oak (autumn)",
+        Species::Pine => "pine",
     }
 }
 

@@ -22,6 +22,7 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
 use egui::{Color32, Key, KeyboardShortcut, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke as UiStroke};
+use treesketch_core::document::Species;
 use treesketch_core::{Built, Document, Stroke, Tool, export};
 
 use crate::history::History;
@@ -292,9 +293,10 @@ pub struct TreesketchApp {
     jitter: f32,
     /// How Export .glb writes the file.
     export_kind: ExportKind,
-    /// The export textures, generated and encoded on the first export and reused by
-    /// every later one (they depend on nothing the person edits).
-    textures: std::sync::OnceLock<treesketch_core::texture::Textures>,
+    /// The export textures of each species (by [`Species`] discriminant), generated and
+    /// encoded on the first export of a tree of that species and reused by every later
+    /// one (they depend on nothing else the person edits).
+    textures: [std::sync::OnceLock<treesketch_core::texture::Textures>; Species::ALL.len()],
     /// While a brush stroke is drawn: the point count last previewed (the preview lifts
     /// the partial stroke on top of the kept lift, which it leaves as it is).
     preview: Option<usize>,
@@ -438,7 +440,7 @@ impl TreesketchApp {
             selected: None,
             jitter: 0.15,
             export_kind: ExportKind::Plain,
-            textures: std::sync::OnceLock::new(),
+            textures: Default::default(),
             preview: None,
             gpu_errors: Default::default(),
             gpu_errors_seen: 0,
@@ -625,13 +627,15 @@ impl TreesketchApp {
         export::to_glb_with_options(&built.mesh, textures, kind.options()).map_err(|e| e.to_string())
     }
 
-    /// The export textures, generated on first use.
+    /// The export textures of the document's species, generated on first use.
     fn textures(&self) -> Result<&treesketch_core::texture::Textures, String> {
-        if let Some(t) = self.textures.get() {
+        let species = self.doc.settings.species;
+        let slot = &self.textures[species as usize];
+        if let Some(t) = slot.get() {
             return Ok(t);
         }
-        let t = treesketch_core::texture::Textures::generate().map_err(|e| e.to_string())?;
-        Ok(self.textures.get_or_init(|| t))
+        let t = treesketch_core::texture::Textures::generate(species).map_err(|e| e.to_string())?;
+        Ok(slot.get_or_init(|| t))
     }
 
     /// The tool in use.
@@ -812,6 +816,7 @@ impl TreesketchApp {
         let Some(rs) = &self.render_state else { return };
         let mut renderer = rs.renderer.write();
         if let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() {
+            res.scene.set_species(self.doc.settings.species);
             let uploaded = match &self.built {
                 Some(b) if self.gpu_error_frames <= GPU_RETRIES => res.scene.set_mesh(&rs.device, &b.mesh),
                 _ => res.scene.set_mesh(&rs.device, &treesketch_core::Mesh::default()),
@@ -1795,16 +1800,32 @@ mod tests {
     #[test]
     fn exports_generate_the_textures_once() {
         let mut a = app();
-        assert!(a.textures.get().is_none(), "no textures before the first export");
+        assert!(a.textures.iter().all(|t| t.get().is_none()), "no textures before the first export");
         let first = a.export_glb().unwrap();
-        let kept: *const treesketch_core::texture::Textures = a.textures.get().unwrap();
+        let kept: *const treesketch_core::texture::Textures = a.textures[0].get().unwrap();
         a.set_export_kind(ExportKind::InstancedQuantized);
         a.export_glb().unwrap();
-        assert!(std::ptr::eq(kept, a.textures.get().unwrap()), "the second export made new textures");
-        let fresh = treesketch_core::texture::Textures::generate().unwrap();
-        assert_eq!(a.textures.get().unwrap(), &fresh);
+        assert!(std::ptr::eq(kept, a.textures[0].get().unwrap()), "the second export made new textures");
+        let fresh = treesketch_core::texture::Textures::generate(Species::Broadleaf).unwrap();
+        assert_eq!(a.textures[0].get().unwrap(), &fresh);
         let mesh = &a.built().unwrap().mesh;
         assert_eq!(first, export::to_glb_with_options(mesh, &fresh, ExportKind::Plain.options()).unwrap());
+    }
+
+    #[test]
+    fn an_export_carries_the_documents_species() {
+        let mut a = app();
+        a.set_export_kind(ExportKind::Plain);
+        let broadleaf = a.export_glb().unwrap();
+        let mut doc = a.document().clone();
+        doc.settings = Species::Pine.habit(&doc.settings);
+        a.load_json(&doc.to_json()).unwrap();
+        let pine = a.export_glb().unwrap();
+        let contains = |glb: &[u8], png: &[u8]| glb.windows(png.len()).any(|w| w == png);
+        let textures = treesketch_core::texture::Textures::generate(Species::Pine).unwrap();
+        assert!(contains(&pine, &textures.leaf_color) && contains(&pine, &textures.bark_color));
+        assert!(!contains(&broadleaf, &textures.leaf_color));
+        assert!(a.textures[0].get().is_some() && a.textures[Species::Pine as usize].get().is_some());
     }
 
     #[test]

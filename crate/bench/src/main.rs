@@ -141,7 +141,8 @@ fn main() {
     let glb = treesketch_core::export::to_glb(&treesketch_core::build(&oak).unwrap().mesh).unwrap();
     out.push(format!("\"oak_to_glb_with_textures\":{{\"ms\":{ms:.3},\"hash\":\"{:016x}\"}}", fnv(glb)));
     // The same with the textures generated once beforehand, as the app keeps them.
-    let textures = treesketch_core::texture::Textures::generate().unwrap();
+    let textures =
+        treesketch_core::texture::Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     let ms = median_ms(21, || {
         let built = treesketch_core::build(&oak).unwrap();
         black_box(treesketch_core::export::to_glb_with_textures(&built.mesh, &textures).unwrap());
@@ -308,7 +309,8 @@ fn main() {
         out.push(format!("\"{name}\":{{\"ms\":{ms:.3}}}"));
     }
     let built = treesketch_core::pipeline::build_incremental(&with_brush, &mut before).unwrap();
-    let textures = treesketch_core::texture::Textures::generate().unwrap();
+    let textures =
+        treesketch_core::texture::Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     // The app's Export: the build's listed leaves written into its buffers, then the file.
     let ms = median_ms_batched(
         11,

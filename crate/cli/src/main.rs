@@ -251,7 +251,7 @@ fn build(args: &[String]) -> Result<String, Failure> {
     let options = export::ExportOptions { instancing: instanced, quantize };
     // An empty mesh is refused before the textures are made (most of an export's time).
     let glb = export::check_not_empty(&mesh)
-        .and_then(|()| texture::Textures::generate())
+        .and_then(|()| texture::Textures::generate(doc.settings.species))
         .and_then(|textures| export::to_glb_with_options(&mesh, &textures, options))
         .map_err(|e| Failure::input(format!("{}: {e}", input.display())))?;
     let export_ms = ms(t);

@@ -262,7 +262,7 @@ pub fn trace_main(args: &[String], budget: &pipeline::Budget) -> Result<String, 
     let mesh_ms = ms(t);
     let t = Instant::now();
     let glb = export::check_not_empty(&mesh)
-        .and_then(|()| texture::Textures::generate())
+        .and_then(|()| texture::Textures::generate(doc.settings.species))
         .and_then(|textures| export::to_glb_with_options(&mesh, &textures, export::ExportOptions::default()))
         .map_err(|e| fail(&e))?;
     let export_ms = ms(t);

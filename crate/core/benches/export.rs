@@ -27,7 +27,7 @@ fn oak() -> Document {
 
 fn bench(c: &mut Criterion) {
     let doc = oak();
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     let mesh = build(&doc).unwrap().mesh;
     assert_eq!(to_glb(&mesh).unwrap(), to_glb_with_textures(&mesh, &textures).unwrap());
     let mut g = c.benchmark_group("oak");
@@ -44,7 +44,9 @@ fn bench(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("textures");
     g.sample_size(20);
-    g.bench_function("generate", |b| b.iter(|| Textures::generate().unwrap()));
+    g.bench_function("generate", |b| {
+        b.iter(|| Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap())
+    });
     g.finish();
 }
 

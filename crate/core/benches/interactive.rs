@@ -185,7 +185,7 @@ fn interactive(c: &mut Criterion) {
             criterion::BatchSize::LargeInput,
         )
     });
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     // The app's Export: the build's listed leaves written into its own buffers (a copy
     // of them, not timed), then the file.
     g.bench_function("export_click", |b| {

@@ -113,7 +113,7 @@ fn tree_with_about(target: usize) -> (Skeleton, usize) {
 const SIZES: [(&str, usize); 3] = [("10k", 10_000), ("100k", 100_000), ("1M", 1_000_000)];
 
 fn bench(c: &mut Criterion) {
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     for (label, target) in SIZES {
         let (skeleton, tris) = tree_with_about(target);
         eprintln!("{label}: {} branches, {tris} triangles", skeleton.branches.len());

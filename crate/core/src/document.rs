@@ -127,6 +127,104 @@ pub struct Settings {
     /// Whether pen pressure, on strokes that recorded it ([`Stroke::pressure`]), sets a
     /// drawn branch's radius along it (`crate::skeleton::Pressure`).
     pub pressure_radius: bool,
+    /// The species' look: leaf outline and colours, bark pattern and colour, in the
+    /// preview and in the exported textures ([`Species`]).
+    pub species: Species,
+}
+
+/// What kind of tree the textures and the preview show: the leaf's outline and tints
+/// and the bark's pattern and colour (`crate::texture`). The shape of the tree is the
+/// strokes' and the other settings'; [`Species::habit`] gives the settings that suit
+/// each look, which the app applies when a person picks one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Species {
+    /// Ovate leaves in summer greens on brown, furrowed bark (an oak or a beech).
+    #[default]
+    Broadleaf,
+    /// Small, toothed, triangular leaves in light yellow-greens on white bark with dark
+    /// lenticels and patches.
+    Birch,
+    /// A red oak (*Quercus rubra*) in autumn: long leaves with pointed lobes in reds,
+    /// oranges and golden browns on grey, finely fissured bark.
+    #[serde(rename = "red_oak")]
+    RedOak,
+    /// Fascicles of needles in dark blue-greens on red-brown bark in scaly plates.
+    Pine,
+}
+
+impl Species {
+    /// Every species, in the order the app lists them.
+    pub const ALL: [Species; 4] = [Species::Broadleaf, Species::Birch, Species::RedOak, Species::Pine];
+
+    /// The name in documents and in the app.
+    pub fn name(self) -> &'static str {
+        match self {
+            Species::Broadleaf => "broadleaf",
+            Species::Birch => "birch",
+            Species::RedOak => "red_oak",
+            Species::Pine => "pine",
+        }
+    }
+
+    /// `settings` with this species and the leaf and twig settings that suit it (leaf
+    /// size, density, arrangement, petiole angle, tip cluster, leafy orders; twig angle
+    /// and length).
+    /// Branch radii, detail and the switches (leaves, twigs on or off) stay as they
+    /// are. Values follow the common field guides' descriptions: a birch's small,
+    /// crowded leaves on slender, steep twigs; a red oak's large leaves, alternate and
+    /// crowded at the shoot tips; a pine's dense, spirally set needles on near-level
+    /// laterals.
+    pub fn habit(self, settings: &Settings) -> Settings {
+        let defaults = Settings::default();
+        let mut s = *settings;
+        s.species = self;
+        let t = &mut s.twigs;
+        match self {
+            Species::Broadleaf => {
+                s.leaf_size = defaults.leaf_size;
+                s.leaf_density = defaults.leaf_density;
+                s.leaf_arrangement = defaults.leaf_arrangement;
+                s.leaf_petiole_angle = defaults.leaf_petiole_angle;
+                s.leaf_cluster = defaults.leaf_cluster;
+                s.leaf_orders = defaults.leaf_orders;
+                t.angle = defaults.twigs.angle;
+                t.length_ratio = defaults.twigs.length_ratio;
+            }
+            Species::Birch => {
+                s.leaf_size = 0.08;
+                s.leaf_density = 60.0;
+                s.leaf_arrangement = LeafArrangement::Alternate;
+                s.leaf_petiole_angle = 40.0;
+                s.leaf_cluster = 4;
+                s.leaf_orders = defaults.leaf_orders;
+                t.angle = 38.0;
+                t.length_ratio = 0.42;
+            }
+            Species::RedOak => {
+                s.leaf_size = 0.15;
+                s.leaf_density = 24.0;
+                s.leaf_arrangement = LeafArrangement::Spiral { angle: 144.0 };
+                s.leaf_petiole_angle = 55.0;
+                s.leaf_cluster = 6;
+                s.leaf_orders = defaults.leaf_orders;
+                t.angle = 48.0;
+                t.length_ratio = 0.42;
+            }
+            Species::Pine => {
+                s.leaf_size = 0.18;
+                s.leaf_density = 60.0;
+                s.leaf_arrangement = LeafArrangement::Spiral { angle: 137.5 };
+                s.leaf_petiole_angle = 35.0;
+                s.leaf_cluster = 8;
+                // Needles clothe the whole of the outermost shoots, not their tips.
+                s.leaf_orders = 1;
+                t.angle = 68.0;
+                t.length_ratio = 0.36;
+            }
+        }
+        s
+    }
 }
 
 /// Fine branching grown on drawn (and multiplied) branches, so that a few strokes give a
@@ -252,6 +350,7 @@ impl Default for Settings {
             gravity: 0.0,
             twigs: Twigs::default(),
             pressure_radius: true,
+            species: Species::Broadleaf,
         }
     }
 }
@@ -585,6 +684,29 @@ mod tests {
         assert_eq!(d.strokes[0].tool, Tool::Branch);
         let cam = d.camera_for(&d.strokes[0]);
         assert_eq!(cam, Camera::default());
+    }
+
+    #[test]
+    fn species_are_named_and_bring_their_habit() {
+        // A document without one is the broadleaf; each name reads back as itself.
+        assert_eq!(Document::from_json(r#"{"strokes":[]}"#).unwrap().settings.species, Species::Broadleaf);
+        for species in Species::ALL {
+            let json = format!(r#"{{"settings":{{"species":"{}"}},"strokes":[]}}"#, species.name());
+            assert_eq!(Document::from_json(&json).unwrap().settings.species, species, "{json}");
+        }
+        assert!(Document::from_json(r#"{"settings":{"species":"baobab"}}"#).is_err());
+        // The habit sets the look and the leaf and twig settings, keeps the rest, and
+        // stays within the settings' ranges.
+        let mine = Settings { tip_radius: 0.01, leaves: false, detail: 2.0, ..Settings::default() };
+        for species in Species::ALL {
+            let s = species.habit(&mine);
+            assert_eq!(s.species, species);
+            assert_eq!((s.tip_radius, s.leaves, s.detail), (0.01, false, 2.0));
+            s.validate().unwrap_or_else(|e| panic!("{species:?}: {e}"));
+        }
+        assert_eq!(Species::Broadleaf.habit(&Settings::default()), Settings::default());
+        assert!(Species::Birch.habit(&mine).leaf_size < Species::RedOak.habit(&mine).leaf_size);
+        assert!(Species::Pine.habit(&mine).twigs.angle > Species::Birch.habit(&mine).twigs.angle);
     }
 
     #[test]

@@ -579,7 +579,7 @@ mod tests {
         assert_eq!(by_hand, written);
         assert_eq!(listed.with_leaves_written().unwrap(), written);
         assert_eq!(written.with_leaves_written().unwrap(), written);
-        let textures = crate::texture::Textures::generate().unwrap();
+        let textures = crate::texture::Textures::generate(crate::document::Species::Broadleaf).unwrap();
         for (instancing, quantize) in [(false, false), (true, false), (false, true), (true, true)] {
             let options = crate::export::ExportOptions { instancing, quantize };
             let glb = |m: &Mesh| crate::export::to_glb_with_options(m, &textures, options).unwrap();

@@ -226,7 +226,7 @@ fn check_instanced(mesh: &Mesh, glb: &[u8], quantized: bool) {
 
 #[test]
 fn instanced_leaves_reproduce_the_merged_ones() {
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     let mesh = oak();
     assert!(!mesh.leaf_instances.is_empty());
     let plain = to_glb_with_textures(&mesh, &textures).unwrap();
@@ -249,7 +249,7 @@ fn instanced_leaves_reproduce_the_merged_ones() {
 
 #[test]
 fn fifty_thousand_leaves_instanced_are_far_smaller() {
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     let mesh = big_tree();
     let n = mesh.leaf_instances.len();
     assert!((45_000..=55_000).contains(&n), "{n} leaves");
@@ -276,7 +276,7 @@ fn fifty_thousand_leaves_instanced_are_far_smaller() {
 
 #[test]
 fn instanced_and_quantized_together_are_the_smallest() {
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     for (name, mesh) in [("oak", oak()), ("50k", big_tree())] {
         let instanced = to_glb_with_options(&mesh, &textures, INSTANCED).unwrap();
         let quantized =
@@ -299,7 +299,7 @@ fn instanced_and_quantized_together_are_the_smallest() {
 
 #[test]
 fn mismatched_instances_are_an_error() {
-    let textures = Textures::generate().unwrap();
+    let textures = Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap();
     let mut mesh = oak();
     mesh.leaf_instances.pop();
     for options in [INSTANCED, BOTH] {

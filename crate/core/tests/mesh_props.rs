@@ -22,7 +22,7 @@ use treesketch_core::texture::Textures;
 /// them costs far more than exporting a small tree).
 fn textures() -> &'static Textures {
     static TEXTURES: std::sync::OnceLock<Textures> = std::sync::OnceLock::new();
-    TEXTURES.get_or_init(|| Textures::generate().unwrap())
+    TEXTURES.get_or_init(|| Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap())
 }
 
 /// A random branch: a start, then `steps` of 5–40 cm turning by up to ~60° each.

@@ -9,7 +9,7 @@
 //! bounds, 1 the top; default 0.5) and `ACROSS` (0 the bounds' smallest x, 1 the
 //! largest; default 0.5), to look at a joint or a leaf up close.
 //!
-//! It prints the adapter and two frame times: the first frame after the mesh was set,
+//! It draws the document's species. It prints the adapter and two frame times: the first frame after the mesh was set,
 //! and the fastest and median of nine more (the cost of a frame while orbiting).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a developer tool: fail loudly
@@ -50,6 +50,7 @@ fn main() {
     let (device, queue) =
         pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default())).expect("device");
     let mut r = SceneRenderer::new(&device, supported_sample_count(&adapter));
+    r.set_species(doc.settings.species);
     r.set_mesh(&device, &built.mesh).expect("the mesh fits the device");
     // The first frame after a new mesh does the mesh's one-off work; later frames show
     // what orbiting costs. Both are timed up to the pixels being read back.

@@ -82,6 +82,7 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 use treesketch_core::camera::look_at_rh;
+use treesketch_core::document::Species;
 use treesketch_core::mesh::{
     LEAF_TRIANGLES, LEAF_VARIANTS, LEAF_VERTICES, LeafPlacement, Material, leaf_template,
 };
@@ -110,8 +111,20 @@ const SUN_COLOUR: [f32; 3] = [1.15, 1.06, 0.92];
 /// Ambient from straight up (sky) and straight down (ground bounce), linear RGB.
 const SKY: [f32; 3] = [0.36, 0.42, 0.52];
 const BOUNCE: [f32; 3] = [0.17, 0.16, 0.12];
-/// Bark colour (linear RGB).
-const BARK: [f32; 3] = [0.24, 0.155, 0.09];
+/// How the preview draws one species' bark: the colour of its ridges (linear RGB,
+/// about the exported texture's ridge colour) and the shader's pattern: grooves around
+/// the branch per unit of `u`, their depth (the darkening at the bottom of a groove),
+/// whether it is a birch's smooth bark with lenticels (1) or furrowed (0), and cracks
+/// across the ridges per unit of `v` (plates; 0 for none). A procedural stand-in for the
+/// exported bark texture ([`treesketch_core::texture`]), costing no texture fetch.
+fn bark_look(species: Species) -> ([f32; 3], [f32; 4]) {
+    match species {
+        Species::Broadleaf => ([0.24, 0.155, 0.09], [9.0, 0.22, 0.0, 0.0]),
+        Species::RedOak => ([0.22, 0.20, 0.17], [14.0, 0.3, 0.0, 0.0]),
+        Species::Pine => ([0.24, 0.09, 0.045], [5.0, 0.45, 0.0, 3.0]),
+        Species::Birch => ([0.72, 0.70, 0.64], [0.0, 0.0, 1.0, 0.0]),
+    }
+}
 
 /// What the camera sees: the matrices the shaders need.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -177,6 +190,7 @@ struct Globals {
     sky: [f32; 4],
     bounce: [f32; 4],
     bark: [f32; 4],
+    bark_pattern: [f32; 4],
     transmission: [f32; 4],
     crown_centre: [f32; 4],
     crown_radii: [f32; 4],
@@ -538,6 +552,8 @@ pub struct SceneRenderer {
     leaf_bind_group: wgpu::BindGroup,
     leaf_texture: wgpu::Texture,
     leaf_uploaded: bool,
+    /// Whose leaf texture and bark pattern are drawn.
+    species: Species,
     shadow: ShadowMap,
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -868,6 +884,7 @@ impl SceneRenderer {
             leaf_bind_group,
             leaf_texture,
             leaf_uploaded: false,
+            species: Species::Broadleaf,
             shadow,
             globals,
             bind_group,
@@ -966,6 +983,22 @@ impl SceneRenderer {
         self.lighting = lighting;
     }
 
+    /// Chooses the species whose leaves and bark are drawn (the leaf texture is made
+    /// and uploaded again on the next render when it changes).
+    pub fn set_species(&mut self, species: Species) {
+        if species != self.species {
+            self.species = species;
+            // The leaves cast their new outlines.
+            self.leaf_uploaded = false;
+            self.shadow.dirty = true;
+        }
+    }
+
+    /// The species drawn.
+    pub fn species(&self) -> Species {
+        self.species
+    }
+
     /// The current lighting.
     pub fn lighting(&self) -> Lighting {
         self.lighting
@@ -997,6 +1030,7 @@ impl SceneRenderer {
         };
         let reach = (hi.x.abs().max(lo.x.abs()).max(hi.z.abs()).max(lo.z.abs()) * 4.0).max(GROUND_EXTENT);
         let v4 = |v: Vec3, w: f32| v.extend(w).to_array();
+        let (bark_colour, bark_pattern) = bark_look(self.species);
         Globals {
             view_proj: view.view_proj.to_cols_array_2d(),
             sun_view_proj: fit.view_proj.to_cols_array_2d(),
@@ -1005,7 +1039,8 @@ impl SceneRenderer {
             sun_colour: v4(Vec3::from(SUN_COLOUR), 0.0),
             sky: v4(Vec3::from(SKY), 0.0),
             bounce: v4(Vec3::from(BOUNCE), 0.0),
-            bark: v4(Vec3::from(BARK), 1.0),
+            bark: v4(Vec3::from(bark_colour), 1.0),
+            bark_pattern,
             transmission: v4(l.leaf_transmission.max(Vec3::ZERO), 0.0),
             crown_centre: v4(crown.centre, crown.strength),
             crown_radii: v4(crown.radii, 0.0),
@@ -1046,7 +1081,7 @@ impl SceneRenderer {
                     origin: wgpu::Origin3d::ZERO,
                     aspect: wgpu::TextureAspect::All,
                 },
-                &leaf_rgba(),
+                &leaf_rgba(self.species),
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(LEAF_WIDTH * 4),

@@ -102,3 +102,60 @@ fn instanced_leaves_draw_the_mesh_leaves() {
     let preview = common::render(&listed, &camera, Lighting::default(), WIDTH, HEIGHT);
     assert!(preview.rgba == instanced.rgba, "a mesh without leaf vertices draws differently");
 }
+
+/// Each species draws its own leaves and bark: the example oak with each species'
+/// habit, against a render of nothing (the background) to find the tree's pixels. The
+/// red oak's crown is red and orange where the broadleaf's has none; the pine's
+/// needles are green (its sparser crown lets more sky through than the broadleaf's);
+/// bare, the birch's trunk is far brighter than the broadleaf's. Every render is written to `target/golden/species-*.png`.
+#[test]
+fn each_species_draws_its_own_leaves_and_bark() {
+    use treesketch_core::document::Species;
+    let text = std::fs::read_to_string(repo().join("static/examples/oak.json")).unwrap();
+    let oak = Document::from_json(&text).unwrap();
+    let lighting = Lighting { ground: false, ..Lighting::default() };
+    let camera = Camera::default();
+    let background = common::render(&treesketch_core::Mesh::default(), &camera, lighting, WIDTH, HEIGHT);
+    // The tree's pixels: (red share, mean luma of the trunk below the crown, green
+    // share) over those that differ from the background.
+    let look = |species: Species, leaves: bool| {
+        let mut doc = oak.clone();
+        doc.settings = species.habit(&doc.settings);
+        doc.settings.leaves = leaves;
+        let built = build(&doc).expect("example builds");
+        let img = common::render_species(&built.mesh, &camera, lighting, species, WIDTH, HEIGHT);
+        let name = format!("species-{}{}.png", species.name(), if leaves { "" } else { "-bare" });
+        write_png(&out_dir().join(name), &img);
+        let (mut n, mut red, mut green, mut trunk, mut luma) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for (i, (a, b)) in img.rgba.chunks(4).zip(background.rgba.chunks(4)).enumerate() {
+            if (0..3).map(|k| (a[k] as i32 - b[k] as i32).abs()).max().unwrap_or(0) < 12 {
+                continue;
+            }
+            let [r, g, bl] = [a[0], a[1], a[2]].map(f64::from);
+            n += 1.0;
+            red += f64::from(u8::from(r > g * 1.5 && r > bl * 1.5));
+            green += f64::from(u8::from(g > r && g > bl));
+            // The trunk: the lower sixth of the image.
+            if i as u32 / WIDTH > HEIGHT * 5 / 6 - 20 {
+                trunk += 1.0;
+                luma += f64::from(common::luma([a[0], a[1], a[2]]));
+            }
+        }
+        assert!(n > 2000.0 && trunk > 50.0, "{species:?}: only {n} pixels of tree, {trunk} of trunk");
+        (red / n, luma / trunk, green / n)
+    };
+    let (broad_red, _, broad_green) = look(Species::Broadleaf, true);
+    let (oak_red, _, oak_green) = look(Species::RedOak, true);
+    assert!(broad_red < 0.02 && oak_red > 0.3, "red share: broadleaf {broad_red}, red oak {oak_red}");
+    assert!(
+        broad_green > 0.5 && oak_green < 0.1,
+        "green share: broadleaf {broad_green}, red oak {oak_green}"
+    );
+    // (Its red-brown bark is its only red.)
+    let (pine_red, _, pine_green) = look(Species::Pine, true);
+    assert!(pine_red < 0.1 && pine_green > 0.5, "pine: red share {pine_red}, green share {pine_green}");
+    let (_, bare_luma, _) = look(Species::Broadleaf, false);
+    let (_, birch_luma, _) = look(Species::Birch, false);
+    assert!(birch_luma > bare_luma * 1.4, "bare bark luma: birch {birch_luma}, broadleaf {bare_luma}");
+    look(Species::Birch, true);
+}

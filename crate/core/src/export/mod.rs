@@ -96,11 +96,11 @@ pub struct ExportOptions {
     pub quantize: bool,
 }
 
-/// Writes a mesh as a .glb file's bytes, generating the textures (tens of
-/// milliseconds: for repeated exports keep one [`Textures`] and use
-/// [`to_glb_with_textures`]).
+/// Writes a mesh as a .glb file's bytes, generating the broadleaf's textures (tens of
+/// milliseconds: for repeated exports, or another [`crate::document::Species`], make
+/// one [`Textures`] and use [`to_glb_with_textures`]).
 pub fn to_glb(mesh: &Mesh) -> Result<Vec<u8>, ExportError> {
-    to_glb_with_textures(mesh, &Textures::generate()?)
+    to_glb_with_textures(mesh, &Textures::generate(crate::document::Species::Broadleaf)?)
 }
 
 /// A copy of `mesh` with its leaves written out, when it lists leaves without their
@@ -303,7 +303,12 @@ mod tests {
                     assert_eq!(orm.texture().sampler().wrap_s(), gltf::texture::WrappingMode::Repeat);
                     let orm_img = &images[orm.texture().source().index()];
                     assert_eq!(orm_img.format, gltf::image::Format::R8G8B8);
-                    assert_eq!(orm_img.pixels, crate::texture::bark_orm(&crate::texture::bark_height()));
+                    assert_eq!(
+                        orm_img.pixels,
+                        crate::texture::bark_orm(&crate::texture::bark_height(
+                            crate::document::Species::Broadleaf
+                        ))
+                    );
                     let channel = |k: usize| orm_img.pixels.iter().skip(k).step_by(3).copied();
                     assert!(channel(2).all(|b| b == 0), "metallic is 0");
                     assert!(channel(0).min() < Some(150) && channel(0).max() == Some(255), "occlusion range");
@@ -411,7 +416,7 @@ mod tests {
     #[test]
     fn quantized_reads_back_within_the_grid_step() {
         let (mesh, float_glb) = sample_glb();
-        let textures = Textures::generate().unwrap();
+        let textures = Textures::generate(crate::document::Species::Broadleaf).unwrap();
         let glb = to_glb_quantized(&mesh, &textures).unwrap();
         keep_for_validator("core-quantized-sample.glb", &glb);
         assert!(glb.len() < float_glb.len(), "{} vs {} bytes", glb.len(), float_glb.len());
@@ -521,7 +526,8 @@ mod tests {
         let (mut mesh, _) = sample_glb();
         let bark = mesh.parts[0].vertices.clone();
         mesh.uvs[bark.start as usize][1] = MAX_QUANTIZED_UV_EXTENT + 1.0;
-        let glb = to_glb_quantized(&mesh, &Textures::generate().unwrap()).unwrap();
+        let glb = to_glb_quantized(&mesh, &Textures::generate(crate::document::Species::Broadleaf).unwrap())
+            .unwrap();
         keep_for_validator("core-quantized-float-uvs.glb", &glb);
         let (doc, buffers) = read_quantized(&glb, &[KHR_MESH_QUANTIZATION]);
         let branches = doc.meshes().find(|m| m.name() == Some("branches")).unwrap();
@@ -546,7 +552,8 @@ mod tests {
         let mesh = crate::mesh::mesh_skeleton(&built.skeleton, settings).unwrap();
         let leaf = mesh.part(Material::Leaf).unwrap();
         assert!(leaf.vertices.end - leaf.vertices.start > 65535);
-        let glb = to_glb_quantized(&mesh, &Textures::generate().unwrap()).unwrap();
+        let glb = to_glb_quantized(&mesh, &Textures::generate(crate::document::Species::Broadleaf).unwrap())
+            .unwrap();
         keep_for_validator("core-quantized-large-leaves.glb", &glb);
         let (doc, buffers) = read_quantized(&glb, &[KHR_MESH_QUANTIZATION, KHR_TEXTURE_TRANSFORM]);
         for (gmesh, part) in doc.meshes().zip(&mesh.parts) {
@@ -562,7 +569,7 @@ mod tests {
 
     #[test]
     fn quantized_rejects_non_finite_and_empty() {
-        let textures = Textures::generate().unwrap();
+        let textures = Textures::generate(crate::document::Species::Broadleaf).unwrap();
         assert_eq!(to_glb_quantized(&Mesh::default(), &textures).unwrap_err(), ExportError::EmptyMesh);
         let (mut mesh, _) = sample_glb();
         let leaf = mesh.parts[1].vertices.start as usize;

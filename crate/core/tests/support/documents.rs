@@ -9,6 +9,7 @@ pub fn documents() -> Vec<(&'static str, Document)> {
         ("oak", include_str!("../../../../static/examples/oak.json")),
         ("grown", include_str!("../../../../static/examples/grown.json")),
         ("twin-birches", include_str!("../../../../static/examples/twin-birches.json")),
+        ("pine", include_str!("../../../../static/examples/pine.json")),
         ("side-view", include_str!("../../../../static/examples/side-view.json")),
         ("minimal", include_str!("../../../../static/examples/minimal.json")),
         ("sketch-7", include_str!("../../../../tests/sketches/sketch-7.json")),

@@ -8,7 +8,8 @@
 //            from behind),
 //   ambient: a sky/ground hemisphere × crown occlusion (an analytic estimate from the
 //            ellipsoid fitted to the crown).
-// Bark gets a procedural groove pattern from its UVs; leaves sample the leaf texture.
+// Bark gets a procedural pattern of its species from its UVs; leaves sample the leaf
+// texture.
 
 struct Globals {
     view_proj: mat4x4<f32>,
@@ -19,6 +20,8 @@ struct Globals {
     sky: vec4<f32>,               // rgb: ambient from straight up
     bounce: vec4<f32>,            // rgb: ambient from straight down (ground bounce)
     bark: vec4<f32>,              // rgb: bark colour
+    bark_pattern: vec4<f32>,      // x: grooves around per u, y: groove depth,
+                                  // z: 1 for a birch's lenticels, w: plates per v
     transmission: vec4<f32>,      // rgb: leaf transmission colour
     crown_centre: vec4<f32>,      // xyz: crown ellipsoid centre, w: occlusion strength
     crown_radii: vec4<f32>,       // xyz: crown ellipsoid radii
@@ -188,15 +191,48 @@ fn value_noise(p: vec2<f32>) -> f32 {
     return mix(mix(a, b, u.x), mix(c, d, u.x), u.y);
 }
 
+// The species' bark: furrows around the branch (broken across into plates when
+// `bark_pattern.w` > 0), or a birch's white bark with dark lenticel dashes (one per
+// cell of a jittered lattice, 6 around and 22 along a texture tile, as the exported
+// texture has) and dark patches.
+fn bark_albedo(uv: vec2<f32>) -> vec3<f32> {
+    let p = g.bark_pattern;
+    let grain = 0.9 + 0.1 * value_noise(vec2<f32>(uv.x * 40.0, uv.y * 12.0));
+    if (p.z > 0.5) {
+        let q = vec2<f32>(uv.x * 6.0, uv.y * 22.0);
+        let cell = floor(q);
+        var mark = 0.0;
+        for (var dy: i32 = -1; dy <= 1; dy = dy + 1) {
+            for (var dx: i32 = -1; dx <= 1; dx = dx + 1) {
+                let c = cell + vec2<f32>(f32(dx), f32(dy));
+                let centre = c + vec2<f32>(hash(c), hash(c + vec2<f32>(17.0, 5.0)));
+                let half_size = vec2<f32>(0.12 + 0.3 * hash(c + vec2<f32>(31.0, 3.0)),
+                                          0.09 + 0.07 * hash(c + vec2<f32>(7.0, 41.0)));
+                let d = (q - centre) / half_size;
+                mark = max(mark, clamp(1.0 - dot(d, d), 0.0, 1.0));
+            }
+        }
+        let blotch = clamp((value_noise(uv * 4.0) - 0.62) * 4.0, 0.0, 1.0);
+        let dark = max(sqrt(mark), blotch * 0.8);
+        return mix(g.bark.rgb, vec3<f32>(0.03, 0.028, 0.025), dark) * grain;
+    }
+    // Grooves: sawtooth around the branch, broken up by noise along it.
+    let around = uv.x * p.x + value_noise(vec2<f32>(uv.x * p.x, uv.y * 3.0)) * 1.5;
+    let saw = fract(around);
+    let floor_level = 1.0 - p.y;
+    var groove = floor_level + p.y * smoothstep(0.0, 0.35, saw) * (1.0 - smoothstep(0.75, 1.0, saw));
+    if (p.w > 0.0) {
+        let along = fract(uv.y * p.w + hash(vec2<f32>(floor(around), 0.0)));
+        let crack = smoothstep(0.0, 0.12, along) * (1.0 - smoothstep(0.88, 1.0, along));
+        groove = min(groove, floor_level + p.y * crack);
+    }
+    return g.bark.rgb * groove * grain;
+}
+
 @fragment
 fn fs_tree(i: VsOut) -> @location(0) vec4<f32> {
     let n = normalize(i.normal);
-    // Bark grooves: sawtooth around the branch, broken up by noise along it.
-    let around = i.uv.x * 9.0 + value_noise(vec2<f32>(i.uv.x * 9.0, i.uv.y * 3.0)) * 1.5;
-    let saw = fract(around);
-    let groove = 0.78 + 0.22 * smoothstep(0.0, 0.35, saw) * (1.0 - smoothstep(0.75, 1.0, saw));
-    let grain = 0.9 + 0.1 * value_noise(vec2<f32>(i.uv.x * 40.0, i.uv.y * 12.0));
-    let albedo = g.bark.rgb * groove * grain;
+    let albedo = bark_albedo(i.uv);
     let ndl = dot(n, g.sun_dir.xyz);
     var sun = vec3<f32>(0.0);
     if (ndl > 0.0) {

@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use treesketch_core::document::Species;
 use treesketch_core::{Camera, Mesh};
 use treesketch_render::{Image, Lighting, SceneRenderer, View, supported_sample_count};
 
@@ -47,9 +48,22 @@ pub fn device_with(required_limits: wgpu::Limits) -> (wgpu::Adapter, wgpu::Devic
 
 /// Renders `mesh` under `lighting` through `camera` into a `width × height` image.
 pub fn render(mesh: &Mesh, camera: &Camera, lighting: Lighting, width: u32, height: u32) -> Image {
+    render_species(mesh, camera, lighting, Species::Broadleaf, width, height)
+}
+
+/// [`render`] with the leaves and bark of `species`.
+pub fn render_species(
+    mesh: &Mesh,
+    camera: &Camera,
+    lighting: Lighting,
+    species: Species,
+    width: u32,
+    height: u32,
+) -> Image {
     let (adapter, device, queue) = device();
     eprintln!("adapter: {:?}", adapter.get_info());
     let mut r = SceneRenderer::new(&device, supported_sample_count(&adapter));
+    r.set_species(species);
     r.set_mesh(&device, mesh).expect("the mesh fits the device");
     r.set_lighting(lighting);
     let mut encoder = device.create_command_encoder(&Default::default());
