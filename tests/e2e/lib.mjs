@@ -67,12 +67,15 @@ export async function measure(page, png, previous) {
     const a = await pixels(b64);
     let bark = 0;
     let leaf = 0;
+    let red = 0;
     for (let i = 0; i < a.length; i += 4) {
       const [r, g, b] = [a[i], a[i + 1], a[i + 2]];
       // brown: redder than blue, green between, not sky or grass
       if (r > b + 20 && g > b && g < r && r < 200) bark++;
       // leaf green: clearly greener than both (the ground's grey-green is not)
       if (g > 30 && g > r * 1.2 && g > b * 1.3) leaf++;
+      // autumn red and orange: far redder than both (brown bark is not)
+      if (r > 60 && r > g * 1.6 && r > b * 1.6) red++;
     }
     let changed = null;
     if (prev64) {
@@ -84,7 +87,7 @@ export async function measure(page, png, previous) {
       }
       changed = n / (a.length / 4);
     }
-    return { bark, leaf, changed };
+    return { bark, leaf, red, changed };
   }, [png.toString("base64"), previous ? previous.toString("base64") : null]);
 }
 

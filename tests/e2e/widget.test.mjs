@@ -1,8 +1,9 @@
 // The `<tree-sketch>` element on a page, as a web developer uses it: the demo page
 // (web/demo.html) puts an editor and a viewer side by side, served under a strict
 // Content-Security-Policy. Driven with real pointer events: a stroke drawn in the
-// editor reaches the viewer through the editor's `change` event; the viewer orbits and
-// never draws; attributes, methods and the `error` event; styles do not cross the
+// editor reaches the viewer through the editor's `change` event; a scribble over it
+// erases it; the viewer orbits and never draws; each species draws its own leaves;
+// attributes, methods and the `error` event; styles do not cross the
 // shadow root; an element taken off the page and put back mounts again, 20 times over
 // without its memory growing.
 import { test } from "node:test";
@@ -146,6 +147,17 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       await until("editor", (s) => s.strokes === oak.strokes, "undone");
       await on(page, "editor", (el) => el.redo());
       await until("editor", (s) => s.strokes === oak.strokes + 1, "redone");
+
+      // A scribble with the draw tool over the new limb erases it (one change), and
+      // undo brings it back.
+      const changesBefore = (await events()).filter((e) => e.name === "change").length;
+      const scribble = [];
+      for (let i = 0; i < 7; i++) scribble.push([i % 2 ? 0.33 : 0.27, 0.37 + 0.004 * i]);
+      await drawIn(editorView, scribble);
+      await until("editor", (s) => s.strokes === oak.strokes, "the scribble erased the new limb");
+      await waitFor("change", changesBefore + 1, "the erasure is a change");
+      await on(page, "editor", (el) => el.undo());
+      await until("editor", (s) => s.strokes === oak.strokes + 1, "the erased limb came back");
       const shot = await on(page, "viewer", async (el) => {
         const blob = await el.screenshot();
         const bmp = await createImageBitmap(blob);
@@ -192,6 +204,23 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       assert.equal(error.code, "load");
       assert.match(error.message, /maple/);
       assert.equal((await stats("editor")).strokes, oak.strokes + 1, "the drawing is kept");
+
+      // Species: the pine example draws its needles green; the oak loaded as a red oak
+      // draws its leaves in autumn reds, not green.
+      const example = async (name) => JSON.parse(await (await page.request.get(`${base}/examples/${name}.json`)).text());
+      const [pineDoc, oakDoc] = [await example("pine"), await example("oak")];
+      await on(page, "viewer", (el) => el.setAttribute("example", "pine"));
+      await until("viewer", (s) => s.strokes === pineDoc.strokes.length && s.triangles > 0, "the viewer opened the pine");
+      await page.waitForTimeout(1500);
+      const pine = await measure(page, await shootView(viewerView, `widget-${backend}-viewer-pine.png`));
+      assert.ok(pine.leaf > 2000 && pine.red < pine.leaf / 10, `the pine's needles are green (${JSON.stringify(pine)})`);
+      const redOak = JSON.stringify({ ...oakDoc, settings: { ...oakDoc.settings, species: "red_oak" } });
+      await on(page, "viewer", (el, json) => el.load(json), redOak);
+      await until("viewer", (s) => s.strokes === oakDoc.strokes.length && s.triangles > 0, "the viewer opened the red oak");
+      await page.waitForTimeout(1500);
+      const autumn = await measure(page, await shootView(viewerView, `widget-${backend}-viewer-red-oak.png`));
+      assert.ok(autumn.red > 2000 && autumn.leaf < autumn.red / 4, `the red oak's leaves are red (${JSON.stringify(autumn)})`);
+      log(`species: pine ${JSON.stringify(pine)}, red oak ${JSON.stringify(autumn)}`);
 
       // A document's URL in the viewer; one that is not there is an `error` event that
       // keeps the drawing.

@@ -11,9 +11,12 @@
 //! drawn, or leaf paint); with the select tool it picks the branch under it (the example
 //! for multiplication, or the brush stroke the rule editor edits); the secondary button drags orbit, the middle button (or Shift +
 //! secondary) pans, the wheel or a pinch zooms. With the orbit tool the primary button
-//! orbits. Ctrl+Z undoes, Ctrl+Shift+Z or Ctrl+Y redoes.
+//! orbits. Ctrl+Z undoes, Ctrl+Shift+Z or Ctrl+Y redoes. A scribble drawn with the draw
+//! tool over a branch erases it with the branches that grow from it ([`gesture`]);
+//! Delete or Backspace, or the panel's Delete, removes the selected stroke the same way.
 
 pub mod examples;
+pub mod gesture;
 mod grow_ui;
 pub mod history;
 pub mod view;
@@ -904,6 +907,16 @@ impl TreesketchApp {
         } else if u {
             self.undo();
         }
+        // Delete or Backspace removes the selected stroke, unless a text field (the
+        // rule editor) has the keys.
+        if let Some(stroke) = self.selected
+            && !ctx.egui_wants_keyboard_input()
+            && ctx.input_mut(|i| {
+                i.consume_key(Modifiers::NONE, Key::Delete) || i.consume_key(Modifiers::NONE, Key::Backspace)
+            })
+        {
+            self.delete_stroke(stroke);
+        }
     }
 
     fn side_panel(&mut self, ui: &mut egui::Ui) {
@@ -924,6 +937,19 @@ impl TreesketchApp {
                 self.record_rect(name, r.rect);
             }
         });
+        if let Some(stroke) = self.selected {
+            let n = self.with_descendants(stroke).len();
+            let label = if n > 1 {
+                format!("Delete stroke {stroke} (+{})", n - 1)
+            } else {
+                format!("Delete stroke {stroke}")
+            };
+            let r = ui.add(egui::Button::new(label).min_size(egui::vec2(120.0, 26.0)));
+            self.record_rect("Delete", r.rect);
+            if r.clicked() {
+                self.delete_stroke(stroke);
+            }
+        }
         ui.horizontal(|ui| {
             if self.button(ui, "Undo", self.history.can_undo()) {
                 self.undo();
@@ -1051,7 +1077,7 @@ impl TreesketchApp {
         ui.separator();
         ui.label(
             egui::RichText::new(
-                "Draw: left button, pen or finger. L-system: the stroke is the main axis, its length the growth.\nOrbit: right drag. Pan: middle drag.\nZoom: wheel or pinch.\nUndo: Ctrl+Z · Redo: Ctrl+Shift+Z",
+                "Draw: left button, pen or finger. L-system: the stroke is the main axis, its length the growth.\nErase: scribble over a branch. Select a branch, then Delete.\nOrbit: right drag. Pan: middle drag.\nZoom: wheel or pinch.\nUndo: Ctrl+Z · Redo: Ctrl+Shift+Z",
             )
             .small()
             .weak(),
@@ -1164,7 +1190,11 @@ impl TreesketchApp {
                         }
                     }
                 };
-                self.add_stroke(stroke);
+                if stroke.tool == Tool::Branch && gesture::is_scribble(&stroke.points) {
+                    self.erase_scribbled(&stroke.points, &camera);
+                } else {
+                    self.add_stroke(stroke);
+                }
             } else {
                 // A click with the brush: show the tree as it was.
                 self.rebuild();
@@ -1400,8 +1430,9 @@ impl TreesketchApp {
         }
     }
 
-    /// Selects the stroke whose branch passes nearest `px` (within 16 px) under `camera`.
-    fn select_at(&mut self, px: [f32; 2], camera: &treesketch_core::Camera) {
+    /// The stroke whose branch passes nearest `px` within 16 px under `camera`, with its
+    /// distance; a drawn branch wins over grown ones at the same distance.
+    fn stroke_near(&self, px: [f32; 2], camera: &treesketch_core::Camera) -> Option<(f32, usize)> {
         let p = glam::Vec2::new(px[0], px[1]);
         let mut best: Option<(f32, usize)> = None;
         if let Some(built) = &self.built {
@@ -1410,7 +1441,6 @@ impl TreesketchApp {
                 let q: Vec<glam::Vec2> = b.points.iter().filter_map(|x| camera.project(*x)).collect();
                 for w in q.windows(2) {
                     let d = treesketch_core::lift::field::point_segment_distance(p, w[0], w[1]);
-                    // A drawn branch wins over grown ones at the same distance.
                     let d = if b.source.is_generated() { d + 2.0 } else { d };
                     if d <= 16.0 && best.is_none_or(|(bd, _)| d < bd) {
                         best = Some((d, s));
@@ -1418,6 +1448,87 @@ impl TreesketchApp {
                 }
             }
         }
+        best
+    }
+
+    /// `stroke` and the strokes of every branch that grows from its branches, by the
+    /// last build's tree (drawn limbs and brush strokes attached to it, and theirs in
+    /// turn). Multiplied copies name their example's stroke and twigs none, so they
+    /// only pass the descent on. Without a build, `stroke` alone.
+    fn with_descendants(&self, stroke: usize) -> std::collections::BTreeSet<usize> {
+        use treesketch_core::skeleton::Source;
+        let mut strokes = std::collections::BTreeSet::from([stroke]);
+        let Some(built) = &self.built else { return strokes };
+        let branches = &built.skeleton.branches;
+        let own = |b: &treesketch_core::skeleton::Branch| {
+            matches!(b.source, Source::Drawn | Source::Traced | Source::Brush)
+        };
+        let mut doomed = vec![false; branches.len()];
+        // Parents come before their children in a skeleton.
+        for (i, b) in branches.iter().enumerate() {
+            let under = b.parent.is_some_and(|p| doomed.get(p).copied().unwrap_or(false));
+            if under || (own(b) && b.stroke == Some(stroke)) {
+                doomed[i] = true;
+                if let Some(s) = b.stroke.filter(|_| own(b)) {
+                    strokes.insert(s);
+                }
+            }
+        }
+        strokes
+    }
+
+    /// Removes stroke `stroke` with the strokes that grow from it (undoable, one step);
+    /// returns how many strokes went.
+    pub fn delete_stroke(&mut self, stroke: usize) -> usize {
+        if stroke >= self.doc.strokes.len() {
+            return 0;
+        }
+        let doomed = self.with_descendants(stroke);
+        let before = self.doc.clone();
+        let removed = self.doc.remove_strokes(&doomed);
+        if removed > 0 {
+            self.history.push(before);
+            self.selected = None;
+            self.changed();
+        }
+        removed
+    }
+
+    /// The stroke a scribble drawn under `camera` covers: the one whose branch lies
+    /// nearest the most of its resampled points, if it is under at least a third of
+    /// them.
+    fn scribbled_stroke(&self, points: &[[f32; 2]], camera: &treesketch_core::Camera) -> Option<usize> {
+        let samples = gesture::samples(points);
+        let mut votes: BTreeMap<usize, usize> = BTreeMap::new();
+        for p in &samples {
+            if let Some((_, s)) = self.stroke_near(*p, camera) {
+                *votes.entry(s).or_default() += 1;
+            }
+        }
+        let (stroke, n) = votes.into_iter().max_by_key(|&(s, n)| (n, std::cmp::Reverse(s)))?;
+        (n * 3 >= samples.len()).then_some(stroke)
+    }
+
+    /// Erases what a scribble drawn under `camera` covers ([`gesture`]); says so in the
+    /// status line either way.
+    pub fn erase_scribbled(&mut self, points: &[[f32; 2]], camera: &treesketch_core::Camera) {
+        let text = match self.scribbled_stroke(points, camera) {
+            Some(stroke) => {
+                let n = self.delete_stroke(stroke);
+                format!(
+                    "erased {n} stroke{} (undo brings {} back)",
+                    if n == 1 { "" } else { "s" },
+                    if n == 1 { "it" } else { "them" }
+                )
+            }
+            None => "a scribble erases the branch under it; there was none under this one".to_owned(),
+        };
+        self.status = Some(Status { text, error: false });
+    }
+
+    /// Selects the stroke whose branch passes nearest `px` (within 16 px) under `camera`.
+    fn select_at(&mut self, px: [f32; 2], camera: &treesketch_core::Camera) {
+        let best = self.stroke_near(px, camera);
         self.selected = best.map(|(_, s)| s);
         if let Some(s) = self.selected
             && let Some(stroke) = self.doc.strokes.get(s).filter(|st| st.tool == Tool::Lsystem)
@@ -1810,6 +1921,83 @@ mod tests {
         assert_eq!(a.textures[0].get().unwrap(), &fresh);
         let mesh = &a.built().unwrap().mesh;
         assert_eq!(first, export::to_glb_with_options(mesh, &fresh, ExportKind::Plain.options()).unwrap());
+    }
+
+    /// The oak opened headless, and the index of a drawn limb that carries another
+    /// drawn limb (its stroke and its child's).
+    fn oak_with_a_forked_limb() -> (TreesketchApp, usize, usize) {
+        let a = TreesketchApp::headless(Options {
+            document: examples::example("oak").map(str::to_owned),
+            ..Options::default()
+        });
+        let branches = &a.built().unwrap().skeleton.branches;
+        let drawn = |i: usize| branches[i].source == treesketch_core::skeleton::Source::Drawn;
+        let (parent, child) = (0..branches.len())
+            .filter(|&i| drawn(i))
+            .find_map(|i| {
+                let p = branches[i].parent.filter(|&p| drawn(p) && branches[p].parent.is_some())?;
+                Some((branches[p].stroke?, branches[i].stroke?))
+            })
+            .expect("the oak has a drawn limb on a drawn limb");
+        (a, parent, child)
+    }
+
+    #[test]
+    fn deleting_a_stroke_takes_its_children_and_undoes_in_one_step() {
+        let (mut a, limb, child) = oak_with_a_forked_limb();
+        let before = a.document().clone();
+        let doomed = a.with_descendants(limb);
+        assert!(doomed.contains(&limb) && doomed.contains(&child), "{doomed:?}");
+        assert!(doomed.len() < before.strokes.len(), "not the whole tree: {doomed:?}");
+        let removed = a.delete_stroke(limb);
+        assert_eq!(removed, doomed.len());
+        assert_eq!(a.document().strokes.len(), before.strokes.len() - removed);
+        // The strokes left are the others, in order.
+        let kept: Vec<_> =
+            (0..before.strokes.len()).filter(|i| !doomed.contains(i)).map(|i| &before.strokes[i]).collect();
+        assert_eq!(a.document().strokes.iter().collect::<Vec<_>>(), kept);
+        assert!(a.built().is_some(), "the rest builds");
+        a.undo();
+        assert_eq!(a.document(), &before, "one undo brings them all back");
+        assert_eq!(a.delete_stroke(999), 0, "no such stroke");
+        assert_eq!(a.document(), &before);
+    }
+
+    #[test]
+    fn a_scribble_over_a_limb_erases_it_and_one_over_nothing_does_not() {
+        let (mut a, limb, _) = oak_with_a_forked_limb();
+        let doc = a.document().clone();
+        let camera = doc.camera_for(&doc.strokes[limb]);
+        let branch =
+            a.built().unwrap().skeleton.branches.iter().find(|b| b.stroke == Some(limb)).unwrap().clone();
+        let mid = camera.project(branch.points[branch.points.len() / 2]).unwrap();
+        // A zigzag 24 px wide across the limb's middle, as a hand scribbles.
+        let zigzag: Vec<[f32; 2]> = (0..6)
+            .flat_map(|i| {
+                let (x0, x1) = if i % 2 == 0 { (-12.0, 12.0) } else { (12.0, -12.0) };
+                (0..=24).map(move |k| {
+                    let t = k as f32 / 24.0;
+                    [mid.x + x0 + (x1 - x0) * t, mid.y - 6.0 + 2.0 * (i as f32 + t)]
+                })
+            })
+            .collect();
+        assert!(gesture::is_scribble(&zigzag));
+        let expected = a.with_descendants(limb).len();
+        a.erase_scribbled(&zigzag, &camera);
+        assert_eq!(
+            a.document().strokes.len(),
+            doc.strokes.len() - expected,
+            "{:?}",
+            a.status.as_ref().map(|s| &s.text)
+        );
+        assert!(!a.document().strokes.contains(&doc.strokes[limb]));
+        a.undo();
+        assert_eq!(a.document(), &doc);
+        // Over the sky, nothing is erased and nothing is added; the status says why.
+        let sky: Vec<[f32; 2]> = zigzag.iter().map(|p| [p[0] - mid.x + 30.0, p[1] - mid.y + 30.0]).collect();
+        a.erase_scribbled(&sky, &camera);
+        assert_eq!(a.document(), &doc);
+        assert!(a.status.as_ref().is_some_and(|s| s.text.contains("none under")));
     }
 
     #[test]

@@ -491,6 +491,48 @@ impl Document {
         }
     }
 
+    /// Removes the strokes whose indices `doomed` lists (out-of-range ones are ignored)
+    /// and returns how many went. The operations are kept in step: a multiplication
+    /// whose example was removed is dropped, its targets are renumbered and the removed
+    /// ones left out (one left with no targets is dropped, since it would copy
+    /// nothing).
+    pub fn remove_strokes(&mut self, doomed: &std::collections::BTreeSet<usize>) -> usize {
+        let n = self.strokes.len();
+        // New index of each old stroke, or `None` for a removed one.
+        let mut next = 0usize;
+        let renumber: Vec<Option<usize>> = (0..n)
+            .map(|i| {
+                (!doomed.contains(&i)).then(|| {
+                    next += 1;
+                    next - 1
+                })
+            })
+            .collect();
+        let removed = n - next;
+        if removed == 0 {
+            return 0;
+        }
+        let mut i = 0;
+        self.strokes.retain(|_| {
+            i += 1;
+            renumber[i - 1].is_some()
+        });
+        let map = |s: usize| renumber.get(s).copied().flatten();
+        self.operations.retain_mut(|op| {
+            let (Operation::Multiply(m) | Operation::Propagate(m)) = op;
+            let Some(example) = map(m.example) else { return false };
+            m.example = example;
+            if let Some(targets) = &mut m.targets {
+                *targets = targets.iter().filter_map(|&t| map(t)).collect();
+                if targets.is_empty() {
+                    return false;
+                }
+            }
+            true
+        });
+        removed
+    }
+
     /// Checks the format, version and every number.
     pub fn validate(&self) -> Result<(), DocumentError> {
         if self.format != FORMAT {
@@ -684,6 +726,41 @@ mod tests {
         assert_eq!(d.strokes[0].tool, Tool::Branch);
         let cam = d.camera_for(&d.strokes[0]);
         assert_eq!(cam, Camera::default());
+    }
+
+    #[test]
+    fn removing_strokes_keeps_the_operations_in_step() {
+        use std::collections::BTreeSet;
+        let stroke = |x: f32| Stroke { points: vec![[x, 500.0], [x, 100.0]], ..Stroke::default() };
+        let multiply = |example, targets: Option<Vec<usize>>| {
+            Operation::Multiply(Multiply { example, targets, jitter: 0.1 })
+        };
+        let mut doc = Document {
+            strokes: (0..6).map(|i| stroke(100.0 + 10.0 * i as f32)).collect(),
+            operations: vec![
+                multiply(4, Some(vec![1, 2, 5])),
+                multiply(2, None),
+                multiply(0, Some(vec![2])),
+                Operation::Propagate(Multiply { example: 5, targets: None, jitter: 0.0 }),
+            ],
+            ..Document::default()
+        };
+        let kept: Vec<f32> = [0, 1, 3, 4, 5].iter().map(|&i| doc.strokes[i].points[0][0]).collect();
+        assert_eq!(doc.remove_strokes(&BTreeSet::from([2, 9])), 1, "out of range is ignored");
+        assert_eq!(doc.strokes.iter().map(|s| s.points[0][0]).collect::<Vec<_>>(), kept);
+        // Stroke 2 went: the example 4 is now 3, targets 1 and 5 are 1 and 4; the
+        // operation on example 2 went; the one whose only target was 2 went; 5 is 4.
+        assert_eq!(
+            doc.operations,
+            vec![
+                multiply(3, Some(vec![1, 4])),
+                Operation::Propagate(Multiply { example: 4, targets: None, jitter: 0.0 }),
+            ]
+        );
+        assert_eq!(doc.remove_strokes(&BTreeSet::new()), 0);
+        assert_eq!(doc.remove_strokes(&(0..5).collect()), 5);
+        assert!(doc.strokes.is_empty() && doc.operations.is_empty());
+        doc.validate().unwrap();
     }
 
     #[test]

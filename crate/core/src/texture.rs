@@ -774,7 +774,6 @@ mod tests {
         let coverage = if species == Species::Pine { 0.12..0.5 } else { 0.3..0.8 };
         for v in 0..LEAF_VARIANTS {
             let v_name = format!("{species:?} {v}");
-            let v = v;
             let a = |c: u32, r: u32| cell_alpha(&px, v, c, r);
             assert_eq!(a(gx, h / 2), 0, "cell {v_name}: edge of the leaf is transparent");
             assert_eq!(a(w / 2, h / 2), 255, "cell {v_name}: centre of the blade is opaque");
