@@ -7,8 +7,10 @@
 //!   every export (`to_glb`).
 //! - `oak/mesh_to_glb_cached`: only the export of the built mesh with kept textures,
 //!   what the app's export button runs.
-//! - `textures/generate`: [`Textures::generate`] alone (the bark height field and the
-//!   maps made from it, the leaf texture, PNG encoding).
+//! - `textures/generate`: [`Textures::generate`] alone for the broadleaf (the bark
+//!   height field and the maps made from it, the leaf texture, PNG encoding), and
+//!   `textures/generate_birch`, `_red_oak`, `_pine` for the other species (the pine's
+//!   needle atlas measures distances to every needle of its shoot at each texel).
 //!
 //! Run: `cargo bench -p treesketch-core --bench export -- --warm-up-time 1 --measurement-time 3`
 
@@ -47,6 +49,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("generate", |b| {
         b.iter(|| Textures::generate(treesketch_core::document::Species::Broadleaf).unwrap())
     });
+    for species in &treesketch_core::document::Species::ALL[1..] {
+        g.bench_function(format!("generate_{}", species.name()), |b| {
+            b.iter(|| Textures::generate(black_box(*species)).unwrap())
+        });
+    }
     g.finish();
 }
 
