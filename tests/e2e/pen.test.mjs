@@ -2,8 +2,9 @@
 // protocol (pointer type "pen", with a pressure), so the page gets the pointer events a
 // tablet's pen gives. The same trunk drawn hard and drawn lightly: the pressure is kept
 // in the document and the hard one is visibly thicker; a mouse stroke keeps no pressure
-// and lies between the two. One backend: the capture does not depend on it (the radius
-// is the core's, tested natively).
+// and lies between the two. A palm touching the screen while the pen draws is ignored,
+// and a finger draws once the pen is up. One backend: the capture does not depend on it
+// (the radius is the core's, tested natively).
 //
 // usage: node --test tests/e2e/pen.test.mjs   (after scripts/build-web.sh)
 import { test } from "node:test";
@@ -65,6 +66,43 @@ test("pen pressure is recorded and sets a drawn branch's radius", { timeout: 300
     assert.ok(light.bark < mouse.bark && mouse.bark < firm.bark, `the mouse's trunk lies between: ${light.bark} < ${mouse.bark} < ${firm.bark}`);
     const s = await stats(page);
     assert.equal(s.strokes, 1);
+
+    // A palm resting on the screen while the pen draws: its touch, landing and sliding
+    // at the lower right of the view, neither draws nor moves the view.
+    const touch = (type, points) =>
+      cdp.send("Input.dispatchTouchEvent", {
+        type,
+        touchPoints: points.map(([x, y], id) => ({ x: view.x + x, y: view.y + y, id, radiusX: 20, radiusY: 20, force: 0.5 })),
+      });
+    const palmAt = (k) => [view.w * 0.85 - 3 * k, view.h * 0.8 + 2 * k];
+    await click(page, "New");
+    await until(page, (x) => x.strokes === 0);
+    await send("mouseMoved", trunk[0], { buttons: 0, force: 0 });
+    await send("mousePressed", trunk[0], { button: "left", buttons: 1, clickCount: 1, force: 0.6 });
+    await touch("touchStart", [palmAt(0)]);
+    let k = 0;
+    for (let i = 1; i < trunk.length; i++) {
+      const [a, b] = [trunk[i - 1], trunk[i]];
+      for (let j = 1; j <= 6; j++) {
+        await send("mouseMoved", [a[0] + ((b[0] - a[0]) * j) / 6, a[1] + ((b[1] - a[1]) * j) / 6], { button: "left", buttons: 1, force: 0.6 });
+        await touch("touchMove", [palmAt(++k)]);
+      }
+    }
+    await touch("touchEnd", []);
+    await send("mouseReleased", trunk.at(-1), { button: "left", buttons: 0, clickCount: 1, force: 0 });
+    const palmed = await until(page, (x) => x.strokes === 1);
+    const drawn = JSON.parse(await page.evaluate(() => window.treesketch.save())).strokes;
+    assert.equal(drawn.length, 1, `the palm drew nothing: ${JSON.stringify(palmed)}`);
+    const xs = drawn[0].points.map((p) => p[0]);
+    const mid = drawn[0].points[0][0];
+    assert.ok(xs.every((x) => Math.abs(x - mid) < 20), `the pen's stroke has no point of the palm: ${JSON.stringify(drawn[0].points)}`);
+    assert.deepEqual(drawn[0].camera, firm.stroke.camera, "the palm did not orbit, pan or zoom the view");
+    // With the pen up, a finger draws again.
+    await touch("touchStart", [[cx + 120, view.h * 0.5]]);
+    for (let j = 1; j <= 8; j++) await touch("touchMove", [[cx + 120 - 8 * j, view.h * 0.5 - 12 * j]]);
+    await touch("touchEnd", []);
+    await until(page, (x) => x.strokes === 2);
+    log("a palm under the pen is ignored; a finger alone draws");
     assert.deepEqual(errors, [], "no page errors");
   } finally {
     await close();

@@ -19,44 +19,94 @@ pub struct Handle {
 }
 
 /// Reads the pen's pressure from the canvas's pointer events into the host
-/// ([`Host::pen_pressure`]). It listens in the capture phase, so it runs before the
-/// runner's own listeners on the canvas: on a press the app handles the event inside
-/// the runner's listener, and reads the pressure this one has just stored. Its
-/// listeners go when it is dropped (a handle freed) or the app is destroyed.
+/// ([`Host::pen_pressure`]), and rejects the palm: while a pen is down on the canvas,
+/// touches on it (their pointer events and their touch events) are stopped before the
+/// runner sees them, so a hand resting on a tablet's screen neither draws, orbits nor
+/// zooms. It listens in the capture phase, so it runs before the runner's own listeners
+/// on the canvas and the document: on a press the app handles the event inside the
+/// runner's listener, and reads the pressure this one has just stored. The pen's lift
+/// is also heard on the window, wherever it happens. Its listeners go when it is
+/// dropped (a handle freed) or the app is destroyed.
 struct PenListener {
     canvas: web_sys::HtmlCanvasElement,
-    callback: Closure<dyn FnMut(web_sys::PointerEvent)>,
+    pointer: Closure<dyn FnMut(web_sys::PointerEvent)>,
+    touch: Closure<dyn FnMut(web_sys::Event)>,
+    lift: Closure<dyn FnMut(web_sys::PointerEvent)>,
 }
 
 impl PenListener {
-    const EVENTS: [&'static str; 2] = ["pointerdown", "pointermove"];
+    const POINTER_EVENTS: [&'static str; 4] = ["pointerdown", "pointermove", "pointerup", "pointercancel"];
+    const TOUCH_EVENTS: [&'static str; 4] = ["touchstart", "touchmove", "touchend", "touchcancel"];
+    const LIFT_EVENTS: [&'static str; 2] = ["pointerup", "pointercancel"];
 
     fn install(canvas: &web_sys::HtmlCanvasElement, pen: Rc<Cell<Option<f32>>>) -> Result<Self, JsError> {
-        let callback = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
-            pen.set((e.pointer_type() == "pen").then(|| e.pressure()));
+        let pen_down: Rc<Cell<bool>> = Rc::default();
+        let down = pen_down.clone();
+        let pointer = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
+            match e.pointer_type().as_str() {
+                // The pressure of a press or a move; a lift keeps the last one (the
+                // stroke's last point is the last move's).
+                "pen" => match e.type_().as_str() {
+                    "pointerup" | "pointercancel" => down.set(false),
+                    kind => {
+                        down.set(down.get() || kind == "pointerdown");
+                        pen.set(Some(e.pressure()));
+                    }
+                },
+                "touch" if down.get() => {
+                    e.stop_immediate_propagation();
+                    e.prevent_default();
+                }
+                _ => pen.set(None),
+            }
         });
-        let listener = Self { canvas: canvas.clone(), callback };
-        for name in Self::EVENTS {
-            // On failure `listener` is dropped, which removes what was added.
-            listener
-                .canvas
-                .add_event_listener_with_callback_and_bool(
-                    name,
-                    listener.callback.as_ref().unchecked_ref(),
-                    true,
-                )
-                .map_err(|e| js_err(format!("could not listen for {name}: {e:?}")))?;
+        let down = pen_down.clone();
+        let touch = Closure::<dyn FnMut(web_sys::Event)>::new(move |e: web_sys::Event| {
+            if down.get() {
+                e.stop_immediate_propagation();
+                e.prevent_default();
+            }
+        });
+        let lift = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
+            if e.pointer_type() == "pen" {
+                pen_down.set(false);
+            }
+        });
+        let listener = Self { canvas: canvas.clone(), pointer, touch, lift };
+        // On failure `listener` is dropped, which removes what was added.
+        let listen = |target: &web_sys::EventTarget, name: &str, f: &js_sys::Function| {
+            target
+                .add_event_listener_with_callback_and_bool(name, f, true)
+                .map_err(|e| js_err(format!("could not listen for {name}: {e:?}")))
+        };
+        for name in Self::POINTER_EVENTS {
+            listen(&listener.canvas, name, listener.pointer.as_ref().unchecked_ref())?;
+        }
+        for name in Self::TOUCH_EVENTS {
+            listen(&listener.canvas, name, listener.touch.as_ref().unchecked_ref())?;
+        }
+        if let Some(window) = web_sys::window() {
+            for name in Self::LIFT_EVENTS {
+                listen(&window, name, listener.lift.as_ref().unchecked_ref())?;
+            }
         }
         Ok(listener)
     }
 
     fn remove(&self) {
-        for name in Self::EVENTS {
-            let _ = self.canvas.remove_event_listener_with_callback_and_bool(
-                name,
-                self.callback.as_ref().unchecked_ref(),
-                true,
-            );
+        let unlisten = |target: &web_sys::EventTarget, name: &str, f: &js_sys::Function| {
+            let _ = target.remove_event_listener_with_callback_and_bool(name, f, true);
+        };
+        for name in Self::POINTER_EVENTS {
+            unlisten(&self.canvas, name, self.pointer.as_ref().unchecked_ref());
+        }
+        for name in Self::TOUCH_EVENTS {
+            unlisten(&self.canvas, name, self.touch.as_ref().unchecked_ref());
+        }
+        if let Some(window) = web_sys::window() {
+            for name in Self::LIFT_EVENTS {
+                unlisten(&window, name, self.lift.as_ref().unchecked_ref());
+            }
         }
     }
 }
