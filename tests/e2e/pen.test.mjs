@@ -1,7 +1,7 @@
 // Pen input, as a person with a tablet draws: pen strokes sent through the DevTools
 // protocol (pointer type "pen", with a pressure), so the page gets the pointer events a
-// tablet's pen gives. The same trunk drawn hard and drawn lightly: the pressure is kept
-// in the document and the hard one is visibly thicker; a mouse stroke keeps no pressure
+// tablet's pen gives. The same trunk drawn hard and drawn lightly: the pressure (and the
+// pen's tilt) is kept in the document and the hard one is visibly thicker; a mouse stroke keeps no pressure
 // and lies between the two. A palm touching the screen while the pen draws is ignored,
 // and a finger draws once the pen is up. One backend: the capture does not depend on it
 // (the radius is the core's, tested natively).
@@ -23,18 +23,19 @@ test("pen pressure is recorded and sets a drawn branch's radius", { timeout: 300
     const cdp = await page.context().newCDPSession(page);
     const send = (type, [x, y], extra) =>
       cdp.send("Input.dispatchMouseEvent", { type, x: view.x + x, y: view.y + y, pointerType: "pen", ...extra });
-    // A pen stroke through `points` at `force`, six moves per segment.
-    const pen = async (points, force) => {
-      await send("mouseMoved", points[0], { buttons: 0, force: 0 });
-      await send("mousePressed", points[0], { button: "left", buttons: 1, clickCount: 1, force });
+    // A pen stroke through `points` at `force`, tilted `tilt` (degrees, x and y), six
+    // moves per segment.
+    const pen = async (points, force, [tiltX, tiltY] = [0, 0]) => {
+      await send("mouseMoved", points[0], { buttons: 0, force: 0, tiltX, tiltY });
+      await send("mousePressed", points[0], { button: "left", buttons: 1, clickCount: 1, force, tiltX, tiltY });
       for (let i = 1; i < points.length; i++) {
         const [a, b] = [points[i - 1], points[i]];
         for (let k = 1; k <= 6; k++) {
           const p = [a[0] + ((b[0] - a[0]) * k) / 6, a[1] + ((b[1] - a[1]) * k) / 6];
-          await send("mouseMoved", p, { button: "left", buttons: 1, force });
+          await send("mouseMoved", p, { button: "left", buttons: 1, force, tiltX, tiltY });
         }
       }
-      await send("mouseReleased", points.at(-1), { button: "left", buttons: 0, clickCount: 1, force: 0 });
+      await send("mouseReleased", points.at(-1), { button: "left", buttons: 0, clickCount: 1, force: 0, tiltX, tiltY });
       await page.waitForTimeout(200);
     };
     const cx = view.w / 2;
@@ -51,7 +52,7 @@ test("pen pressure is recorded and sets a drawn branch's radius", { timeout: 300
       const stroke = JSON.parse(await page.evaluate(() => window.treesketch.save())).strokes[0];
       return { stroke, bark: shot.bark };
     };
-    const firm = await once("firm", () => pen(trunk, 0.95));
+    const firm = await once("firm", () => pen(trunk, 0.95, [30, -15]));
     const light = await once("light", () => pen(trunk, 0.1));
     const mouse = await once("mouse", () => draw(page, view, trunk));
     log(`bark pixels: firm ${firm.bark}, mouse ${mouse.bark}, light ${light.bark}`);
@@ -62,6 +63,11 @@ test("pen pressure is recorded and sets a drawn branch's radius", { timeout: 300
       assert.ok(p.every((v) => Math.abs(v - want) < 0.02), `${name}: pressure ${want} along the stroke: ${JSON.stringify(p)}`);
     }
     assert.equal(mouse.stroke.pressure, undefined, "a mouse stroke keeps no pressure");
+    // The pen's tilt is kept too, a pair per point.
+    const tilt = firm.stroke.tilt;
+    assert.ok(Array.isArray(tilt) && tilt.length === firm.stroke.points.length, `the firm stroke keeps its tilt: ${JSON.stringify(tilt)}`);
+    assert.ok(tilt.every(([x, y]) => x === 30 && y === -15), `tilt 30°, -15° along the stroke: ${JSON.stringify(tilt)}`);
+    assert.equal(mouse.stroke.tilt, undefined, "a mouse stroke keeps no tilt");
     assert.ok(firm.bark > 1.2 * light.bark, `the firm trunk is thicker: ${firm.bark} against ${light.bark} bark pixels`);
     assert.ok(light.bark < mouse.bark && mouse.bark < firm.bark, `the mouse's trunk lies between: ${light.bark} < ${mouse.bark} < ${firm.bark}`);
     const s = await stats(page);

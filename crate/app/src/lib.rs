@@ -58,6 +58,11 @@ pub trait Host {
     fn pen_pressure(&self) -> Option<f32> {
         None
     }
+    /// The pen's tilt on the canvas, `tiltX` and `tiltY` in degrees, as its last
+    /// pointer event reported it: `None` when the pointer is not a pen.
+    fn pen_tilt(&self) -> Option<[f32; 2]> {
+        None
+    }
     /// A committed edit (a stroke drawn or changed, a setting, an undo or a redo, a
     /// document the person opened; not the host's own [`TreesketchApp::load_json`]):
     /// the document as it now stands (JSON), told after it is autosaved and before it
@@ -275,6 +280,8 @@ pub struct TreesketchApp {
     /// with a pen): sampled when each point's event is handled, so the points of one
     /// frame share the pressure the pen last reported.
     drawing_pressure: Vec<f32>,
+    /// Pen tilt at each point of `drawing`, sampled with the pressure.
+    drawing_tilt: Vec<[f32; 2]>,
     drawing_pen: bool,
     host: Box<dyn Host>,
     inbox: Inbox,
@@ -428,6 +435,7 @@ impl TreesketchApp {
             told_selection: None,
             drawing: None,
             drawing_pressure: Vec::new(),
+            drawing_tilt: Vec::new(),
             drawing_pen: false,
             host: options.host,
             inbox: options.inbox,
@@ -1128,6 +1136,8 @@ impl TreesketchApp {
                     self.drawing_pen = pen.is_some();
                     self.drawing_pressure.clear();
                     self.drawing_pressure.push(pen.unwrap_or(0.5));
+                    self.drawing_tilt.clear();
+                    push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
                 }
                 egui::Event::PointerButton { pos, button: PointerButton::Primary, pressed: true, .. }
                     if self.tool == ToolMode::Select
@@ -1141,6 +1151,7 @@ impl TreesketchApp {
                         && push_point(points, to_local(*pos, rect))
                     {
                         push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
+                        push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
                     }
                 }
                 egui::Event::PointerButton {
@@ -1149,6 +1160,7 @@ impl TreesketchApp {
                     if let Some(mut points) = self.drawing.take() {
                         if push_point(&mut points, to_local(*pos, rect)) {
                             push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
+                            push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
                         }
                         finished = Some(points);
                     }
@@ -1181,9 +1193,12 @@ impl TreesketchApp {
                         // Pen pressure goes with a drawn branch (it sets its radius).
                         let pressure = (self.drawing_pen && self.drawing_pressure.len() == points.len())
                             .then(|| self.drawing_pressure.clone());
+                        let tilt = (self.drawing_pen && self.drawing_tilt.len() == points.len())
+                            .then(|| self.drawing_tilt.clone());
                         Stroke {
                             points,
                             pressure,
+                            tilt,
                             camera: Some(camera),
                             tool: Tool::Branch,
                             ..Stroke::default()
@@ -1576,6 +1591,13 @@ fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {
 
 /// Adds the pen's pressure for a point just added: what the pen reports, or, where the
 /// host reported none for this event (no pen event came in between), the last value.
+/// Appends the pen's tilt for a new point: what it reports now, else the last tilt,
+/// else upright; clamped to `[-90, 90]` degrees.
+fn push_tilt(tilt: &mut Vec<[f32; 2]>, now: Option<[f32; 2]>) {
+    let t = now.or(tilt.last().copied()).unwrap_or([0.0, 0.0]);
+    tilt.push(t.map(|a| if a.is_finite() { a.clamp(-90.0, 90.0) } else { 0.0 }));
+}
+
 fn push_pressure(pressure: &mut Vec<f32>, now: Option<f32>) {
     let p = now.or(pressure.last().copied()).unwrap_or(0.5);
     pressure.push(if p.is_finite() { p.clamp(0.0, 1.0) } else { 0.5 });

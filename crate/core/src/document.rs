@@ -422,6 +422,11 @@ pub struct Stroke {
     /// Pen pressure per point in `[0, 1]`, if the device reported it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pressure: Option<Vec<f32>>,
+    /// Pen tilt per point, `[tiltX, tiltY]` in degrees `[-90, 90]` (as pointer events
+    /// report it: the pen's lean from the screen's normal towards +x and towards +y),
+    /// if the device reported it. Kept with the drawing; the build does not use it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<Vec<[f32; 2]>>,
     /// The tool it was drawn with.
     pub tool: Tool,
     /// The camera it was drawn under; `None` means the document's camera.
@@ -570,6 +575,19 @@ impl Document {
                 if let Some(point) = pressure.iter().position(|p| !(p.is_finite() && (0.0..=1.0).contains(p)))
                 {
                     return Err(DocumentError::InvalidPressure { stroke: i, point });
+                }
+            }
+            if let Some(tilt) = &s.tilt {
+                if tilt.len() != s.points.len() {
+                    return Err(DocumentError::TiltLength {
+                        stroke: i,
+                        tilt: tilt.len(),
+                        points: s.points.len(),
+                    });
+                }
+                let bad = |a: &f32| !(a.is_finite() && (-90.0..=90.0).contains(a));
+                if let Some(point) = tilt.iter().position(|t| t.iter().any(bad)) {
+                    return Err(DocumentError::InvalidTilt { stroke: i, point });
                 }
             }
             if s.camera.is_some_and(|c| !c.is_valid()) {
@@ -833,6 +851,22 @@ mod tests {
     fn bad_settings_and_pressure() {
         assert!(Document::from_json(r#"{"settings":{"tip_radius":-1}}"#).is_err());
         assert!(Document::from_json(r#"{"strokes":[{"points":[[1,2]],"pressure":[0.1,0.2]}]}"#).is_err());
+        // Tilt: one pair per point, each angle within ±90°.
+        let ok = Document::from_json(r#"{"strokes":[{"points":[[1,2],[3,4]],"tilt":[[10,-20],[90,-90]]}]}"#)
+            .unwrap();
+        assert_eq!(ok.strokes[0].tilt, Some(vec![[10.0, -20.0], [90.0, -90.0]]));
+        assert_eq!(Document::from_json(&ok.to_json()).unwrap(), ok, "tilt survives a save");
+        let plain = Document {
+            strokes: vec![Stroke { points: vec![[1.0, 2.0]], ..Stroke::default() }],
+            ..Document::default()
+        };
+        assert!(!plain.to_json().contains("tilt"), "no tilt, no field");
+        let e = Document::from_json(r#"{"strokes":[{"points":[[1,2],[3,4]],"tilt":[[0,0]]}]}"#).unwrap_err();
+        assert_eq!(e, DocumentError::TiltLength { stroke: 0, tilt: 1, points: 2 });
+        let e = Document::from_json(r#"{"strokes":[{"points":[[1,2],[3,4]],"tilt":[[0,0],[0,91]]}]}"#)
+            .unwrap_err();
+        assert_eq!(e, DocumentError::InvalidTilt { stroke: 0, point: 1 });
+        assert!(e.to_string().contains("tilt"), "{e}");
         assert!(Document::from_json(r#"{"format":"svg"}"#).is_err());
     }
 

@@ -138,6 +138,24 @@ pub enum DocumentError {
         /// Point index.
         point: usize,
     },
+    /// The tilt array does not match the points.
+    #[error("stroke {stroke}: {tilt} tilt values for {points} points")]
+    TiltLength {
+        /// Stroke index.
+        stroke: usize,
+        /// Tilt values found.
+        tilt: usize,
+        /// Points in the stroke.
+        points: usize,
+    },
+    /// A tilt angle outside `[-90, 90]` degrees or not finite.
+    #[error("stroke {stroke}, point {point}: tilt must be two finite angles in [-90, 90] degrees")]
+    InvalidTilt {
+        /// Stroke index.
+        stroke: usize,
+        /// Point index.
+        point: usize,
+    },
     /// A camera has a non-finite or out-of-range field.
     #[error("{}: camera has a non-finite or out-of-range field", match stroke { Some(s) => format!("stroke {s}"), None => "document".to_owned() })]
     InvalidCamera {

@@ -18,8 +18,17 @@ pub struct Handle {
     pen: PenListener,
 }
 
-/// Reads the pen's pressure from the canvas's pointer events into the host
-/// ([`Host::pen_pressure`]), and rejects the palm: while a pen is down on the canvas,
+/// What the pen's last pointer event on the canvas reported.
+#[derive(Clone, Copy, Debug)]
+struct PenSample {
+    /// `pressure`, `[0, 1]`.
+    pressure: f32,
+    /// `tiltX` and `tiltY`, degrees.
+    tilt: [f32; 2],
+}
+
+/// Reads the pen's pressure and tilt from the canvas's pointer events into the host
+/// ([`Host::pen_pressure`], [`Host::pen_tilt`]), and rejects the palm: while a pen is down on the canvas,
 /// touches on it (their pointer events and their touch events) are stopped before the
 /// runner sees them, so a hand resting on a tablet's screen neither draws, orbits nor
 /// zooms. It listens in the capture phase, so it runs before the runner's own listeners
@@ -39,18 +48,24 @@ impl PenListener {
     const TOUCH_EVENTS: [&'static str; 4] = ["touchstart", "touchmove", "touchend", "touchcancel"];
     const LIFT_EVENTS: [&'static str; 2] = ["pointerup", "pointercancel"];
 
-    fn install(canvas: &web_sys::HtmlCanvasElement, pen: Rc<Cell<Option<f32>>>) -> Result<Self, JsError> {
+    fn install(
+        canvas: &web_sys::HtmlCanvasElement,
+        pen: Rc<Cell<Option<PenSample>>>,
+    ) -> Result<Self, JsError> {
         let pen_down: Rc<Cell<bool>> = Rc::default();
         let down = pen_down.clone();
         let pointer = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
             match e.pointer_type().as_str() {
-                // The pressure of a press or a move; a lift keeps the last one (the
-                // stroke's last point is the last move's).
+                // The pressure and tilt of a press or a move; a lift keeps the last
+                // ones (the stroke's last point is the last move's).
                 "pen" => match e.type_().as_str() {
                     "pointerup" | "pointercancel" => down.set(false),
                     kind => {
                         down.set(down.get() || kind == "pointerdown");
-                        pen.set(Some(e.pressure()));
+                        pen.set(Some(PenSample {
+                            pressure: e.pressure(),
+                            tilt: [e.tilt_x() as f32, e.tilt_y() as f32],
+                        }));
                     }
                 },
                 "touch" if down.get() => {
@@ -231,7 +246,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     let inbox = Inbox::default();
     let widget_rects = WidgetRects::default();
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
-    let pen: Rc<Cell<Option<f32>>> = Rc::default();
+    let pen: Rc<Cell<Option<PenSample>>> = Rc::default();
     let host = WebHost {
         inbox: inbox.clone(),
         repaint: repaint.clone(),
@@ -479,9 +494,9 @@ struct WebHost {
     repaint: Rc<RefCell<Option<egui::Context>>>,
     autosave_key: Option<String>,
     storage: Option<web_sys::Storage>,
-    /// The pen's pressure as its last pointer event on the canvas reported it
-    /// ([`PenListener`]).
-    pen: Rc<Cell<Option<f32>>>,
+    /// The pen's pressure and tilt as its last pointer event on the canvas reported
+    /// them ([`PenListener`]).
+    pen: Rc<Cell<Option<PenSample>>>,
     /// The page's callbacks (mount options `onChange`, `onError`, `onExport`,
     /// `onSelect`).
     on_change: Option<js_sys::Function>,
@@ -492,7 +507,11 @@ struct WebHost {
 
 impl Host for WebHost {
     fn pen_pressure(&self) -> Option<f32> {
-        self.pen.get()
+        self.pen.get().map(|p| p.pressure)
+    }
+
+    fn pen_tilt(&self) -> Option<[f32; 2]> {
+        self.pen.get().map(|p| p.tilt)
     }
 
     // The callbacks run inside the app's frame, while it is borrowed: the page's
