@@ -282,6 +282,8 @@ pub struct TreesketchApp {
     drawing_pressure: Vec<f32>,
     /// Pen tilt at each point of `drawing`, sampled with the pressure.
     drawing_tilt: Vec<[f32; 2]>,
+    /// Whether the help overlay (every shortcut and gesture) is shown.
+    help: bool,
     drawing_pen: bool,
     host: Box<dyn Host>,
     inbox: Inbox,
@@ -436,6 +438,7 @@ impl TreesketchApp {
             drawing: None,
             drawing_pressure: Vec::new(),
             drawing_tilt: Vec::new(),
+            help: false,
             drawing_pen: false,
             host: options.host,
             inbox: options.inbox,
@@ -915,6 +918,15 @@ impl TreesketchApp {
         } else if u {
             self.undo();
         }
+        // `?` shows or hides the help, unless a text field has the keys.
+        if !ctx.egui_wants_keyboard_input()
+            && ctx.input_mut(|i| {
+                i.consume_key(Modifiers::SHIFT, Key::Questionmark)
+                    || i.consume_key(Modifiers::NONE, Key::Questionmark)
+            })
+        {
+            self.help = !self.help;
+        }
         // Delete or Backspace removes the selected stroke, unless a text field (the
         // rule editor) has the keys.
         if let Some(stroke) = self.selected
@@ -1083,13 +1095,44 @@ impl TreesketchApp {
             ui.colored_label(colour, &s.text);
         }
         ui.separator();
-        ui.label(
-            egui::RichText::new(
-                "Draw: left button, pen or finger. L-system: the stroke is the main axis, its length the growth.\nErase: scribble over a branch. Select a branch, then Delete.\nOrbit: right drag. Pan: middle drag.\nZoom: wheel or pinch.\nUndo: Ctrl+Z · Redo: Ctrl+Shift+Z",
-            )
-            .small()
-            .weak(),
+        if self.button(ui, "Help (?)", true) {
+            self.help = !self.help;
+        }
+    }
+
+    /// Every shortcut, gesture and pointer binding, as the help overlay lists them.
+    pub const HELP: &'static [(&'static str, &'static str)] = &[
+        ("Draw", "left button, pen or one finger; a stroke from a branch grows from it"),
+        ("L-system brush", "the stroke is the main axis; its length, the growth"),
+        ("Leaves", "paint where leaves go"),
+        ("Select", "click a branch (the example to multiply, the brush to edit)"),
+        ("Erase", "scribble over a branch (back and forth a few times)"),
+        ("Delete / Backspace", "remove the selected stroke and what grows from it"),
+        ("Orbit", "right drag, two fingers, or the Orbit tool"),
+        ("Pan", "middle drag, Shift + right drag, or three fingers"),
+        ("Zoom", "wheel or pinch"),
+        ("Undo", "Ctrl+Z"),
+        ("Redo", "Ctrl+Shift+Z or Ctrl+Y"),
+        ("Pen", "pressure sets the branch radius; a palm on the screen is ignored"),
+        ("Help", "? shows and hides this"),
+    ];
+
+    /// The help overlay, while it is open.
+    fn help_window(&mut self, ctx: &egui::Context) {
+        let mut open = self.help;
+        egui::Window::new("Shortcuts and gestures").open(&mut open).collapsible(false).resizable(false).show(
+            ctx,
+            |ui| {
+                egui::Grid::new("treesketch-help").num_columns(2).striped(true).show(ui, |ui| {
+                    for (what, how) in Self::HELP {
+                        ui.strong(*what);
+                        ui.label(*how);
+                        ui.end_row();
+                    }
+                });
+            },
         );
+        self.help = open;
     }
 
     fn view(&mut self, ui: &mut egui::Ui) {
@@ -1110,10 +1153,11 @@ impl TreesketchApp {
         }
         let two_fingers = multi.is_some_and(|m| m.num_touches >= 2);
         if two_fingers {
-            // A second finger turns a stroke in progress into a camera gesture.
+            // A second finger turns a stroke in progress into a camera gesture: two
+            // fingers orbit (and pinch to zoom, above), three pan.
             self.drawing = None;
             if let Some(m) = multi {
-                self.orbit.rotate(m.translation_delta.x, m.translation_delta.y);
+                touch_gesture(&mut self.orbit, m.num_touches, m.translation_delta);
             }
         }
 
@@ -1295,6 +1339,9 @@ impl TreesketchApp {
             });
         }
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
+        if self.help && !self.viewer {
+            self.help_window(&ui.ctx().clone());
+        }
         if self.selected != self.told_selection {
             self.told_selection = self.selected;
             self.host.selected(self.selected);
@@ -1591,6 +1638,16 @@ fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {
 
 /// Adds the pen's pressure for a point just added: what the pen reports, or, where the
 /// host reported none for this event (no pen event came in between), the last value.
+/// Moves the camera for `fingers` touches moving by `delta` points: two orbit, three or
+/// more pan (a pinch's zoom is applied apart).
+fn touch_gesture(orbit: &mut Orbit, fingers: usize, delta: egui::Vec2) {
+    if fingers >= 3 {
+        orbit.pan(delta.x, delta.y);
+    } else if fingers == 2 {
+        orbit.rotate(delta.x, delta.y);
+    }
+}
+
 /// Appends the pen's tilt for a new point: what it reports now, else the last tilt,
 /// else upright; clamped to `[-90, 90]` degrees.
 fn push_tilt(tilt: &mut Vec<[f32; 2]>, now: Option<[f32; 2]>) {
@@ -2020,6 +2077,56 @@ mod tests {
         a.erase_scribbled(&sky, &camera);
         assert_eq!(a.document(), &doc);
         assert!(a.status.as_ref().is_some_and(|s| s.text.contains("none under")));
+    }
+
+    #[test]
+    fn two_fingers_orbit_and_three_pan() {
+        let start = app().orbit;
+        let moved = |fingers| {
+            let mut o = start;
+            touch_gesture(&mut o, fingers, egui::vec2(24.0, -6.0));
+            o.camera
+        };
+        let (c, two, three) = (start.camera, moved(2), moved(3));
+        assert!(two.yaw != c.yaw && two.target == c.target, "two fingers orbit: {c:?} → {two:?}");
+        assert!(
+            three.yaw == c.yaw && three.pitch == c.pitch && three.target != c.target,
+            "three pan: {three:?}"
+        );
+        assert_eq!(moved(1), c, "one finger draws, it does not move the camera");
+    }
+
+    #[test]
+    fn question_mark_opens_and_closes_the_help() {
+        let mut a = app();
+        let ctx = egui::Context::default();
+        let press = |a: &mut TreesketchApp| {
+            let input = egui::RawInput {
+                events: vec![egui::Event::Key {
+                    key: Key::Questionmark,
+                    physical_key: None,
+                    pressed: true,
+                    repeat: false,
+                    modifiers: Modifiers::SHIFT,
+                }],
+                ..egui::RawInput::default()
+            };
+            let mut out = ctx.run_ui(input, |ui| a.frame_ui(ui));
+            out.textures_delta.clear();
+        };
+        frame(&mut a, &ctx);
+        assert!(!a.help);
+        press(&mut a);
+        assert!(a.help, "? opens the help");
+        frame(&mut a, &ctx);
+        assert!(a.help, "it stays open");
+        press(&mut a);
+        assert!(!a.help, "? closes it");
+        // Every gesture and shortcut the app knows is listed.
+        let listed: Vec<&str> = TreesketchApp::HELP.iter().map(|(w, _)| *w).collect();
+        for what in ["Draw", "Erase", "Delete / Backspace", "Orbit", "Pan", "Zoom", "Undo", "Redo", "Help"] {
+            assert!(listed.contains(&what), "{what} is not in the help");
+        }
     }
 
     #[test]
