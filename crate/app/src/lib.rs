@@ -1636,8 +1636,6 @@ fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {
     add
 }
 
-/// Adds the pen's pressure for a point just added: what the pen reports, or, where the
-/// host reported none for this event (no pen event came in between), the last value.
 /// Moves the camera for `fingers` touches moving by `delta` points: two orbit, three or
 /// more pan (a pinch's zoom is applied apart).
 fn touch_gesture(orbit: &mut Orbit, fingers: usize, delta: egui::Vec2) {
@@ -1655,6 +1653,8 @@ fn push_tilt(tilt: &mut Vec<[f32; 2]>, now: Option<[f32; 2]>) {
     tilt.push(t.map(|a| if a.is_finite() { a.clamp(-90.0, 90.0) } else { 0.0 }));
 }
 
+/// Adds the pen's pressure for a point just added: what the pen reports, or, where the
+/// host reported none for this event (no pen event came in between), the last value.
 fn push_pressure(pressure: &mut Vec<f32>, now: Option<f32>) {
     let p = now.or(pressure.last().copied()).unwrap_or(0.5);
     pressure.push(if p.is_finite() { p.clamp(0.0, 1.0) } else { 0.5 });

@@ -149,7 +149,7 @@ pub enum Species {
     /// oranges and golden browns on grey, finely fissured bark.
     #[serde(rename = "red_oak")]
     RedOak,
-    /// Fascicles of needles in dark blue-greens on red-brown bark in scaly plates.
+    /// Shoots clothed in needles, in dark blue-greens, on red-brown bark in scaly plates.
     Pine,
 }
 
@@ -167,14 +167,13 @@ impl Species {
         }
     }
 
-    /// `settings` with this species and the leaf and twig settings that suit it (leaf
-    /// size, density, arrangement, petiole angle, tip cluster, leafy orders; twig angle
-    /// and length).
-    /// Branch radii, detail and the switches (leaves, twigs on or off) stay as they
-    /// are. Values follow the common field guides' descriptions: a birch's small,
-    /// crowded leaves on slender, steep twigs; a red oak's large leaves, alternate and
-    /// crowded at the shoot tips; a pine's dense, spirally set needles on near-level
-    /// laterals.
+    /// `settings` with this species and the leaf and twig settings that suit it: leaf
+    /// size, density, arrangement, petiole angle, tip cluster and leafy orders, twig
+    /// angle and length. Branch radii, detail and the switches (leaves, twigs on or off)
+    /// stay as they are. The values are chosen to suggest each tree, not measured: a
+    /// birch's small, crowded leaves on slender, steep twigs; a red oak's large leaves
+    /// crowded at the shoot tips; a pine's needles along its outermost shoots, on
+    /// near-level laterals.
     pub fn habit(self, settings: &Settings) -> Settings {
         let defaults = Settings::default();
         let mut s = *settings;

@@ -28,9 +28,9 @@ struct PenSample {
 }
 
 /// Reads the pen's pressure and tilt from the canvas's pointer events into the host
-/// ([`Host::pen_pressure`], [`Host::pen_tilt`]), and rejects the palm: while a pen is down on the canvas,
-/// touches on it (their pointer events and their touch events) are stopped before the
-/// runner sees them, so a hand resting on a tablet's screen neither draws, orbits nor
+/// ([`Host::pen_pressure`], [`Host::pen_tilt`]), and rejects the palm: while a pen is
+/// down on the canvas, touches on it (their pointer events and their touch events) are
+/// stopped before the runner sees them, so a hand resting on a tablet's screen neither draws, orbits nor
 /// zooms. It listens in the capture phase, so it runs before the runner's own listeners
 /// on the canvas and the document: on a press the app handles the event inside the
 /// runner's listener, and reads the pressure this one has just stored. The pen's lift
