@@ -3,9 +3,9 @@
 // Content-Security-Policy. Driven with real pointer events: a stroke drawn in the
 // editor reaches the viewer through the editor's `change` event; a scribble over it
 // erases it; the viewer orbits and never draws; each species draws its own leaves;
-// attributes, methods and the `error` event; styles do not cross the
-// shadow root; an element taken off the page and put back mounts again, 20 times over
-// without its memory growing.
+// attributes, methods and the `error` event; a document dropped on it opens; styles do
+// not cross the shadow root; an element taken off the page and put back mounts again,
+// 20 times over without its memory growing.
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { writeFileSync } from "node:fs";
@@ -288,6 +288,24 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       await page.waitForTimeout(1000);
       const editorAfter = await measure(page, await shootView(await widget("editor", "view"), `widget-${backend}-editor-after-mounts.png`));
       assert.ok(editorAfter.leaf > 2000 && editorAfter.bark > 100, `the editor's canvas still shows its tree (${JSON.stringify(editorAfter)})`);
+
+      // A document dropped on the editor opens in it; a file that is not one is refused
+      // with a message and the drawing stays.
+      const drop = (name, type, text) =>
+        on(page, "editor", (el, [name, type, text]) => {
+          const dt = new DataTransfer();
+          dt.items.add(new File([text], name, { type }));
+          const canvas = el.shadowRoot.querySelector("canvas");
+          for (const kind of ["dragenter", "dragover", "drop"]) {
+            canvas.dispatchEvent(new DragEvent(kind, { dataTransfer: dt, bubbles: true, cancelable: true, composed: true }));
+          }
+        }, [name, type, text]);
+      await drop("side-view.json", "application/json", JSON.stringify(sideView));
+      await until("editor", (s) => s.strokes === sideView.strokes.length && s.triangles > 0, "the dropped document opened");
+      await drop("tree.glb", "model/gltf-binary", "glTF");
+      const refusedDrop = await until("editor", (s) => /could not open tree\.glb/.test(s.status ?? ""), "a dropped .glb is refused");
+      assert.match(refusedDrop.status, /only treesketch documents/);
+      assert.equal(refusedDrop.strokes, sideView.strokes.length, "the drawing stays");
 
       assert.deepEqual(await page.evaluate(() => window.violations), [], "nothing broke the page's policy");
       assert.deepEqual(errors, [], "no page errors");

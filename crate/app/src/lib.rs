@@ -104,6 +104,14 @@ pub enum Incoming {
         /// The file's text.
         text: String,
     },
+    /// A file the person gave that the host would not read (dropped, but not a
+    /// document): its name and why, for the status line.
+    Refused {
+        /// File name.
+        name: String,
+        /// Why it was not opened.
+        reason: String,
+    },
 }
 
 /// Queue from the host to one app instance.
@@ -901,6 +909,12 @@ impl TreesketchApp {
                         })
                     }
                 },
+                Incoming::Refused { name, reason } => {
+                    self.status = Some(Status {
+                        text: format!("could not open {name}: {reason} (your drawing is unchanged)"),
+                        error: true,
+                    })
+                }
             }
         }
     }

@@ -16,6 +16,8 @@ pub struct Handle {
     owns_canvas: bool,
     /// The canvas's listener that reads pen pressure ([`PenListener`]).
     pen: PenListener,
+    /// The canvas's listener that opens dropped documents ([`DropListener`]).
+    dropped: DropListener,
 }
 
 /// What the pen's last pointer event on the canvas reported.
@@ -123,6 +125,94 @@ impl PenListener {
                 unlisten(&window, name, self.lift.as_ref().unchecked_ref());
             }
         }
+    }
+}
+
+/// Opens a document dropped on the canvas: the first file of a drop, read as text and
+/// put in the app's inbox as the panel's Open does ([`Incoming::Open`]); a file that is
+/// not a `.json` document, or is larger than [`DropListener::MAX_BYTES`], is refused
+/// with a message instead ([`Incoming::Refused`]). It listens in the capture phase and
+/// stops the events, so the runner does not also take the file.
+struct DropListener {
+    canvas: web_sys::HtmlCanvasElement,
+    over: Closure<dyn FnMut(web_sys::DragEvent)>,
+    drop: Closure<dyn FnMut(web_sys::DragEvent)>,
+}
+
+impl DropListener {
+    /// The largest file read: a document of the format's limits (2,000,000 points) is
+    /// about 40 MB of JSON.
+    const MAX_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+
+    fn install(
+        canvas: &web_sys::HtmlCanvasElement,
+        inbox: Inbox,
+        repaint: Rc<RefCell<Option<egui::Context>>>,
+    ) -> Result<Self, JsError> {
+        let over = Closure::<dyn FnMut(web_sys::DragEvent)>::new(move |e: web_sys::DragEvent| {
+            // Allows the drop.
+            e.prevent_default();
+            e.stop_immediate_propagation();
+        });
+        let drop = Closure::<dyn FnMut(web_sys::DragEvent)>::new(move |e: web_sys::DragEvent| {
+            e.prevent_default();
+            e.stop_immediate_propagation();
+            let Some(file) = e.data_transfer().and_then(|d| d.files()).and_then(|f| f.get(0)) else { return };
+            let name = file.name();
+            let push = {
+                let (inbox, repaint) = (inbox.clone(), repaint.clone());
+                move |item: Incoming| {
+                    if let Ok(mut q) = inbox.lock() {
+                        q.push(item);
+                    }
+                    if let Some(ctx) = repaint.borrow().as_ref() {
+                        ctx.request_repaint();
+                    }
+                }
+            };
+            let json = name.to_ascii_lowercase().ends_with(".json") || file.type_() == "application/json";
+            if !json {
+                let reason = "only treesketch documents (.json) can be dropped here".to_owned();
+                return push(Incoming::Refused { name, reason });
+            }
+            if file.size() > Self::MAX_BYTES {
+                let reason = format!("{:.0} MB is larger than a document can be", file.size() / 1e6);
+                return push(Incoming::Refused { name, reason });
+            }
+            wasm_bindgen_futures::spawn_local(async move {
+                match wasm_bindgen_futures::JsFuture::from(file.text()).await {
+                    Ok(t) => push(Incoming::Open { name, text: t.as_string().unwrap_or_default() }),
+                    Err(e) => push(Incoming::Refused {
+                        name,
+                        reason: format!("the file could not be read ({e:?})"),
+                    }),
+                }
+            });
+        });
+        let listener = Self { canvas: canvas.clone(), over, drop };
+        for (name, f) in [("dragover", &listener.over), ("drop", &listener.drop)] {
+            listener
+                .canvas
+                .add_event_listener_with_callback_and_bool(name, f.as_ref().unchecked_ref(), true)
+                .map_err(|e| js_err(format!("could not listen for {name}: {e:?}")))?;
+        }
+        Ok(listener)
+    }
+
+    fn remove(&self) {
+        for (name, f) in [("dragover", &self.over), ("drop", &self.drop)] {
+            let _ = self.canvas.remove_event_listener_with_callback_and_bool(
+                name,
+                f.as_ref().unchecked_ref(),
+                true,
+            );
+        }
+    }
+}
+
+impl Drop for DropListener {
+    fn drop(&mut self) {
+        self.remove();
     }
 }
 
@@ -246,6 +336,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     let inbox = Inbox::default();
     let widget_rects = WidgetRects::default();
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
+    let (inbox_for_drop, repaint_for_drop) = (inbox.clone(), repaint.clone());
     let pen: Rc<Cell<Option<PenSample>>> = Rc::default();
     let host = WebHost {
         inbox: inbox.clone(),
@@ -295,7 +386,8 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         .map_err(|e| js_err(format!("could not listen for pagehide: {e:?}")))?;
     // In the capture phase it runs before the runner's listeners whenever it is added.
     let pen = PenListener::install(&canvas, pen)?;
-    Ok(Handle { runner, widget_rects, canvas, owns_canvas, pen })
+    let dropped = DropListener::install(&canvas, inbox_for_drop, repaint_for_drop)?;
+    Ok(Handle { runner, widget_rects, canvas, owns_canvas, pen, dropped })
 }
 
 #[wasm_bindgen]
@@ -457,6 +549,7 @@ impl Handle {
     /// Stops the app and removes the canvas it created.
     pub fn destroy(&self) {
         self.pen.remove();
+        self.dropped.remove();
         self.runner.destroy();
         if self.owns_canvas {
             self.canvas.remove();
