@@ -12,7 +12,12 @@
 // Every mount is independent (its own app, history and GPU resources). The wasm module
 // itself is loaded once per page. docs/WIDGET.md has the element's attributes, methods
 // and events.
-import init, { mount as mountWasm, example as exampleJson, exampleNames } from "./pkg/treesketch_web.js";
+import init, {
+  mount as mountWasm,
+  example as exampleJson,
+  exampleNames,
+  documentFromFragment as documentFromFragmentWasm,
+} from "./pkg/treesketch_web.js";
 
 let ready = null;
 
@@ -46,6 +51,16 @@ export async function wasmMemoryBytes() {
 export async function examples() {
   await loadModule();
   return exampleNames();
+}
+
+/**
+ * The document (JSON text) a share link carries in its fragment (`#doc=…`, as
+ * `shareLink()` makes it); throws with what is wrong with a damaged link.
+ */
+export async function documentFromLink(link) {
+  await loadModule();
+  const hash = String(link).includes("#") ? String(link).slice(String(link).indexOf("#")) : String(link);
+  return documentFromFragmentWasm(hash);
 }
 
 /** An error with a code, as the element's `error` event carries it. */
@@ -152,6 +167,15 @@ export class TreeSketchElement extends HTMLElement {
   /** The document as JSON. */
   save() {
     return this.#mounted().save();
+  }
+
+  /**
+   * A link that opens the drawing: `base` (this page without its fragment unless
+   * given) and the document in the fragment, `#doc=…`. Throws, saying how large it is,
+   * when the drawing is too large for a link.
+   */
+  shareLink(base = location.href.split("#")[0]) {
+    return `${base}#${this.#mounted().shareFragment()}`;
   }
 
   /** The tree as .glb bytes: as the glb menu is set, or as `kind` says. */

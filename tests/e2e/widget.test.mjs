@@ -3,8 +3,8 @@
 // Content-Security-Policy. Driven with real pointer events: a stroke drawn in the
 // editor reaches the viewer through the editor's `change` event; a scribble over it
 // erases it; the viewer orbits and never draws; each species draws its own leaves;
-// attributes, methods and the `error` event; a document dropped on it opens; styles do
-// not cross the shadow root; an element taken off the page and put back mounts again,
+// attributes, methods and the `error` event; a document dropped on it opens, and its
+// share link opens it in the app's page; styles do not cross the shadow root; an element taken off the page and put back mounts again,
 // 20 times over without its memory growing.
 import { test } from "node:test";
 import assert from "node:assert/strict";
@@ -306,6 +306,26 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       const refusedDrop = await until("editor", (s) => /could not open tree\.glb/.test(s.status ?? ""), "a dropped .glb is refused");
       assert.match(refusedDrop.status, /only treesketch documents/);
       assert.equal(refusedDrop.strokes, sideView.strokes.length, "the drawing stays");
+
+      // A share link made by the editor opens the same drawing in the app's page; a
+      // damaged one says so and leaves the page working.
+      const link = await on(page, "editor", (el, base) => el.shareLink(base), `${base}/`);
+      assert.match(link, /^http:\/\/127\.0\.0\.1:\d+\/#doc=[A-Za-z0-9_-]+$/);
+      const shared = await context.newPage();
+      await shared.goto(link);
+      await shared.waitForFunction(
+        (n) => window.treesketch && JSON.parse(window.treesketch.stats()).strokes === n,
+        sideView.strokes.length,
+        { timeout: 120_000 },
+      );
+      const sharedDoc = JSON.parse(await shared.evaluate(() => window.treesketch.save()));
+      assert.deepEqual(sharedDoc.strokes, JSON.parse(await on(page, "editor", (el) => el.save())).strokes, "the link carries the strokes");
+      // (Another query, so the page loads again rather than only moving to the fragment.)
+      await shared.goto(`${base}/?example=minimal#doc=not*base64`);
+      await shared.waitForSelector("#link-error", { timeout: 120_000 });
+      assert.match(await shared.textContent("#link-error"), /could not be opened: .*character 3/);
+      await shared.close();
+      log(`a share link of ${link.length} characters opened the drawing`);
 
       assert.deepEqual(await page.evaluate(() => window.violations), [], "nothing broke the page's policy");
       assert.deepEqual(errors, [], "no page errors");

@@ -58,6 +58,11 @@ pub trait Host {
     fn pen_pressure(&self) -> Option<f32> {
         None
     }
+    /// The page's address without its fragment, that a share link adds the drawing to
+    /// (`None` where there is no page: the link is then the fragment alone).
+    fn page_url(&self) -> Option<String> {
+        None
+    }
     /// The pen's tilt on the canvas, `tiltX` and `tiltY` in degrees, as its last
     /// pointer event reported it: `None` when the pointer is not a pen.
     fn pen_tilt(&self) -> Option<[f32; 2]> {
@@ -660,6 +665,16 @@ impl TreesketchApp {
         Ok(slot.get_or_init(|| t))
     }
 
+    /// A link that opens the current drawing: the page's address and the document in
+    /// the fragment (`treesketch_core::share`), or why there is none (too large).
+    pub fn share_link(&self) -> Result<String, String> {
+        let fragment = treesketch_core::share::fragment(&self.doc).map_err(|e| e.to_string())?;
+        Ok(match self.host.page_url() {
+            Some(base) => format!("{base}#{fragment}"),
+            None => fragment,
+        })
+    }
+
     /// The tool in use.
     pub fn tool(&self) -> ToolMode {
         self.tool
@@ -1109,6 +1124,16 @@ impl TreesketchApp {
             ui.colored_label(colour, &s.text);
         }
         ui.separator();
+        if self.button(ui, "Copy share link", true) {
+            self.status = Some(match self.share_link() {
+                Ok(link) => {
+                    let text = format!("share link copied ({} characters)", link.len());
+                    ui.ctx().copy_text(link);
+                    Status { text, error: false }
+                }
+                Err(e) => Status { text: e, error: true },
+            });
+        }
         if self.button(ui, "Help (?)", true) {
             self.help = !self.help;
         }
@@ -2108,6 +2133,29 @@ mod tests {
             "three pan: {three:?}"
         );
         assert_eq!(moved(1), c, "one finger draws, it does not move the camera");
+    }
+
+    #[test]
+    fn a_share_link_carries_the_drawing_or_says_it_is_too_large() {
+        let mut a = app();
+        let link = a.share_link().unwrap();
+        assert_eq!(
+            &treesketch_core::share::from_fragment(&link).unwrap(),
+            a.document(),
+            "headless: the fragment alone"
+        );
+        let mut big = a.document().clone();
+        let mut x = 7u32;
+        let points = (0..20_000)
+            .map(|_| {
+                x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                [(x >> 20) as f32, (x >> 8 & 0xfff) as f32 * 0.1]
+            })
+            .collect();
+        big.strokes.push(Stroke { points, tool: Tool::Leaf, ..Stroke::default() });
+        a.set_document(big);
+        let e = a.share_link().unwrap_err();
+        assert!(e.contains("too large for a link"), "{e}");
     }
 
     #[test]

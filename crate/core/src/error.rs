@@ -449,3 +449,42 @@ pub enum Error {
     #[error(transparent)]
     Scan(#[from] ScanError),
 }
+
+/// Errors of share links (`crate::share`).
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ShareError {
+    /// The drawing's link would be too long.
+    #[error(
+        "the drawing is too large for a link ({chars} characters, the most is {limit}): download the document instead"
+    )]
+    TooLarge {
+        /// Characters the fragment has or would have.
+        chars: usize,
+        /// The most a fragment may have.
+        limit: usize,
+    },
+    /// The fragment does not start with `doc=`.
+    #[error("this link carries no drawing (its fragment does not start with \"doc=\")")]
+    NotALink,
+    /// A character outside base64url.
+    #[error("the link is damaged: character {at} of its drawing is not base64url")]
+    BadCharacter {
+        /// Index in the encoded drawing.
+        at: usize,
+    },
+    /// The compressed data does not inflate.
+    #[error("the link is damaged: its drawing does not decompress ({0})")]
+    Corrupt(String),
+    /// The data inflates to more than a document may be.
+    #[error("the link's drawing decompresses to more than {limit} bytes")]
+    InflatesTooLarge {
+        /// The most bytes allowed.
+        limit: usize,
+    },
+    /// The document could not be written as JSON.
+    #[error("the drawing could not be written: {0}")]
+    Json(String),
+    /// The inflated text is not a valid document.
+    #[error("the link's drawing is not a valid document: {0}")]
+    Document(DocumentError),
+}

@@ -38,6 +38,7 @@ pub mod lsystem;
 pub mod mesh;
 pub mod pipeline;
 pub mod scan;
+pub mod share;
 pub mod skeleton;
 pub mod texture;
 

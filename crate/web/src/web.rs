@@ -281,6 +281,22 @@ pub fn example(name: &str) -> Option<String> {
     treesketch_app::examples::example(name).map(str::to_owned)
 }
 
+/// The share-link fragment (`doc=…`, without the `#`) that carries the document
+/// `json` (`treesketch_core::share`); throws when the document is invalid or too large
+/// for a link, saying how large.
+#[wasm_bindgen(js_name = shareFragment)]
+pub fn share_fragment(json: &str) -> Result<String, JsError> {
+    let doc = treesketch_core::Document::from_json(json).map_err(js_err)?;
+    treesketch_core::share::fragment(&doc).map_err(js_err)
+}
+
+/// The document (JSON) a share link's fragment carries (with or without its `#`);
+/// throws with what is wrong with a damaged link.
+#[wasm_bindgen(js_name = documentFromFragment)]
+pub fn document_from_fragment(fragment: &str) -> Result<String, JsError> {
+    treesketch_core::share::from_fragment(fragment).map(|d| d.to_json()).map_err(js_err)
+}
+
 /// The names of the bundled examples.
 #[wasm_bindgen(js_name = exampleNames)]
 pub fn example_names() -> Vec<String> {
@@ -408,6 +424,12 @@ impl Handle {
     /// The current document as JSON.
     pub fn save(&self) -> Result<String, JsError> {
         self.with_app(|a| a.document_json())
+    }
+
+    /// The share-link fragment (`doc=…`) of the current document ([`share_fragment`]).
+    #[wasm_bindgen(js_name = shareFragment)]
+    pub fn share_fragment(&self) -> Result<String, JsError> {
+        self.with_app(|a| treesketch_core::share::fragment(a.document()).map_err(js_err))?
     }
 
     /// The current tree as .glb bytes: as the app's glb menu is set, or as `kind` says
@@ -605,6 +627,11 @@ impl Host for WebHost {
 
     fn pen_tilt(&self) -> Option<[f32; 2]> {
         self.pen.get().map(|p| p.tilt)
+    }
+
+    fn page_url(&self) -> Option<String> {
+        let href = web_sys::window()?.location().href().ok()?;
+        Some(href.split('#').next().unwrap_or(&href).to_owned())
     }
 
     // The callbacks run inside the app's frame, while it is borrowed: the page's
