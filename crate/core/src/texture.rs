@@ -26,9 +26,10 @@
 //! different outline. The broadleaf's blades are ovate in four summer greens (fresh,
 //! blue-green, yellow-green, olive); the birch's triangular with a toothed margin
 //! (a sawtooth on the half-width); the red oak's lobed (the half-width cut by a raised
-//! cosine into pointed lobes and rounded sinuses) in autumn reds, oranges and yellows. The pine's cells
-//! are tufts of needles instead: thin tapering strokes fanning from a sheath, each
-//! 4–5 pixels wide so that they survive the mip chain's averaging a few levels down. Colour
+//! cosine into pointed lobes and rounded sinuses) in autumn reds, oranges and golden
+//! browns. The pine's cells are shoots of needles instead: an axis with tapering strokes
+//! leaving it alternately left and right towards the tip and a tuft at its end, each
+//! about 4 pixels wide at its base so that it survives a mip level or two. Colour
 //! outside the silhouette is the cell's blade colour so that filtering does not darken
 //! the edge. Each leaf fills its cell but a transparent gutter of [`LEAF_GUTTER_X`] ×
 //! [`LEAF_GUTTER_Y`] pixels (the usual texture-atlas padding): bilinear samples at the
