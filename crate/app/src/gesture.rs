@@ -20,8 +20,9 @@ pub const TURNS: usize = 3;
 pub const LENGTH_RATIO: f32 = 2.5;
 
 /// The path resampled every [`STEP`] pixels of its length (its first point, then one
-/// point each time the path has run `STEP` further).
-fn resample(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
+/// point each time the path has run `STEP` further): what [`is_scribble`] judges, and
+/// the points that vote on what a scribble covers.
+pub fn samples(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
     let mut out = Vec::with_capacity(points.len());
     let Some(&first) = points.first() else { return out };
     out.push(first);
@@ -41,7 +42,7 @@ fn resample(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
 
 /// Whether the pointer path `points` (pixels) is a scribble (see the module docs).
 pub fn is_scribble(points: &[[f32; 2]]) -> bool {
-    let q = resample(points);
+    let q = samples(points);
     if q.len() < TURNS + 2 {
         return false;
     }
@@ -68,12 +69,6 @@ pub fn is_scribble(points: &[[f32; 2]]) -> bool {
         })
         .count();
     turns >= TURNS && length >= LENGTH_RATIO * diagonal
-}
-
-/// The points of `points` resampled for voting on what a scribble covers (every
-/// [`STEP`] pixels).
-pub fn samples(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
-    resample(points)
 }
 
 #[cfg(test)]

@@ -175,53 +175,38 @@ impl Species {
     /// crowded at the shoot tips; a pine's needles along its outermost shoots, on
     /// near-level laterals.
     pub fn habit(self, settings: &Settings) -> Settings {
-        let defaults = Settings::default();
+        let d = Settings::default();
+        // (leaf size, leaf density, arrangement, petiole angle, tip cluster, leafy
+        // orders, twig angle, twig length ratio)
+        let (size, density, arrangement, petiole, cluster, orders, angle, length) = match self {
+            Species::Broadleaf => (
+                d.leaf_size,
+                d.leaf_density,
+                d.leaf_arrangement,
+                d.leaf_petiole_angle,
+                d.leaf_cluster,
+                d.leaf_orders,
+                d.twigs.angle,
+                d.twigs.length_ratio,
+            ),
+            Species::Birch => (0.08, 60.0, LeafArrangement::Alternate, 40.0, 4, d.leaf_orders, 38.0, 0.42),
+            Species::RedOak => {
+                (0.15, 24.0, LeafArrangement::Spiral { angle: 144.0 }, 55.0, 6, d.leaf_orders, 48.0, 0.42)
+            }
+            // Needles clothe the whole of the outermost shoots (one leafy order), not
+            // their tips.
+            Species::Pine => (0.18, 60.0, LeafArrangement::Spiral { angle: 137.5 }, 35.0, 8, 1, 68.0, 0.36),
+        };
         let mut s = *settings;
         s.species = self;
-        let t = &mut s.twigs;
-        match self {
-            Species::Broadleaf => {
-                s.leaf_size = defaults.leaf_size;
-                s.leaf_density = defaults.leaf_density;
-                s.leaf_arrangement = defaults.leaf_arrangement;
-                s.leaf_petiole_angle = defaults.leaf_petiole_angle;
-                s.leaf_cluster = defaults.leaf_cluster;
-                s.leaf_orders = defaults.leaf_orders;
-                t.angle = defaults.twigs.angle;
-                t.length_ratio = defaults.twigs.length_ratio;
-            }
-            Species::Birch => {
-                s.leaf_size = 0.08;
-                s.leaf_density = 60.0;
-                s.leaf_arrangement = LeafArrangement::Alternate;
-                s.leaf_petiole_angle = 40.0;
-                s.leaf_cluster = 4;
-                s.leaf_orders = defaults.leaf_orders;
-                t.angle = 38.0;
-                t.length_ratio = 0.42;
-            }
-            Species::RedOak => {
-                s.leaf_size = 0.15;
-                s.leaf_density = 24.0;
-                s.leaf_arrangement = LeafArrangement::Spiral { angle: 144.0 };
-                s.leaf_petiole_angle = 55.0;
-                s.leaf_cluster = 6;
-                s.leaf_orders = defaults.leaf_orders;
-                t.angle = 48.0;
-                t.length_ratio = 0.42;
-            }
-            Species::Pine => {
-                s.leaf_size = 0.18;
-                s.leaf_density = 60.0;
-                s.leaf_arrangement = LeafArrangement::Spiral { angle: 137.5 };
-                s.leaf_petiole_angle = 35.0;
-                s.leaf_cluster = 8;
-                // Needles clothe the whole of the outermost shoots, not their tips.
-                s.leaf_orders = 1;
-                t.angle = 68.0;
-                t.length_ratio = 0.36;
-            }
-        }
+        s.leaf_size = size;
+        s.leaf_density = density;
+        s.leaf_arrangement = arrangement;
+        s.leaf_petiole_angle = petiole;
+        s.leaf_cluster = cluster;
+        s.leaf_orders = orders;
+        s.twigs.angle = angle;
+        s.twigs.length_ratio = length;
         s
     }
 }
