@@ -309,6 +309,22 @@ pub enum GrowError {
         /// The budget.
         limit: usize,
     },
+    /// The brush strokes up to `stroke` grow shoots that certainly carry more leaves
+    /// than a mesh within the build's [`Budget`](crate::pipeline::Budget) holds
+    /// ([`LeafRoom`](crate::grow::LeafRoom)).
+    #[error(
+        "stroke {stroke}: the L-system strokes up to this one grow shoots with at least {leaves} leaves, \
+         over the {limit} a mesh within this build's budget holds: lower leaves.density, \
+         or shorten the L-system strokes or lower their steps"
+    )]
+    TooManyLeaves {
+        /// The stroke at which the count passed the bound.
+        stroke: usize,
+        /// Leaves counted so far, at least.
+        leaves: usize,
+        /// Most leaves the mesh holds.
+        limit: usize,
+    },
     /// A brush stroke's L-system draws nothing to grow along.
     #[error("stroke {stroke}: the L-system draws no branch (it needs an F)")]
     NothingGrown {

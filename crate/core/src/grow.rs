@@ -45,6 +45,7 @@ use crate::document::{Document, Stroke, Tool};
 use crate::error::GrowError;
 use crate::lift::hull::Hull;
 use crate::lsystem::{self, InterpretSettings, Limits};
+use crate::mesh::{LeafSettings, shoot_leaves_at_least};
 use crate::skeleton::{Attachment, Branch, Skeleton, Source, polyline_length};
 
 mod multiply;
@@ -121,6 +122,9 @@ pub struct GrowReport {
     pub twigs: TwigReport,
     /// What keeping the drawn limbs apart did ([`separate_drawn`], run after the radii).
     pub separation: SeparationReport,
+    /// The leaves the brush strokes' shoots certainly get, when [`Grower::leaf_room`]
+    /// counted them (0 when it did not).
+    pub shoot_leaves: usize,
 }
 
 /// An interpreted turtle tree prepared for guidance (see the module docs).
@@ -130,6 +134,9 @@ struct Prepared {
     path_len: f32,
     /// Generated branches (every branch not on the guide path), in turtle order.
     branches: Vec<PreparedBranch>,
+    /// Lengths of the generated branches that have no children, turtle units: the shoots
+    /// whose leaves [`Grower::leaf_room`] counts.
+    shoots: Vec<f32>,
 }
 
 #[derive(Clone, Debug)]
@@ -170,6 +177,46 @@ pub struct Grower {
     /// Most branches the grown tree may have (`None`: no limit but each stage's own):
     /// checked after each brush stroke, after the operations and after the twigs.
     pub max_branches: Option<usize>,
+    /// The leaves the brush strokes' shoots may carry (`None`: not counted while
+    /// growing), checked after each brush stroke ([`LeafRoom`]).
+    pub leaf_room: Option<LeafRoom>,
+}
+
+/// A bound on the leaves of the brush strokes' shoots, so that a tree whose leaves cannot
+/// fit in the mesh is refused while it grows, before the strokes after the one that
+/// passed the bound are grown and before the radii (on 300 long bush strokes the growth,
+/// radii and the mesher's check cost four times the lift).
+///
+/// Every generated branch without children of its own (a shoot) ends the tree as a leafy
+/// tip when the document has no operations: later brush strokes grow on drawn branches,
+/// twigs on drawn and copied ones, and the passes after the radii move shoots rigidly and
+/// drop only twigs. Its leaves are then at least [`shoot_leaves_at_least`] of
+/// [`SHOOT_LENGTH_SHARE`] of its length. The grower refuses once the sum over the strokes
+/// grown so far passes `room`; the mesher counts every leaf exactly on what is built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeafRoom {
+    /// The leaves the mesher will place.
+    pub leaves: LeafSettings,
+    /// Most leaves counted here before the tree is refused.
+    pub room: usize,
+    /// Most leaves the mesh holds, for the message.
+    pub limit: usize,
+}
+
+/// The share of a shoot's polyline length that its meshed curve certainly has: the curve
+/// interpolates the shoot's points (so it is no shorter than their polyline but for
+/// points closer than 10 µm, which it drops), and rigid moves keep the length. The
+/// margin covers rounding and the resampling.
+pub const SHOOT_LENGTH_SHARE: f32 = 0.9;
+
+/// What [`Grower::grow_brush`] grew.
+struct Grown {
+    /// Derivation steps.
+    steps: u32,
+    /// Generated branches.
+    count: usize,
+    /// The leaves its shoots certainly get ([`LeafRoom`]; 0 when not counted).
+    shoot_leaves: f64,
 }
 
 /// Entries a [`Grower`] keeps.
@@ -201,14 +248,28 @@ impl Grower {
             let count = skeleton.branches.len();
             if count > limit { Err(GrowError::OverBudget { what: what(), count, limit }) } else { Ok(()) }
         };
+        // Operations may copy onto a shoot, which then is no longer a tip.
+        let leaf_room = self.leaf_room.filter(|_| doc.operations.is_empty());
+        let mut shoot_leaves = 0.0f64;
         for bi in 0..drawn {
             let Some(si) = skeleton.branches[bi].stroke else { continue };
             let Some(stroke) = doc.strokes.get(si).filter(|s| s.tool == Tool::Lsystem) else { continue };
             let camera = doc.camera_for(stroke);
-            let (steps, count) = self.grow_brush(skeleton, bi, stroke, si, &camera, doc.seed)?;
-            report.brushes.push((si, steps, count));
+            let grown = self.grow_brush(skeleton, bi, stroke, si, &camera, doc.seed, leaf_room.as_ref())?;
+            report.brushes.push((si, grown.steps, grown.count));
             within(skeleton, &|| format!("stroke {si}"))?;
+            shoot_leaves += grown.shoot_leaves;
+            if let Some(r) = leaf_room
+                && shoot_leaves > r.room as f64
+            {
+                return Err(GrowError::TooManyLeaves {
+                    stroke: si,
+                    leaves: shoot_leaves as usize,
+                    limit: r.limit,
+                });
+            }
         }
+        report.shoot_leaves = shoot_leaves as usize;
         report.operations = apply_operations(skeleton, doc, hull)?;
         within(skeleton, &|| "the operations (multiply, propagate)".to_owned())?;
         report.twigs = grow_twigs(skeleton, doc, hull)?;
@@ -216,7 +277,8 @@ impl Grower {
         Ok(report)
     }
 
-    /// Grows one brush stroke on branch `bi`; returns the steps and the branch count.
+    /// Grows one brush stroke on branch `bi`, counting its shoots' leaves under `leaves`.
+    #[allow(clippy::too_many_arguments)] // private: one stroke's inputs
     fn grow_brush(
         &mut self,
         skeleton: &mut Skeleton,
@@ -225,7 +287,8 @@ impl Grower {
         si: usize,
         camera: &Camera,
         seed: u64,
-    ) -> Result<(u32, usize), GrowError> {
+        leaves: Option<&LeafRoom>,
+    ) -> Result<Grown, GrowError> {
         let rules = rules_of(stroke, si)?;
         let internode = stroke.params.get(PARAM_INTERNODE).copied().unwrap_or(f64::from(DEFAULT_INTERNODE));
         if !(internode.is_finite() && (1e-3..=100.0).contains(&internode)) {
@@ -258,7 +321,14 @@ impl Grower {
             return Err(GrowError::TooManyBranches { stroke: si, count, limit: MAX_BRUSH_BRANCHES });
         }
         place(skeleton, bi, si, &axis, len, prepared, camera);
-        Ok((steps, count))
+        let shoot_leaves = match leaves {
+            Some(r) if prepared.path_len > 0.0 => {
+                let k = SHOOT_LENGTH_SHARE * len / prepared.path_len;
+                prepared.shoots.iter().map(|&l| f64::from(shoot_leaves_at_least(k * l, &r.leaves))).sum()
+            }
+            _ => 0.0,
+        };
+        Ok(Grown { steps, count, shoot_leaves })
     }
 
     /// The cache slot of the prepared tree for `key`, made now if it is not cached.
@@ -398,7 +468,15 @@ fn prepare(key: &Key, si: usize) -> Result<Prepared, GrowError> {
             attach_local: to_local(x.attach.point),
         });
     }
-    Ok(Prepared { path_len, branches: out })
+    let mut has_child = vec![false; out.len()];
+    for pb in &out {
+        if let Some(p) = pb.parent {
+            has_child[p as usize] = true;
+        }
+    }
+    let shoots =
+        out.iter().zip(&has_child).filter(|(_, c)| !**c).map(|(pb, _)| polyline_length(&pb.local)).collect();
+    Ok(Prepared { path_len, branches: out, shoots })
 }
 
 /// Lays a prepared tree onto branch `bi` (the lifted brush stroke) and appends the

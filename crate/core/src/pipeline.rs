@@ -15,13 +15,14 @@ use glam::Vec3;
 use crate::document::{Document, Settings};
 use crate::error::{Error, GrowError, MeshError};
 use crate::grow::{
-    GrowReport, Grower, SeparationReport, grow_twigs, prune_touching_twigs, separate_drawn, stagger_forks,
+    GrowReport, Grower, LeafRoom, SeparationReport, grow_twigs, prune_touching_twigs, separate_drawn,
+    stagger_forks,
 };
 use crate::lift::hull::Hull;
 use crate::lift::{LiftPreview, LiftReport, LiftedBranch, Lifter};
 use crate::mesh::{
-    JunctionMemo, LeafPaint, LeafSettings, Mesh, MeshSettings, check_fits, mesh_skeleton_memo_into,
-    mesh_skeleton_painted, mesh_skeleton_painted_into,
+    JunctionMemo, LEAF_VERTICES, LeafPaint, LeafSettings, Mesh, MeshSettings, check_fits,
+    mesh_skeleton_memo_into, mesh_skeleton_painted, mesh_skeleton_painted_into,
 };
 use crate::skeleton::{
     Branch, Pressure, RadiusSettings, Skeleton, Source, assign_radii_pressed, assign_radii_with,
@@ -123,7 +124,7 @@ pub fn grow_skeleton(
     hull: Option<&Hull>,
     grower: &mut Grower,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
-    let (skeleton, report) = grow_raw(doc, lifted, hull, grower)?;
+    let (skeleton, report) = grow_raw(doc, lifted, hull, grower, None)?;
     finish_skeleton(doc, lifted, hull, grower, skeleton, report, true)
 }
 
@@ -140,7 +141,7 @@ pub fn grow_skeleton_within(
     mesh: &MeshSettings,
     paint: &LeafPaint,
 ) -> Result<(Skeleton, GrowReport), Error> {
-    let (skeleton, report) = grow_raw(doc, lifted, hull, grower)?;
+    let (skeleton, report) = grow_raw(doc, lifted, hull, grower, leaf_room(mesh, paint))?;
     check_early(&skeleton, grower, mesh, paint)?;
     Ok(finish_skeleton(doc, lifted, hull, grower, skeleton, report, true)?)
 }
@@ -162,16 +163,32 @@ fn check_early(
     }
 }
 
-/// The first part of [`grow_skeleton`]: the drawn branches, what grows on them, and
-/// radii for all of it.
+/// The bound on the brush strokes' leaves for a mesh under `mesh` ([`LeafRoom`]): a
+/// tree whose shoots certainly carry more than [`EARLY_SLACK`] times the leaves the mesh
+/// holds stops growing there. None with leaf paint, whose leaves depend on the paint.
+fn leaf_room(mesh: &MeshSettings, paint: &LeafPaint) -> Option<LeafRoom> {
+    let limit = mesh.max_vertices.min(crate::mesh::MAX_VERTICES) / LEAF_VERTICES;
+    paint.is_empty().then(|| LeafRoom {
+        leaves: mesh.leaves,
+        room: (limit as f64 * f64::from(EARLY_SLACK)) as usize,
+        limit,
+    })
+}
+
+/// The first part of [`grow_skeleton`]: the drawn branches, what grows on them (within
+/// `room`), and radii for all of it.
 fn grow_raw(
     doc: &Document,
     lifted: &[LiftedBranch],
     hull: Option<&Hull>,
     grower: &mut Grower,
+    room: Option<LeafRoom>,
 ) -> Result<(Skeleton, GrowReport), GrowError> {
     let mut skeleton = drawn_skeleton(lifted);
-    let report = grower.grow(&mut skeleton, doc, hull)?;
+    grower.leaf_room = room;
+    let grown = grower.grow(&mut skeleton, doc, hull);
+    grower.leaf_room = None;
+    let report = grown?;
     let s = &doc.settings;
     let pressure = pressure_of(doc);
     assign_radii_pressed(&mut skeleton, radius_settings(s), s.allometry, Some(s.twig_radius), &pressure);
@@ -484,7 +501,10 @@ fn build_from(
         ..mesh_settings_seeded(&doc.settings, doc.seed)
     };
     let paint = LeafPaint::from_document(doc);
-    let (skeleton, grow) = grow_raw(doc, &lifted, Some(hull), grower)?;
+    // The brush strokes' shoots are counted while they grow in the welded build, as the
+    // check below (not in the live preview).
+    let room = if weld { leaf_room(&settings, &paint) } else { None };
+    let (skeleton, grow) = grow_raw(doc, &lifted, Some(hull), grower, room)?;
     // A large tree whose mesh must be far over the budget is refused before the passes
     // after the radii, which cost as much as the growth on a large tree and change it by
     // a few per cent at most: only one certainly over by a quarter. (Not the live

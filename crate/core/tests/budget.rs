@@ -217,3 +217,74 @@ fn a_grown_tree_far_over_the_limit_is_refused_before_its_skeleton_is_finished() 
     assert!(err.to_string().contains("lower"), "{err}");
     assert!(build_within(&doc, Budget { vertices: vertices / 4, ..Budget::default() }).is_err());
 }
+
+/// A trunk with `n` bush brush strokes `reach` pixels long, alternating sides.
+fn bushes(n: usize, reach: f32) -> Document {
+    let mut strokes = vec![treesketch_core::Stroke {
+        points: vec![[400.0, 545.0], [400.0, 330.0], [401.0, 115.0]],
+        ..Default::default()
+    }];
+    for i in 0..n {
+        let y = 520.0 - i as f32 * 9.0;
+        let s = if i % 2 == 1 { 1.0 } else { -1.0 };
+        strokes.push(treesketch_core::Stroke {
+            points: vec![
+                [400.0, y],
+                [400.0 + s * reach / 2.0, y - reach * 0.4],
+                [400.0 + s * reach, y - reach * 0.75],
+            ],
+            tool: treesketch_core::Tool::Lsystem,
+            lsystem: Some("bush".to_owned()),
+            ..Default::default()
+        });
+    }
+    Document { strokes, ..Document::default() }
+}
+
+#[test]
+fn brush_shoots_whose_leaves_cannot_fit_are_refused_while_they_grow() {
+    use treesketch_core::mesh::{LEAF_VERTICES, LeafPaint, leaf_placements};
+    use treesketch_core::pipeline::mesh_settings_seeded;
+    let doc = bushes(8, 160.0);
+    let full = build_within(&doc, Budget::default()).unwrap();
+    let counted = full.grow.shoot_leaves;
+    // What the mesher places on the shoots (generated branches without children): the
+    // count made while growing is a bound from below, and not a loose one.
+    let b = &full.skeleton.branches;
+    let mut has_child = vec![false; b.len()];
+    for x in b {
+        if let Some(p) = x.parent {
+            has_child[p] = true;
+        }
+    }
+    let settings = mesh_settings_seeded(&doc.settings, doc.seed);
+    let placed = leaf_placements(&full.skeleton, &settings, &LeafPaint::from_document(&doc))
+        .iter()
+        .filter(|l| b[l.branch].source == Source::Brush && !has_child[l.branch])
+        .count();
+    assert!(counted > 1000, "{counted} leaves counted");
+    assert!(counted <= placed, "{counted} counted, {placed} placed on the shoots");
+    assert!(counted * 2 > placed, "{counted} counted, {placed} placed on the shoots");
+
+    // Room for half the counted leaves: refused while growing, at a stroke before the
+    // last, and fast (the strokes after it are not grown).
+    let budget = Budget { vertices: counted / 2 * LEAF_VERTICES, ..Budget::default() };
+    match build_within(&doc, budget) {
+        Err(Error::Grow(e @ GrowError::TooManyLeaves { stroke, leaves, limit })) => {
+            assert!(stroke < doc.strokes.len() - 1, "{e}");
+            assert!(leaves > limit && limit <= counted / 2, "{e}");
+            assert!(e.to_string().contains("lower leaves.density"), "{e}");
+        }
+        other => panic!("{:?}", other.map(|b| b.mesh.triangle_count())),
+    }
+    // Within a budget the mesh fits, it builds as before.
+    let fits = Budget { vertices: full.mesh.positions.len(), ..Budget::default() };
+    assert_eq!(build_within(&doc, fits).unwrap().mesh.positions, full.mesh.positions);
+
+    // An operation may copy onto a shoot, which then has children: nothing is counted,
+    // and the mesher decides.
+    let mut copied = doc.clone();
+    copied.operations =
+        serde_json::from_str(r#"[{"op":"multiply","example":1,"jitter":0.3}]"#).expect("an operation");
+    assert_eq!(build_within(&copied, Budget::default()).unwrap().grow.shoot_leaves, 0);
+}

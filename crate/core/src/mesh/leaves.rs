@@ -373,6 +373,24 @@ pub(super) fn certain_leaves(s: &Scratch, b: &Branch, bi: usize, from: f32, leav
     along + rosette
 }
 
+/// How many leaves, without leaf paint, a leafy L-system shoot of order 1 or more gets at
+/// least when its curve is at least `len` long: [`certain_leaves`] bounded from below
+/// without the curve, for the grower to refuse a tree whose brush strokes' leaves cannot
+/// fit before it finishes growing (`core::grow`). With `d` the density and `b` the bare
+/// fraction, the node count `⌊d·len + u⌋` is over `d·len − 1`, and the first covered
+/// node `⌈b·n − ½ + j⌉` is under `b·n + ½ + j`, so more than `(1 − b)(d·len − 1) − ½ − j`
+/// nodes are covered; the rosette at the tip counts unless the shoot is a stub (shorter
+/// than half a leaf).
+pub fn shoot_leaves_at_least(len: f32, leaves: &LeafSettings) -> f32 {
+    if !(len > 0.0 && len.is_finite()) || !leaves.active() {
+        return 0.0;
+    }
+    let nodes = (1.0 - BARE_FRACTION) * (leaves.density * len - 1.0) - 0.5 - NODE_JITTER;
+    let along = nodes.max(0.0) * leaves_per_node(leaves.arrangement) as f32;
+    let rosette = if len < 0.5 * leaves.size { 0.0 } else { leaves.cluster as f32 };
+    along + rosette
+}
+
 /// Places the leaves of branch `bi` along its scratch curve (see the module docs), as
 /// long as `out` stays within `room` leaves; `false` (some of the branch's leaves
 /// perhaps placed) when it would not.

@@ -19,7 +19,7 @@ pub mod tube;
 pub use leaves::{
     LEAF_BRUSH_RADIUS_PX, LEAF_TRIANGLES, LEAF_VARIANTS, LEAF_VERTICES, LeafPaint, LeafPlacement,
     LeafSettings, LeafTemplate, leaf_placements, leaf_starts, leaf_template, leaf_variant, leafy_branches,
-    leaves_per_node,
+    leaves_per_node, shoot_leaves_at_least,
 };
 pub use tube::{BARK_TILE, UV_MIN_RADIUS, bark_repeats};
 
