@@ -382,7 +382,7 @@ pub(super) fn certain_leaves(s: &Scratch, b: &Branch, bi: usize, from: f32, leav
 /// nodes are covered; the rosette at the tip counts unless the shoot is a stub (shorter
 /// than half a leaf).
 pub fn shoot_leaves_at_least(len: f32, leaves: &LeafSettings) -> f32 {
-    if !(len > 0.0 && len.is_finite()) || !leaves.active() {
+    if !(len > 0.0 && len.is_finite() && leaves.active()) {
         return 0.0;
     }
     let nodes = (1.0 - BARE_FRACTION) * (leaves.density * len - 1.0) - 0.5 - NODE_JITTER;
