@@ -1,13 +1,54 @@
 // The app's page (index.html): the editor on the whole window, with the example named
 // in `?example=` (the oak by default), or the drawing a share link carries in its
 // fragment (`#doc=…`), opened as an undoable edit over whatever was there. The handle is
-// `window.treesketch`.
+// `window.treesketch` (a new one after a lost GPU device: see `onGpuLost`).
 import { documentFromLink, mount } from "./treesketch.js";
 
 const status = document.getElementById("status");
+const app = document.getElementById("app");
+const example = new URLSearchParams(location.search).get("example") ?? "oak";
+
+/** Shows `text` in the page's note line (`#gpu-note`). */
+function note(text) {
+  let p = document.getElementById("gpu-note");
+  if (!p) {
+    p = document.createElement("p");
+    p.id = "gpu-note";
+    p.className = "error";
+    document.body.append(p);
+  }
+  p.textContent = text;
+}
+
+// A lost GPU device: the app starts again on a new one with the drawing it had (its
+// undo history afresh); more than three losses in a minute ask for a reload instead.
+const losses = [];
+function onGpuLost(message) {
+  // Not inside the app's frame, which told of it.
+  queueMicrotask(async () => {
+    const now = Date.now();
+    while (losses.length && now - losses[0] > 60_000) losses.shift();
+    if (losses.length >= 3) {
+      note(`${message}; the GPU was lost too often: reload the page (your drawing is kept)`);
+      return;
+    }
+    losses.push(now);
+    const old = window.treesketch;
+    const json = old.save();
+    old.destroy();
+    old.free();
+    window.treesketch = null;
+    try {
+      window.treesketch = await mount(app, { document: json, onGpuLost });
+      note(`${message}; the view was started again with your drawing`);
+    } catch (e) {
+      note(`${message}, and treesketch could not start again: ${e?.message ?? e} (reload the page)`);
+    }
+  });
+}
+
 try {
-  const example = new URLSearchParams(location.search).get("example") ?? "oak";
-  window.treesketch = await mount(document.getElementById("app"), { example });
+  window.treesketch = await mount(app, { example, onGpuLost });
   status.remove();
   if (location.hash.startsWith("#doc=")) {
     try {

@@ -101,7 +101,8 @@ const REMOUNT = new Set(["mode", "readonly", "autosave-key"]);
  * `change` ({document}: JSON, after every committed edit the person makes),
  * `export` ({filename, mime, bytes}: a file saved from the panel), `select` ({stroke}:
  * the selected stroke's index, or null), `error` ({code,
- * message}: `mount`, `load` or `build`).
+ * message}: `mount`, `load`, `build`, or `gpu` when the GPU device was lost and the app
+ * started again on a new one with the drawing).
  */
 export class TreeSketchElement extends HTMLElement {
   static observedAttributes = ["example", "src", "mode", "readonly", "tool", "autosave-key"];
@@ -116,6 +117,8 @@ export class TreeSketchElement extends HTMLElement {
   /** Whether a mount is under way, and the errors reported meanwhile (sent after it). */
   #mounting = false;
   #pending = [];
+  /** When the app was last started again on a new GPU device ([`#recover`]), ms. */
+  #recoveredAt = [];
 
   constructor() {
     super();
@@ -268,7 +271,33 @@ export class TreeSketchElement extends HTMLElement {
     }
   }
 
-  async #start() {
+  /**
+   * The GPU device was lost: the app is started again, on a new device, with the
+   * drawing it had (its undo history starts afresh), and an `error` event with code
+   * `gpu` says so once it is ready. More than three losses within a minute are left as
+   * they are: the status line asks for a reload.
+   */
+  #recover(message) {
+    const now = Date.now();
+    this.#recoveredAt = this.#recoveredAt.filter((t) => now - t < 60_000);
+    if (this.#recoveredAt.length >= 3 || !this.#handle) {
+      this.#error("gpu", `${message}; the GPU was lost too often: reload the page (your drawing is kept)`);
+      return;
+    }
+    this.#recoveredAt.push(now);
+    let json;
+    try {
+      json = this.#handle.save();
+    } catch {
+      json = undefined;
+    }
+    this.#stop();
+    this.#start(json);
+    this.#error("gpu", `${message}; the view was started again with your drawing`);
+  }
+
+  /** Mounts the app, with `documentJson` when given, else from the attributes. */
+  async #start(documentJson) {
     const generation = ++this.#generation;
     this.#mounting = true;
     const box = document.createElement("div");
@@ -282,10 +311,11 @@ export class TreeSketchElement extends HTMLElement {
     try {
       await loadModule();
       if (generation !== this.#generation) return;
-      let documentJson;
       const src = this.getAttribute("src");
       const example = this.getAttribute("example");
-      if (src) documentJson = (await this.#fetchDocument(src)) ?? undefined;
+      if (documentJson !== undefined) {
+        // A remount after a lost device: the drawing it had.
+      } else if (src) documentJson = (await this.#fetchDocument(src)) ?? undefined;
       else if (example) documentJson = this.#example(example) ?? undefined;
       if (generation !== this.#generation) return;
       const key = this.getAttribute("autosave-key");
@@ -303,6 +333,7 @@ export class TreeSketchElement extends HTMLElement {
         onError: (code, message) => later(() => this.#error(code, message)),
         onExport: (filename, mime, bytes) => later(() => this.#emit("export", { filename, mime, bytes })),
         onSelect: (stroke) => later(() => this.#emit("select", { stroke })),
+        onGpuLost: (message) => later(() => this.#recover(message)),
       });
       if (generation !== this.#generation) {
         handle.destroy();

@@ -79,6 +79,11 @@ pub trait Host {
     /// The selection changed: the selected stroke's index, or `None` (told once a
     /// frame, after the frame that changed it). The web widget's `select` event.
     fn selected(&self, _stroke: Option<usize>) {}
+    /// The GPU device was lost (a driver reset, a GPU process that crashed, a context
+    /// the browser took back): nothing more can be drawn with it, and the status line
+    /// says so. Told once, on the first frame after. A host that can make a new device
+    /// starts the app again on it with [`TreesketchApp::document`]; the web widget does.
+    fn gpu_lost(&self, _message: &str) {}
 }
 
 /// How the app starts after the page died while building: the drawing (the latest
@@ -330,6 +335,11 @@ pub struct TreesketchApp {
     gpu_errors: GpuErrors,
     /// How many such messages have been shown so far.
     gpu_errors_seen: u64,
+    /// Set by the device-lost handler (the message), taken by the next frame, which
+    /// tells the host ([`Host::gpu_lost`]).
+    gpu_lost: GpuLost,
+    /// Whether the device was lost (the scene is no longer drawn).
+    device_lost: bool,
     /// Frames that reported GPU errors since the tree last changed; the first ones
     /// re-create the mesh buffers, after that the scene is drawn empty so that the rest
     /// of the UI (and the message) still shows, until the next edit tries again.
@@ -360,6 +370,9 @@ struct SettingsEdit {
 
 /// Messages from the device's uncaptured-error and device-lost handlers.
 type GpuErrors = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
+
+/// The message of a device loss, until a frame takes it.
+type GpuLost = std::sync::Arc<std::sync::Mutex<Option<String>>>;
 
 /// Most GPU messages kept between frames (a broken pipeline reports on every draw).
 const GPU_ERRORS_KEPT: usize = 8;
@@ -406,12 +419,12 @@ impl TreesketchApp {
                 report_gpu_error(&errors, format!("GPU error: {e}"));
                 ctx.request_repaint();
             }));
-            let (errors, ctx) = (app.gpu_errors.clone(), cc.egui_ctx.clone());
+            let (lost, ctx) = (app.gpu_lost.clone(), cc.egui_ctx.clone());
             rs.device.set_device_lost_callback(move |reason, message| {
-                report_gpu_error(
-                    &errors,
-                    format!("the GPU device was lost ({reason:?}: {message}); reload the page to draw again"),
-                );
+                // Told on the next frame (when the app is gone, no frame comes).
+                if let Ok(mut l) = lost.lock() {
+                    *l = Some(format!("the GPU device was lost ({reason:?}: {message})"));
+                }
                 ctx.request_repaint();
             });
         }
@@ -471,6 +484,8 @@ impl TreesketchApp {
             preview: None,
             gpu_errors: Default::default(),
             gpu_errors_seen: 0,
+            gpu_lost: Default::default(),
+            device_lost: false,
             gpu_error_frames: 0,
             gpu_remade_at: 0,
             safe: None,
@@ -847,7 +862,7 @@ impl TreesketchApp {
     }
 
     fn upload_mesh(&mut self) {
-        if !self.mesh_dirty {
+        if !self.mesh_dirty || self.device_lost {
             return;
         }
         let Some(rs) = &self.render_state else { return };
@@ -867,6 +882,29 @@ impl TreesketchApp {
         self.mesh_dirty = false;
     }
 
+    /// The GPU device is lost (`message` says how): the scene is no longer drawn or
+    /// uploaded, the status line says so, and the host is told once
+    /// ([`Host::gpu_lost`]) so that it can start the app again on a new device. The
+    /// document, its history and the export are untouched. The device-lost handler
+    /// calls it on the next frame; a host that learns of a loss itself (a WebGL
+    /// context lost) calls it directly.
+    pub fn lose_device(&mut self, message: &str) {
+        if self.device_lost {
+            return;
+        }
+        self.device_lost = true;
+        self.status = Some(Status { text: format!("{message}; your drawing is kept"), error: true });
+        self.host.gpu_lost(message);
+        if let Some(ctx) = &self.ctx {
+            ctx.request_repaint();
+        }
+    }
+
+    /// Whether the GPU device was lost ([`TreesketchApp::lose_device`]).
+    pub fn device_lost(&self) -> bool {
+        self.device_lost
+    }
+
     /// The wgpu device, when the app runs on a GPU.
     pub fn device(&self) -> Option<wgpu::Device> {
         self.render_state.as_ref().map(|rs| rs.device.clone())
@@ -882,6 +920,10 @@ impl TreesketchApp {
             done(Err("no GPU".to_owned()));
             return;
         };
+        if self.device_lost {
+            done(Err("the GPU device was lost".to_owned()));
+            return;
+        }
         let renderer = rs.renderer.read();
         let Some(res) = renderer.callback_resources.get::<ViewResources>() else {
             done(Err("the view has not been set up".to_owned()));
@@ -1316,7 +1358,7 @@ impl TreesketchApp {
         let ppp = ui.ctx().pixels_per_point();
         let size_px =
             [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
-        if self.render_state.is_some() {
+        if self.render_state.is_some() && !self.device_lost {
             let camera = self.orbit.camera_for(rect.width(), rect.height());
             ui.painter().add(egui_wgpu::Callback::new_paint_callback(
                 rect,
@@ -1384,6 +1426,9 @@ impl TreesketchApp {
         if self.selected != self.told_selection {
             self.told_selection = self.selected;
             self.host.selected(self.selected);
+        }
+        if let Some(message) = self.gpu_lost.lock().ok().and_then(|mut l| l.take()) {
+            self.lose_device(&message);
         }
         self.upload_mesh();
         let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
@@ -2258,6 +2303,32 @@ mod tests {
         fn build_failed(&self, message: &str) {
             self.0.lock().unwrap().push(format!("failed {message}"));
         }
+        fn gpu_lost(&self, message: &str) {
+            self.0.lock().unwrap().push(format!("lost {message}"));
+        }
+    }
+
+    #[test]
+    fn a_lost_device_is_shown_told_once_and_keeps_the_drawing() {
+        let told = Told::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("oak").map(str::to_owned),
+            host: Box::new(told.clone()),
+            ..Options::default()
+        });
+        let before = a.document().clone();
+        assert!(!a.device_lost());
+        a.lose_device("the WebGL context was lost");
+        a.lose_device("the WebGL context was lost");
+        assert!(a.device_lost());
+        assert_eq!(*told.0.lock().unwrap(), ["lost the WebGL context was lost"], "told once");
+        let status = a.status_text().unwrap_or_default();
+        assert!(status.contains("was lost") && status.contains("your drawing is kept"), "{status}");
+        // The drawing, its tree and its export are untouched; nothing can be read back.
+        assert_eq!(a.document(), &before);
+        assert!(a.built().is_some());
+        assert!(a.export_glb().is_ok_and(|b| b.starts_with(b"glTF")));
+        a.read_view_pixels(|r| assert!(r.is_err()));
     }
 
     #[test]

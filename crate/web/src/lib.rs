@@ -27,8 +27,11 @@
 //! committed edit, with the document (not after the page's own `load`); `onError(code,
 //! message)` when a build fails (`code` is `"build"`; the drawing is kept);
 //! `onExport(filename, mime, bytes)` when the person saves a file from the panel;
-//! `onSelect(stroke)` when the selection changes (the stroke's index, or null).
-//! Every mount owns its own app, history and GPU resources; nothing is global. It
+//! `onSelect(stroke)` when the selection changes (the stroke's index, or null);
+//! `onGpuLost(message)` once when the GPU device is lost (WebGPU's device-lost handler,
+//! or WebGL's `webglcontextlost`): the app has stopped drawing and says so, the
+//! document is still there to `save()`, and the page may destroy the handle and mount
+//! again with it (the `<tree-sketch>` element and the app's page do). Every mount owns its own app, history and GPU resources; nothing is global. It
 //! fetches nothing from the network. `web/treesketch.js` registers the `<tree-sketch>`
 //! element on top of this (see `docs/WIDGET.md`).
 //!

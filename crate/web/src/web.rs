@@ -364,6 +364,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         on_error: get_function(&options, "onError"),
         on_export: get_function(&options, "onExport"),
         on_select: get_function(&options, "onSelect"),
+        on_gpu_lost: get_function(&options, "onGpuLost"),
     };
     let app_options = Options {
         document: initial,
@@ -400,6 +401,16 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
             app_runner.app_mut::<TreesketchApp>().page_leaving();
         })
         .map_err(|e| js_err(format!("could not listen for pagehide: {e:?}")))?;
+    // WebGL tells of a lost context on the canvas (wgpu's device-lost handler, which
+    // tells of a lost WebGPU device, is not called for it). Taking the event's default
+    // leaves the context for good; the host starts the app again on a new one.
+    let target: &web_sys::EventTarget = canvas.as_ref();
+    runner
+        .add_event_listener(target, "webglcontextlost", |event: web_sys::Event, app_runner| {
+            event.prevent_default();
+            app_runner.app_mut::<TreesketchApp>().lose_device("the WebGL context was lost");
+        })
+        .map_err(|e| js_err(format!("could not listen for webglcontextlost: {e:?}")))?;
     // In the capture phase it runs before the runner's listeners whenever it is added.
     let pen = PenListener::install(&canvas, pen)?;
     let dropped = DropListener::install(&canvas, inbox_for_drop, repaint_for_drop)?;
@@ -483,7 +494,7 @@ impl Handle {
     /// A JSON summary: strokes, branches, trunks, triangles, backend, frames, cameras
     /// (the distinct cameras strokes were drawn under), safe (whether safe mode is on),
     /// error (why the drawing did not build, or null), gpuErrors (how many errors the GPU
-    /// reported on its own), status (the status line's text, or null).
+    /// reported on its own), gpuLost (whether its device was lost), status (the status line's text, or null).
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -509,6 +520,7 @@ impl Handle {
                 "safe": a.safe_mode(),
                 "error": a.build_error(),
                 "gpuErrors": a.gpu_errors_seen(),
+                "gpuLost": a.device_lost(),
                 "status": a.status_text(),
                 "viewer": a.is_viewer(),
                 "tool": a.tool().name(),
@@ -568,6 +580,30 @@ impl Handle {
         Ok(obj.into())
     }
 
+    /// Loses the GPU device on purpose, as a driver reset would (for tests of the
+    /// recovery): the WebGL2 context through `WEBGL_lose_context`, the WebGPU device by
+    /// destroying it. The app then stops drawing and calls the mount's `onGpuLost`.
+    #[wasm_bindgen(js_name = loseGpu)]
+    pub fn lose_gpu(&self) -> Result<(), JsError> {
+        // A canvas drawn by WebGPU has no WebGL2 context to give (`null`).
+        if let Ok(Some(gl)) = self.canvas.get_context("webgl2") {
+            let ext = js_sys::Reflect::get(&gl, &JsValue::from_str("getExtension"))
+                .ok()
+                .and_then(|f| f.dyn_into::<js_sys::Function>().ok())
+                .and_then(|f| f.call1(&gl, &JsValue::from_str("WEBGL_lose_context")).ok())
+                .filter(|e| !e.is_null() && !e.is_undefined())
+                .ok_or_else(|| js_err("this WebGL2 context cannot be lost on purpose"))?;
+            let lose = js_sys::Reflect::get(&ext, &JsValue::from_str("loseContext"))
+                .ok()
+                .and_then(|f| f.dyn_into::<js_sys::Function>().ok())
+                .ok_or_else(|| js_err("WEBGL_lose_context has no loseContext"))?;
+            lose.call0(&ext).map_err(|_| js_err("loseContext failed"))?;
+            return Ok(());
+        }
+        self.with_app(|a| a.device())?.ok_or_else(|| js_err("no GPU"))?.destroy();
+        Ok(())
+    }
+
     /// Stops the app and removes the canvas it created.
     pub fn destroy(&self) {
         self.pen.remove();
@@ -613,11 +649,12 @@ struct WebHost {
     /// them ([`PenListener`]).
     pen: Rc<Cell<Option<PenSample>>>,
     /// The page's callbacks (mount options `onChange`, `onError`, `onExport`,
-    /// `onSelect`).
+    /// `onSelect`, `onGpuLost`).
     on_change: Option<js_sys::Function>,
     on_error: Option<js_sys::Function>,
     on_export: Option<js_sys::Function>,
     on_select: Option<js_sys::Function>,
+    on_gpu_lost: Option<js_sys::Function>,
 }
 
 impl Host for WebHost {
@@ -647,6 +684,12 @@ impl Host for WebHost {
     fn selected(&self, stroke: Option<usize>) {
         if let Some(f) = &self.on_select {
             let _ = f.call1(&JsValue::NULL, &stroke.map_or(JsValue::NULL, |s| JsValue::from(s as u32)));
+        }
+    }
+
+    fn gpu_lost(&self, message: &str) {
+        if let Some(f) = &self.on_gpu_lost {
+            let _ = f.call1(&JsValue::NULL, &JsValue::from_str(message));
         }
     }
 
