@@ -3,6 +3,7 @@
 #   document  document parse and build (within a 64 MB budget)
 #   lsystem   L-system parse, derive and interpret
 #   scan      point-cloud read, placement, automatic trace and finish
+#   share     share-link read (base64url, inflate, parse) and its round trip
 # Each starts from its kept corpus (fuzz/corpus/TARGET, read only); what it finds new
 # goes to target/fuzz-corpus/TARGET. A crash, a panic, a leak or an input that takes
 # over 10 s fails the run, its input saved under fuzz/artifacts/TARGET.
@@ -13,7 +14,7 @@ seconds="${1:-60}"
 : "${CARGO_TARGET_DIR:=$HOME/.cache/treesketch/target}"
 export CARGO_TARGET_DIR
 mkdir -p target
-for target in document lsystem scan; do
+for target in document lsystem scan share; do
   scratch="$PWD/target/fuzz-corpus/$target"
   log="$PWD/target/fuzz-$target.log"
   mkdir -p "$scratch"
