@@ -67,7 +67,7 @@ cargo build --locked --release -p treesketch-cli
 node --test tests/compare/
 TREESKETCH_BIN="$CARGO_TARGET_DIR/release/treesketch" node tests/compare/check.mjs
 
-step "fuzz: document parse and build, L-system parse, derive and interpret, scan read and trace (60 s each, nightly)"
+step "fuzz: document parse and build, L-system parse, derive and interpret, scan read and trace, share-link read (60 s each, nightly)"
 ./scripts/fuzz.sh 60
 
 step "build the web app"
