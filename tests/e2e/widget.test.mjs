@@ -2,7 +2,7 @@
 // (web/demo.html) puts an editor and a viewer side by side, served under a strict
 // Content-Security-Policy. Driven with real pointer events: a stroke drawn in the
 // editor reaches the viewer through the editor's `change` event; a scribble over it
-// erases it; the viewer orbits and never draws; each species draws its own leaves;
+// erases it; a slash across it cuts it; the viewer orbits and never draws; each species draws its own leaves;
 // attributes, methods and the `error` event; a document dropped on it opens, and its
 // share link opens it in the app's page; styles do not cross the shadow root; an element taken off the page and put back mounts again,
 // 20 times over without its memory growing.
@@ -158,6 +158,28 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       await waitFor("change", changesBefore + 1, "the erasure is a change");
       await on(page, "editor", (el) => el.undo());
       await until("editor", (s) => s.strokes === oak.strokes + 1, "the erased limb came back");
+
+      // A short slash across the new limb's outer half cuts it there (one change, no new
+      // stroke), and undo brings it back whole.
+      const lastStroke = async () => JSON.parse(await on(page, "editor", (el) => el.save())).strokes.at(-1).points;
+      const length = (p) => p.slice(1).reduce((sum, q, i) => sum + Math.hypot(q[0] - p[i][0], q[1] - p[i][1]), 0);
+      const whole = await lastStroke();
+      const changesAtCut = (await events()).filter((e) => e.name === "change").length;
+      await drawIn(editorView, [[0.23, 0.37], [0.25, 0.34], [0.27, 0.31]]);
+      await waitFor("change", changesAtCut + 1, "the cut is a change");
+      const afterCut = await until("editor", (s) => s.frames > 0, "the cut limb is drawn");
+      assert.equal(afterCut.strokes, oak.strokes + 1, `a cut adds no stroke (status: ${afterCut.status})`);
+      const cutLimb = await lastStroke();
+      assert.ok(length(cutLimb) < length(whole) - 20, `the limb is shorter: ${length(cutLimb)} px of ${length(whole)}`);
+      // It ends where the slash crossed it (the stroke's points are the view's pixels).
+      const end = cutLimb.at(-1);
+      const centre = [0.25 * editorView.w, 0.34 * editorView.h];
+      assert.ok(Math.hypot(end[0] - centre[0], end[1] - centre[1]) < 6, `the cut limb ends at ${end}, the slash crossed at ${centre}`);
+      assert.match(afterCut.status ?? "", /^cut stroke/);
+      await on(page, "editor", (el) => el.undo());
+      await until("editor", (s) => s.strokes === oak.strokes + 1, "undo after the cut");
+      assert.deepEqual(await lastStroke(), whole, "undo brings the whole limb back");
+      log(`cut: the limb ${length(whole).toFixed(0)} → ${length(cutLimb).toFixed(0)} px, and back`);
       const shot = await on(page, "viewer", async (el) => {
         const blob = await el.screenshot();
         const bmp = await createImageBitmap(blob);

@@ -1,7 +1,14 @@
 //! Gestures drawn with the branch tool: a scribble over a branch erases it, with every
-//! branch that grows from it, as in Okabe, Owada & Igarashi 2005 ("Interactive design of
-//! botanical trees using freehand sketches and example-based editing"), where the person
-//! "scribbles over a branch" to delete it.
+//! branch that grows from it, and a short stroke across a branch cuts it there, as in
+//! Okabe, Owada & Igarashi 2005 ("Interactive design of botanical trees using freehand
+//! sketches and example-based editing"), where the person "scribbles over a branch" to
+//! delete it and draws a stroke across it to cut it.
+//!
+//! A cut is a slash: at most [`CUT_MAX_PX`] long from end to end, at least
+//! [`CUT_MIN_PX`], and straight (its path at most [`CUT_STRAIGHTNESS`] times its
+//! chord) ([`is_slash`]); the app then asks that it cross exactly one drawn branch,
+//! between [`CUT_FROM`] and `1 − CUT_FROM` of its chord (a new limb starts on its
+//! branch and leaves it, so it never crosses it in the middle).
 //!
 //! A scribble is told from a branch by its shape alone, before anything is lifted: the
 //! path is resampled every [`STEP`] pixels (so the pointer's jitter does not count) and
@@ -18,6 +25,41 @@ pub const TURN_DEGREES: f32 = 120.0;
 pub const TURNS: usize = 3;
 /// A scribble's path is at least this many times its bounds' diagonal.
 pub const LENGTH_RATIO: f32 = 2.5;
+
+/// Longest chord of a cut, pixels.
+pub const CUT_MAX_PX: f32 = 120.0;
+/// Shortest chord of a cut, pixels.
+pub const CUT_MIN_PX: f32 = 12.0;
+/// A cut's path is at most this many times its chord.
+pub const CUT_STRAIGHTNESS: f32 = 1.25;
+/// A cut crosses its branch at least this far along its chord, and as far from its end.
+pub const CUT_FROM: f32 = 0.2;
+
+/// Whether the pointer path `points` (pixels) has a cut's shape (see the module docs).
+pub fn is_slash(points: &[[f32; 2]]) -> bool {
+    let (Some(a), Some(b)) = (points.first(), points.last()) else { return false };
+    let chord = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let path: f32 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+    chord.is_finite()
+        && path.is_finite()
+        && (CUT_MIN_PX..=CUT_MAX_PX).contains(&chord)
+        && path <= CUT_STRAIGHTNESS * chord
+}
+
+/// Where segment `a`→`b` crosses segment `c`→`d`, strictly inside both: the parameters
+/// along each, or `None` when they do not cross (or are parallel).
+pub fn crossing(a: [f32; 2], b: [f32; 2], c: [f32; 2], d: [f32; 2]) -> Option<(f32, f32)> {
+    let r = [b[0] - a[0], b[1] - a[1]];
+    let q = [d[0] - c[0], d[1] - c[1]];
+    let den = r[0] * q[1] - r[1] * q[0];
+    if den.abs() < 1e-9 {
+        return None;
+    }
+    let w = [c[0] - a[0], c[1] - a[1]];
+    let t = (w[0] * q[1] - w[1] * q[0]) / den;
+    let u = (w[0] * r[1] - w[1] * r[0]) / den;
+    ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then_some((t, u))
+}
 
 /// The path resampled every [`STEP`] pixels of its length (its first point, then one
 /// point each time the path has run `STEP` further): what [`is_scribble`] judges, and
@@ -114,6 +156,32 @@ mod tests {
         assert!(!is_scribble(&[[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]]));
         assert!(!is_scribble(&[[f32::NAN, 0.0]; 40]));
         assert!(!is_scribble(&[]));
+    }
+
+    #[test]
+    fn a_short_straight_stroke_is_a_slash_and_a_long_or_curved_one_is_not() {
+        let line = |len: f32| {
+            (0..=10).map(|i| [100.0 + len * i as f32 / 10.0, 200.0 + i as f32]).collect::<Vec<_>>()
+        };
+        assert!(is_slash(&line(60.0)));
+        assert!(!is_slash(&line(200.0)), "too long");
+        assert!(!is_slash(&line(5.0)), "too short");
+        // A hook: the same chord, a path half as long again.
+        let hook: Vec<[f32; 2]> = (0..=20)
+            .map(|i| i as f32 / 20.0)
+            .map(|t| [100.0 + 60.0 * t, 200.0 - 60.0 * (std::f32::consts::PI * t).sin()])
+            .collect();
+        assert!(!is_slash(&hook));
+        assert!(!is_slash(&[]));
+        assert!(!is_slash(&[[f32::NAN, 0.0], [40.0, 0.0]]));
+    }
+
+    #[test]
+    fn segments_cross_where_they_meet() {
+        let (t, u) = crossing([0.0, 0.0], [10.0, 0.0], [4.0, -5.0], [4.0, 5.0]).unwrap();
+        assert!((t - 0.4).abs() < 1e-6 && (u - 0.5).abs() < 1e-6);
+        assert_eq!(crossing([0.0, 0.0], [10.0, 0.0], [12.0, -5.0], [12.0, 5.0]), None);
+        assert_eq!(crossing([0.0, 0.0], [10.0, 0.0], [0.0, 1.0], [10.0, 1.0]), None, "parallel");
     }
 
     #[test]

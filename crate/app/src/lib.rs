@@ -1188,6 +1188,7 @@ impl TreesketchApp {
         ("Leaves", "paint where leaves go"),
         ("Select", "click a branch (the example to multiply, the brush to edit)"),
         ("Erase", "scribble over a branch (back and forth a few times)"),
+        ("Cut", "a short straight slash across a branch cuts it there"),
         ("Delete / Backspace", "remove the selected stroke and what grows from it"),
         ("Orbit", "right drag, two fingers, or the Orbit tool"),
         ("Pan", "middle drag, Shift + right drag, or three fingers"),
@@ -1332,6 +1333,8 @@ impl TreesketchApp {
                 };
                 if stroke.tool == Tool::Branch && gesture::is_scribble(&stroke.points) {
                     self.erase_scribbled(&stroke.points, &camera);
+                } else if stroke.tool == Tool::Branch && self.cut_slashed(&stroke.points, &camera) {
+                    // A slash across a branch cut it.
                 } else {
                     self.add_stroke(stroke);
                 }
@@ -1670,6 +1673,120 @@ impl TreesketchApp {
             None => "a scribble erases the branch under it; there was none under this one".to_owned(),
         };
         self.status = Some(Status { text, error: false });
+    }
+
+    /// The drawn branch a slash drawn under `camera` cuts ([`gesture`]): it has a cut's
+    /// shape and crosses exactly one drawn branch, between [`gesture::CUT_FROM`] and
+    /// `1 − CUT_FROM` of its chord. The branch's stroke, and where the slash crosses its
+    /// lifted branch: the segment and the fraction along it.
+    fn slashed(&self, points: &[[f32; 2]], camera: &treesketch_core::Camera) -> Option<(usize, usize, f32)> {
+        if !gesture::is_slash(points) {
+            return None;
+        }
+        let (a, b) = (*points.first()?, *points.last()?);
+        let built = self.built.as_ref()?;
+        let (mut crossings, mut cut) = (0usize, None);
+        for l in &built.lifted {
+            if self.doc.strokes.get(l.stroke).is_none_or(|s| s.tool == Tool::Leaf) {
+                continue;
+            }
+            let q: Option<Vec<[f32; 2]>> =
+                l.points.iter().map(|p| camera.project(*p).map(|v| [v.x, v.y])).collect();
+            for (k, w) in q.unwrap_or_default().windows(2).enumerate() {
+                if let Some((t, u)) = gesture::crossing(a, b, w[0], w[1]) {
+                    crossings += 1;
+                    if (gesture::CUT_FROM..=1.0 - gesture::CUT_FROM).contains(&t) {
+                        cut = Some((l.stroke, k, u));
+                    }
+                }
+            }
+        }
+        cut.filter(|_| crossings == 1)
+    }
+
+    /// Cuts the branch a slash drawn under `camera` crosses ([`TreesketchApp::slashed`]):
+    /// its stroke ends where the slash crossed it, and every drawn stroke that grows
+    /// from its branch beyond that point goes, with what grows from those (one undo
+    /// brings it all back). A cut within a few pixels of the stroke's start deletes it.
+    /// `false`, with nothing changed, when `points` is no cut.
+    pub fn cut_slashed(&mut self, points: &[[f32; 2]], camera: &treesketch_core::Camera) -> bool {
+        use treesketch_core::skeleton::{Source, polyline_length};
+        let Some((stroke, seg, f)) = self.slashed(points, camera) else { return false };
+        let Some(built) = &self.built else { return false };
+        let Some(lifted) = built.lifted.iter().find(|l| l.stroke == stroke) else { return false };
+        let (Some(&p0), Some(&p1)) = (lifted.points.get(seg), lifted.points.get(seg + 1)) else {
+            return false;
+        };
+        let at = p0.lerp(p1, f);
+        // The cut's arc-length parameter on the branch, as children's attachments are given.
+        let total = polyline_length(&lifted.points);
+        let upto = polyline_length(&lifted.points[..=seg]) + p0.distance(at);
+        let t_cut = if total > 0.0 { upto / total } else { 0.0 };
+        // Drawn strokes that leave the branch beyond the cut, with their descendants.
+        let branches = &built.skeleton.branches;
+        let own = branches.iter().position(|b| b.stroke == Some(stroke) && b.source == Source::Drawn);
+        let beyond: Vec<usize> = branches
+            .iter()
+            .filter(|b| own.is_some() && b.parent == own && b.source == Source::Drawn && b.attach.t > t_cut)
+            .filter_map(|b| b.stroke)
+            .filter(|&s| s != stroke)
+            .collect();
+        let mut doomed = std::collections::BTreeSet::new();
+        for s in beyond {
+            doomed.extend(self.with_descendants(s));
+        }
+        // Where the cut lies among the stroke's own points, under its own camera.
+        let Some(original) = self.doc.strokes.get(stroke) else { return false };
+        let Some(q) = self.doc.camera_for(original).project(at) else { return false };
+        let q = [q.x, q.y];
+        let raw = &original.points;
+        let dist = |i: usize| {
+            let (a, b) = (glam::Vec2::from(raw[i]), glam::Vec2::from(raw[i + 1]));
+            treesketch_core::lift::field::point_segment_distance(glam::Vec2::from(q), a, b)
+        };
+        let Some(j) = (0..raw.len().saturating_sub(1)).min_by(|&i, &k| dist(i).total_cmp(&dist(k))) else {
+            return false;
+        };
+        let kept = (raw[j][0] - q[0]).hypot(raw[j][1] - q[1])
+            + raw[..=j].windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum::<f32>();
+        if kept < 2.0 {
+            // Cut at its very base: the branch goes.
+            let n = self.delete_stroke(stroke);
+            self.status = Some(Status {
+                text: format!("cut at its base: erased {n} stroke(s) (undo brings them back)"),
+                error: false,
+            });
+            return true;
+        }
+        let before = self.doc.clone();
+        if let Some(s) = self.doc.strokes.get_mut(stroke) {
+            s.points.truncate(j + 1);
+            s.points.push(q);
+            if let Some(p) = &mut s.pressure {
+                p.truncate(j + 1);
+                if let Some(&last) = p.last() {
+                    p.push(last);
+                }
+            }
+            if let Some(t) = &mut s.tilt {
+                t.truncate(j + 1);
+                if let Some(&last) = t.last() {
+                    t.push(last);
+                }
+            }
+        }
+        let removed = self.doc.remove_strokes(&doomed);
+        self.history.push(before);
+        self.selected = None;
+        self.changed();
+        let went = match removed {
+            0 => String::new(),
+            1 => ", and 1 stroke beyond it".to_owned(),
+            n => format!(", and {n} strokes beyond it"),
+        };
+        self.status =
+            Some(Status { text: format!("cut stroke {stroke}{went} (undo brings it back)"), error: false });
+        true
     }
 
     /// Selects the stroke whose branch passes nearest `px` (within 16 px) under `camera`.
@@ -2164,6 +2281,74 @@ mod tests {
     }
 
     #[test]
+    fn a_slash_across_a_limb_cuts_it_there_and_takes_what_grows_beyond() {
+        let (mut a, limb, child) = oak_with_a_forked_limb();
+        let doc = a.document().clone();
+        let camera = doc.camera_for(&doc.strokes[limb]);
+        let built = a.built().unwrap();
+        let branches = &built.skeleton.branches;
+        let child_t = branches.iter().find(|b| b.stroke == Some(child)).unwrap().attach.t;
+        let lifted = built.lifted.iter().find(|l| l.stroke == limb).unwrap();
+        // A point on the limb halfway to where the child leaves it, and a 60 px slash
+        // across the limb there.
+        let arc: Vec<f32> = std::iter::once(0.0)
+            .chain(lifted.points.windows(2).scan(0.0, |s, w| {
+                *s += w[0].distance(w[1]);
+                Some(*s)
+            }))
+            .collect();
+        let total = *arc.last().unwrap();
+        let k = arc.iter().position(|&s| s >= 0.5 * child_t * total).unwrap().clamp(1, arc.len() - 1) - 1;
+        let (p, q) =
+            (camera.project(lifted.points[k]).unwrap(), camera.project(lifted.points[k + 1]).unwrap());
+        let mid = (p + q) * 0.5;
+        let normal = (q - p).perp().normalize() * 30.0;
+        let slash = [[mid.x - normal.x, mid.y - normal.y], [mid.x + normal.x, mid.y + normal.y]];
+        assert!(gesture::is_slash(&slash));
+        // Every drawn branch that leaves the limb beyond the cut goes, with its own.
+        let limb_branch = branches.iter().position(|b| b.stroke == Some(limb)).unwrap();
+        let cut_t = (arc[k] + arc[k + 1]) * 0.5 / total;
+        let beyond: Vec<usize> = branches
+            .iter()
+            .filter(|b| b.parent == Some(limb_branch) && b.source == treesketch_core::skeleton::Source::Drawn)
+            .inspect(|b| {
+                assert!((b.attach.t - cut_t).abs() > 0.05, "no child at the cut: {} {cut_t}", b.attach.t)
+            })
+            .filter(|b| b.attach.t > cut_t)
+            .filter_map(|b| b.stroke)
+            .collect();
+        assert!(beyond.contains(&child), "{beyond:?}");
+        let gone: std::collections::BTreeSet<usize> =
+            beyond.iter().flat_map(|&s| a.with_descendants(s)).collect();
+        let gone = gone.len();
+        assert!(a.cut_slashed(&slash, &camera), "{:?}", a.status.as_ref().map(|s| &s.text));
+        let cut = a.document();
+        assert_eq!(cut.strokes.len(), doc.strokes.len() - gone, "the child went with what grows from it");
+        assert!(!cut.strokes.contains(&doc.strokes[child]));
+        let (before, after) = (&doc.strokes[limb].points, &cut.strokes[limb].points);
+        let length =
+            |p: &[[f32; 2]]| p.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum::<f32>();
+        assert!(length(after) < 0.8 * length(before), "{} px of {}", length(after), length(before));
+        assert_eq!(after[0], before[0], "the limb keeps its base");
+        assert!(a.status.as_ref().is_some_and(|s| s.text.starts_with(&format!("cut stroke {limb}"))));
+        a.undo();
+        assert_eq!(a.document(), &doc, "one undo brings it all back");
+        // In the sky, or too long to be a slash, it is no cut: nothing changes (the app
+        // then draws it as a branch).
+        let sky = [[slash[0][0] + 300.0, slash[0][1] - 300.0], [slash[1][0] + 300.0, slash[1][1] - 300.0]];
+        assert!(!a.cut_slashed(&sky, &camera));
+        let long = [
+            [mid.x - 5.0 * normal.x, mid.y - 5.0 * normal.y],
+            [mid.x + 5.0 * normal.x, mid.y + 5.0 * normal.y],
+        ];
+        assert!(!a.cut_slashed(&long, &camera));
+        // A stroke that starts on the limb and leaves it crosses it at its start: a limb.
+        let limb_start = [[mid.x, mid.y], [mid.x + 2.0 * normal.x, mid.y + 2.0 * normal.y]];
+        assert!(!a.cut_slashed(&limb_start, &camera));
+        assert_eq!(a.document(), &doc);
+    }
+
+    #[test]
     fn two_fingers_orbit_and_three_pan() {
         let start = app().orbit;
         let moved = |fingers| {
@@ -2231,7 +2416,9 @@ mod tests {
         assert!(!a.help, "? closes it");
         // Every gesture and shortcut the app knows is listed.
         let listed: Vec<&str> = TreesketchApp::HELP.iter().map(|(w, _)| *w).collect();
-        for what in ["Draw", "Erase", "Delete / Backspace", "Orbit", "Pan", "Zoom", "Undo", "Redo", "Help"] {
+        for what in
+            ["Draw", "Erase", "Cut", "Delete / Backspace", "Orbit", "Pan", "Zoom", "Undo", "Redo", "Help"]
+        {
             assert!(listed.contains(&what), "{what} is not in the help");
         }
     }
