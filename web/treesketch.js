@@ -186,9 +186,13 @@ export class TreeSketchElement extends HTMLElement {
     return this.#mounted().exportGlb(kind);
   }
 
-  /** The 3D view's last frame as a PNG Blob. */
-  async screenshot() {
-    const { width, height, data } = await this.#mounted().readPixels();
+  /**
+   * The 3D view as a PNG Blob: drawn again at `scale` times its pixels (2 unless
+   * given; 1 is the last frame as shown), without the sky and the ground (transparent
+   * pixels) when `transparent`.
+   */
+  async screenshot({ scale = 2, transparent = false } = {}) {
+    const { width, height, data } = await this.#mounted().readPixels(scale, transparent);
     const canvas = new OffscreenCanvas(width, height);
     const rgba = new Uint8ClampedArray(data.buffer, data.byteOffset, data.byteLength);
     canvas.getContext("2d").putImageData(new ImageData(rgba, width, height), 0, 0);

@@ -1,7 +1,8 @@
 // End to end, as a person uses it: serve the built app (dist/), open it in headless
 // Chromium (Debian's binary, driven by playwright-core) once with WebGPU and once with
 // WebGL2, draw strokes with real pointer events, orbit, draw from the side, undo,
-// export the .glb through the real button and validate the download. Screenshots go
+// export the .glb through the real button and validate the download, and download a
+// screenshot at twice the view's pixels. Screenshots go
 // to target/e2e/ for people to look at.
 //
 // usage: node --test tests/e2e/   (after scripts/build-web.sh)
@@ -90,6 +91,20 @@ for (const backend of Object.keys(BACKENDS)) {
       const report = await validateBytes(readFileSync(file), file);
       assert.equal(report.numErrors, 0, JSON.stringify(report.messages));
       assert.equal(report.numWarnings, 0, JSON.stringify(report.messages));
+
+      // The panel's screenshot: a PNG download of the view at twice its pixels.
+      const shooting = page.waitForEvent("download", { timeout: 120_000 });
+      await click(page, "Screenshot PNG");
+      const shotDownload = await shooting;
+      assert.equal(shotDownload.suggestedFilename(), "treesketch.png");
+      const shotFile = join(out, `screenshot-${backend}.png`);
+      await shotDownload.saveAs(shotFile);
+      const png = readFileSync(shotFile);
+      assert.equal(png.subarray(1, 4).toString(), "PNG");
+      const [pw, ph] = [png.readUInt32BE(16), png.readUInt32BE(20)];
+      const dpr = await page.evaluate(() => window.devicePixelRatio);
+      assert.ok(Math.abs(pw - 2 * view.w * dpr) <= 2 && Math.abs(ph - 2 * view.h * dpr) <= 2, `${pw}×${ph} for a ${view.w}×${view.h} view`);
+      log(`screenshot ${pw}×${ph} (${backend})`);
 
       // Every export kind through the widget API, each validated; the smallest is smallest.
       const sizes = {};

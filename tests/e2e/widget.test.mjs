@@ -180,14 +180,40 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       await until("editor", (s) => s.strokes === oak.strokes + 1, "undo after the cut");
       assert.deepEqual(await lastStroke(), whole, "undo brings the whole limb back");
       log(`cut: the limb ${length(whole).toFixed(0)} → ${length(cutLimb).toFixed(0)} px, and back`);
-      const shot = await on(page, "viewer", async (el) => {
-        const blob = await el.screenshot();
-        const bmp = await createImageBitmap(blob);
+      // Screenshots: the last frame (1×), twice as sharp (the default), and transparent:
+      // PNGs of the view's size, its double, and clear around an opaque tree.
+      const shots = await on(page, "viewer", async (el) => {
+        const decode = async (blob) => {
+          const bmp = await createImageBitmap(blob);
+          const c = new OffscreenCanvas(bmp.width, bmp.height);
+          const g = c.getContext("2d");
+          g.drawImage(bmp, 0, 0);
+          const px = g.getImageData(0, 0, bmp.width, bmp.height).data;
+          let clear = 0;
+          let opaque = 0;
+          for (let i = 3; i < px.length; i += 4) {
+            if (px[i] === 0) clear++;
+            else if (px[i] === 255) opaque++;
+          }
+          return { type: blob.type, width: bmp.width, height: bmp.height, clear, opaque, corner: px[3] };
+        };
         const c = el.shadowRoot.querySelector("canvas");
-        return { type: blob.type, width: bmp.width, height: bmp.height, canvas: [c.width, c.height] };
+        return {
+          one: await decode(await el.screenshot({ scale: 1 })),
+          two: await decode(await el.screenshot()),
+          clear: await decode(await el.screenshot({ transparent: true })),
+          canvas: [c.width, c.height],
+        };
       });
-      assert.equal(shot.type, "image/png");
-      assert.ok(shot.width > 100 && shot.height > 100 && shot.width <= shot.canvas[0] && shot.height <= shot.canvas[1], JSON.stringify(shot));
+      const { one, two, clear } = shots;
+      for (const shot of [one, two, clear]) assert.equal(shot.type, "image/png");
+      assert.ok(one.width > 100 && one.height > 100 && one.width <= shots.canvas[0] && one.height <= shots.canvas[1], JSON.stringify(shots));
+      assert.deepEqual([two.width, two.height], [2 * one.width, 2 * one.height], JSON.stringify(shots));
+      assert.deepEqual([clear.width, clear.height], [two.width, two.height]);
+      assert.equal(one.clear + two.clear, 0, "with the sky nothing is transparent");
+      assert.equal(clear.corner, 0, "the transparent screenshot's corner is clear");
+      assert.ok(clear.clear > 0.3 * clear.width * clear.height && clear.opaque > 2000, `clear around an opaque tree: ${JSON.stringify(clear)}`);
+      log(`screenshots: ${one.width}×${one.height}, ${two.width}×${two.height}, transparent ${Math.round((100 * clear.clear) / (clear.width * clear.height))} % clear`);
       await on(page, "editor", (el) => el.setAttribute("tool", "orbit"));
       assert.equal((await stats("editor")).tool, "orbit");
       const refused = await on(page, "viewer", (el) => {

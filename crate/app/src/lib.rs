@@ -122,6 +122,8 @@ pub enum Incoming {
         /// Why it was not opened.
         reason: String,
     },
+    /// The panel's screenshot, read back from the GPU: encoded and offered as a PNG.
+    Screenshot(Result<treesketch_render::Image, String>),
 }
 
 /// Queue from the host to one app instance.
@@ -340,6 +342,14 @@ pub struct TreesketchApp {
     gpu_lost: GpuLost,
     /// Whether the device was lost (the scene is no longer drawn).
     device_lost: bool,
+    /// The view's size at the last frame: in points (the camera's viewport) and in
+    /// pixels.
+    view_size: Option<([f32; 2], [u32; 2])>,
+    /// Whether the panel's screenshot leaves out the sky and the ground.
+    screenshot_transparent: bool,
+    /// Whether the panel's screenshot is being read back: frames poll the device until
+    /// it comes (WebGL2 calls a mapping back only from a poll).
+    screenshot_pending: bool,
     /// Frames that reported GPU errors since the tree last changed; the first ones
     /// re-create the mesh buffers, after that the scene is drawn empty so that the rest
     /// of the UI (and the message) still shows, until the next edit tries again.
@@ -486,6 +496,9 @@ impl TreesketchApp {
             gpu_errors_seen: 0,
             gpu_lost: Default::default(),
             device_lost: false,
+            view_size: None,
+            screenshot_transparent: false,
+            screenshot_pending: false,
             gpu_error_frames: 0,
             gpu_remade_at: 0,
             safe: None,
@@ -938,6 +951,58 @@ impl TreesketchApp {
         readback.map(done);
     }
 
+    /// Renders the 3D view again offscreen at `scale` times its size in pixels (1 to 4;
+    /// as large as the GPU's textures allow), over a transparent background and without
+    /// the ground when `transparent`, and reads it back: a screenshot sharper than the
+    /// screen. `done` receives RGBA8 rows top to bottom, or an error. The next frame
+    /// draws the view at its own size again.
+    pub fn render_view_pixels(
+        &self,
+        scale: f32,
+        transparent: bool,
+        done: impl FnOnce(Result<treesketch_render::Image, String>) + 'static + wgpu::WasmNotSend,
+    ) {
+        let Some(rs) = &self.render_state else {
+            done(Err("no GPU".to_owned()));
+            return;
+        };
+        if self.device_lost {
+            done(Err("the GPU device was lost".to_owned()));
+            return;
+        }
+        let Some((points, px)) = self.view_size else {
+            done(Err("the view has not been drawn yet".to_owned()));
+            return;
+        };
+        let scale = if scale.is_finite() { scale.clamp(1.0, 4.0) } else { 1.0 };
+        let size = px.map(|p| ((p as f32 * scale).round() as u32).max(1));
+        let camera = self.orbit.camera_for(points[0], points[1]);
+        let lighting = if transparent {
+            treesketch_render::Lighting { sky: false, ground: false, ..self.lighting }
+        } else {
+            self.lighting
+        };
+        let mut renderer = rs.renderer.write();
+        let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() else {
+            done(Err("the view has not been set up".to_owned()));
+            return;
+        };
+        let mut encoder = rs.device.create_command_encoder(&Default::default());
+        res.scene.set_lighting(lighting);
+        let view = treesketch_render::View::from_camera(&camera);
+        res.scene.render(&rs.device, &rs.queue, &mut encoder, &view, size);
+        let readback = res.scene.read_pixels(&rs.device, &mut encoder);
+        res.scene.set_lighting(self.lighting);
+        rs.queue.submit([encoder.finish()]);
+        match readback {
+            Some(r) => r.map(done),
+            None => done(Err("the view has not rendered".to_owned())),
+        }
+        if let Some(ctx) = &self.ctx {
+            ctx.request_repaint();
+        }
+    }
+
     fn record_rect(&self, name: &str, rect: Rect) {
         if let Ok(mut m) = self.widget_rects.lock() {
             m.insert(name.to_owned(), [rect.min.x, rect.min.y, rect.width(), rect.height()]);
@@ -971,6 +1036,21 @@ impl TreesketchApp {
                         text: format!("could not open {name}: {reason} (your drawing is unchanged)"),
                         error: true,
                     })
+                }
+                Incoming::Screenshot(image) => {
+                    self.screenshot_pending = false;
+                    let png = image.and_then(|i| {
+                        treesketch_core::texture::encode_rgba_png(&i.rgba, i.width, i.height)
+                            .map(|png| (png, i.width, i.height))
+                            .map_err(|e| e.to_string())
+                    });
+                    self.status = Some(match png {
+                        Ok((png, w, h)) => {
+                            self.host.download("treesketch.png", "image/png", &png);
+                            Status { text: format!("screenshot {w} × {h}"), error: false }
+                        }
+                        Err(e) => Status { text: format!("no screenshot: {e}"), error: true },
+                    });
                 }
             }
         }
@@ -1122,6 +1202,21 @@ impl TreesketchApp {
                 Err(e) => self.status = Some(Status { text: e, error: true }),
             }
         }
+        if self.button(ui, "Screenshot PNG", self.render_state.is_some() && !self.device_lost) {
+            // The view at twice its resolution; the file comes once the GPU has read it back.
+            let (inbox, ctx) = (self.inbox.clone(), self.ctx.clone());
+            self.screenshot_pending = true;
+            self.render_view_pixels(SCREENSHOT_SCALE, self.screenshot_transparent, move |image| {
+                if let Ok(mut q) = inbox.lock() {
+                    q.push(Incoming::Screenshot(image));
+                }
+                if let Some(ctx) = ctx {
+                    ctx.request_repaint();
+                }
+            });
+        }
+        ui.checkbox(&mut self.screenshot_transparent, "transparent screenshot")
+            .on_hover_text("the screenshot without the sky and the ground");
         if self.button(ui, "Save", true) {
             self.host.download("treesketch.json", "application/json", self.doc.to_json().as_bytes());
         }
@@ -1361,6 +1456,7 @@ impl TreesketchApp {
         let ppp = ui.ctx().pixels_per_point();
         let size_px =
             [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
+        self.view_size = Some(([rect.width(), rect.height()], size_px));
         if self.render_state.is_some() && !self.device_lost {
             let camera = self.orbit.camera_for(rect.width(), rect.height());
             ui.painter().add(egui_wgpu::Callback::new_paint_callback(
@@ -1432,6 +1528,12 @@ impl TreesketchApp {
         }
         if let Some(message) = self.gpu_lost.lock().ok().and_then(|mut l| l.take()) {
             self.lose_device(&message);
+        }
+        if self.screenshot_pending
+            && let Some(rs) = &self.render_state
+        {
+            let _ = rs.device.poll(wgpu::PollType::Poll);
+            ui.ctx().request_repaint();
         }
         self.upload_mesh();
         let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
@@ -1704,7 +1806,7 @@ impl TreesketchApp {
         cut.filter(|_| crossings == 1)
     }
 
-    /// Cuts the branch a slash drawn under `camera` crosses ([`TreesketchApp::slashed`]):
+    /// Cuts the branch a slash drawn under `camera` crosses (see [`gesture`]):
     /// its stroke ends where the slash crossed it, and every drawn stroke that grows
     /// from its branch beyond that point goes, with what grows from those (one undo
     /// brings it all back). A cut within a few pixels of the stroke's start deletes it.
@@ -1802,6 +1904,9 @@ impl TreesketchApp {
         self.brush_editing = false;
     }
 }
+
+/// How much sharper than the view the panel's screenshot is.
+pub const SCREENSHOT_SCALE: f32 = 2.0;
 
 /// The memory the app's builds may use: a third of what the tab's wasm32 memory has
 /// left to grow (the mesh shown, the spare one its rebuild refills, and the copies made

@@ -157,6 +157,11 @@ pub fn encode_png(
     Ok(out)
 }
 
+/// Encodes 8-bit RGBA pixels, rows top to bottom, as PNG (a screenshot).
+pub fn encode_rgba_png(pixels: &[u8], width: u32, height: u32) -> Result<Vec<u8>, ExportError> {
+    encode_png(pixels, width, height, png::ColorType::Rgba)
+}
+
 /// A hash of a lattice point to `[0, 1)`.
 fn hash(x: i32, y: i32, salt: u32) -> f32 {
     let mut h = (x as u32).wrapping_mul(0x8da6_b343)

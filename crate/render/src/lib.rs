@@ -157,6 +157,9 @@ pub struct Lighting {
     pub crown_occlusion: bool,
     /// Whether the ground plane is drawn (it is never exported).
     pub ground: bool,
+    /// Whether the background is the sky's colour ([`CLEAR`]); off, it is transparent
+    /// (alpha 0, as a screenshot for another background wants it).
+    pub sky: bool,
 }
 
 impl Default for Lighting {
@@ -167,6 +170,7 @@ impl Default for Lighting {
             leaf_transmission: Vec3::new(0.8, 0.9, 0.35),
             crown_occlusion: true,
             ground: true,
+            sky: true,
         }
     }
 }
@@ -1106,7 +1110,14 @@ impl SceneRenderer {
                 view: view_tex,
                 depth_slice: None,
                 resolve_target: resolve,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(CLEAR), store: wgpu::StoreOp::Store },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(if self.lighting.sky {
+                        CLEAR
+                    } else {
+                        wgpu::Color::TRANSPARENT
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &target.depth,

@@ -264,3 +264,26 @@ fn a_leaf_seen_from_its_back_is_shaded_like_its_front() {
     assert!(la > dark + 20.0, "the sun lights the leaf: {la:.1} vs {dark:.1}");
     assert!((la - lb).abs() < 2.0, "back face shaded like the front: {lb:.1} vs {la:.1}");
 }
+
+#[test]
+fn without_the_sky_and_the_ground_the_background_is_transparent_and_the_tree_opaque() {
+    let mut mesh = Mesh::default();
+    bark_cylinder(&mut mesh, 0.3, 2.0, 16);
+    let cam = camera(Vec3::new(0.0, 1.0, 0.0), 0.0, 10.0, 5.0);
+    let clear = Lighting { sky: false, ground: false, ..Lighting::default() };
+    let img = render(&mesh, &cam, clear, WIDTH, HEIGHT);
+    save("transparent", &img);
+    let alpha = |p: Vec3| {
+        let c = cam.project(p).unwrap();
+        img.rgba[((c.y.round() as u32 * img.width + c.x.round() as u32) * 4 + 3) as usize]
+    };
+    assert_eq!(alpha(Vec3::new(0.0, 1.0, 0.0)), 255, "the trunk is opaque");
+    assert_eq!(alpha(Vec3::new(1.5, 1.0, 0.0)), 0, "the sky beside it is clear");
+    assert_eq!(img.rgba[3], 0, "the corner is clear");
+    let opaque = img.rgba.chunks(4).filter(|p| p[3] == 255).count();
+    let clear_px = img.rgba.chunks(4).filter(|p| p[3] == 0).count();
+    assert!(opaque > 1000 && clear_px > opaque, "{opaque} opaque, {clear_px} clear");
+    // With the sky, nothing is transparent.
+    let sky = render(&mesh, &cam, Lighting { ground: false, ..Lighting::default() }, WIDTH, HEIGHT);
+    assert!(sky.rgba.chunks(4).all(|p| p[3] == 255));
+}

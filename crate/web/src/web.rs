@@ -537,20 +537,33 @@ impl Handle {
         self.widget_rects.lock().ok()?.get(name).map(|r| r.to_vec())
     }
 
-    /// Reads the 3D view's last frame back from the GPU: resolves to
-    /// `{width, height, data: Uint8Array}` (RGBA, sRGB, rows top to bottom).
+    /// Reads the 3D view back from the GPU: resolves to `{width, height, data:
+    /// Uint8Array}` (RGBA, sRGB, rows top to bottom). Without arguments (or `scale` 1
+    /// and `transparent` false) the last frame as shown; else the view drawn again at
+    /// `scale` times its pixels (1 to 4), without the sky and the ground (alpha 0) when
+    /// `transparent`.
     #[wasm_bindgen(js_name = readPixels)]
-    pub async fn read_pixels(&self) -> Result<JsValue, JsError> {
+    pub async fn read_pixels(
+        &self,
+        scale: Option<f32>,
+        transparent: Option<bool>,
+    ) -> Result<JsValue, JsError> {
+        let (scale, transparent) = (scale.unwrap_or(1.0), transparent.unwrap_or(false));
         type Slot = Option<Result<treesketch_render::Image, String>>;
         let slot: std::sync::Arc<std::sync::Mutex<Slot>> = Default::default();
         let s = slot.clone();
         let device = self
             .with_app(|a| {
-                a.read_view_pixels(move |r| {
+                let done = move |r| {
                     if let Ok(mut g) = s.lock() {
                         *g = Some(r);
                     }
-                });
+                };
+                if scale == 1.0 && !transparent {
+                    a.read_view_pixels(done);
+                } else {
+                    a.render_view_pixels(scale, transparent, done);
+                }
                 a.device()
             })?
             .ok_or_else(|| js_err("no GPU"))?;

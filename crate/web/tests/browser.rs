@@ -55,7 +55,7 @@ async fn mounts_and_renders_a_tree() {
         panic!("build with TREESKETCH_EXPECT_BACKEND set to the backend this run must get (WebGPU or WebGL2)")
     };
     assert_eq!(backend, expected, "graphics backend");
-    let image = handle.read_pixels().await.map_err(JsValue::from).unwrap();
+    let image = handle.read_pixels(None, None).await.map_err(JsValue::from).unwrap();
     let width = get(&image, "width").as_f64().unwrap() as usize;
     let height = get(&image, "height").as_f64().unwrap() as usize;
     let data: Vec<u8> = get(&image, "data").unchecked_into::<js_sys::Uint8Array>().to_vec();

@@ -374,9 +374,10 @@ pub(super) fn certain_leaves(s: &Scratch, b: &Branch, bi: usize, from: f32, leav
 }
 
 /// How many leaves, without leaf paint, a leafy L-system shoot of order 1 or more gets at
-/// least when its curve is at least `len` long: [`certain_leaves`] bounded from below
-/// without the curve, for the grower to refuse a tree whose brush strokes' leaves cannot
-/// fit before it finishes growing (`core::grow`). With `d` the density and `b` the bare
+/// least when its curve is at least `len` long: the mesher's count of the leaves a
+/// branch certainly gets, bounded from below without the curve, for the grower to refuse
+/// a tree whose brush strokes' leaves cannot fit before it finishes growing
+/// (`core::grow`). With `d` the density and `b` the bare
 /// fraction, the node count `⌊d·len + u⌋` is over `d·len − 1`, and the first covered
 /// node `⌈b·n − ½ + j⌉` is under `b·n + ½ + j`, so more than `(1 − b)(d·len − 1) − ½ − j`
 /// nodes are covered; the rosette at the tip counts unless the shoot is a stub (shorter
