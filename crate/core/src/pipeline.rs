@@ -242,7 +242,10 @@ fn finish_skeleton(
             for b in &mut skeleton.branches {
                 b.radii.clear();
             }
+            // Grown again without the leaf count: the first growth's count stands.
+            let counted = report.shoot_leaves;
             report = grower.grow(&mut skeleton, doc, hull)?;
+            report.shoot_leaves = counted;
         }
         radii(&mut skeleton);
         // The forks grown again, when everything was (twigs leave from their parents'
