@@ -1778,9 +1778,12 @@ impl TreesketchApp {
     }
 
     /// The drawn branch a slash drawn under `camera` cuts ([`gesture`]): it has a cut's
-    /// shape and crosses exactly one drawn branch, between [`gesture::CUT_FROM`] and
-    /// `1 − CUT_FROM` of its chord. The branch's stroke, and where the slash crosses its
-    /// lifted branch: the segment and the fraction along it.
+    /// shape, crosses exactly one drawn branch, between [`gesture::CUT_FROM`] and
+    /// `1 − CUT_FROM` of its chord, and does not start within the snap radius of a drawn
+    /// branch other than that one, its parent and its children (from which it would be
+    /// a new limb crossing this one). The branch's
+    /// stroke, and where the slash crosses its lifted branch: the segment and the
+    /// fraction along it.
     fn slashed(&self, points: &[[f32; 2]], camera: &treesketch_core::Camera) -> Option<(usize, usize, f32)> {
         if !gesture::is_slash(points) {
             return None;
@@ -1788,22 +1791,53 @@ impl TreesketchApp {
         let (a, b) = (*points.first()?, *points.last()?);
         let built = self.built.as_ref()?;
         let (mut crossings, mut cut) = (0usize, None);
-        for l in &built.lifted {
+        // The drawn branches (indices into the lift) whose projection passes within the
+        // snap radius of the slash's start.
+        let mut near_start = Vec::new();
+        let snap = self.doc.settings.snap_radius_px;
+        let lifted = &built.lifted;
+        for (li, l) in lifted.iter().enumerate() {
             if self.doc.strokes.get(l.stroke).is_none_or(|s| s.tool == Tool::Leaf) {
                 continue;
             }
-            let q: Option<Vec<[f32; 2]>> =
-                l.points.iter().map(|p| camera.project(*p).map(|v| [v.x, v.y])).collect();
-            for (k, w) in q.unwrap_or_default().windows(2).enumerate() {
+            let q: Vec<[f32; 2]> = l
+                .points
+                .iter()
+                .map(|p| camera.project(*p).map(|v| [v.x, v.y]))
+                .collect::<Option<_>>()
+                .unwrap_or_default();
+            // Where along the slash it crosses this branch: a crossing at a shared
+            // vertex of two segments is one.
+            let mut along: Vec<f32> = Vec::new();
+            for (k, w) in q.windows(2).enumerate() {
                 if let Some((t, u)) = gesture::crossing(a, b, w[0], w[1]) {
-                    crossings += 1;
-                    if (gesture::CUT_FROM..=1.0 - gesture::CUT_FROM).contains(&t) {
-                        cut = Some((l.stroke, k, u));
+                    if along.iter().all(|&x| (x - t).abs() > 1e-4) {
+                        along.push(t);
+                        crossings += 1;
                     }
+                    if (gesture::CUT_FROM..=1.0 - gesture::CUT_FROM).contains(&t) {
+                        cut = Some((li, l.stroke, k, u));
+                    }
+                }
+                let d = treesketch_core::lift::field::point_segment_distance(
+                    glam::Vec2::from(a),
+                    glam::Vec2::from(w[0]),
+                    glam::Vec2::from(w[1]),
+                );
+                if d <= snap && near_start.last() != Some(&li) {
+                    near_start.push(li);
                 }
             }
         }
-        cut.filter(|_| crossings == 1)
+        // Near the cut branch, its parent or a child of it, the slash still cuts: that is
+        // where a cut at a fork starts.
+        let (ci, stroke, k, u) = cut.filter(|_| crossings == 1)?;
+        let kin = |n: usize| {
+            n == ci
+                || lifted.get(ci).is_some_and(|c| c.parent == Some(n))
+                || lifted.get(n).is_some_and(|x| x.parent == Some(ci))
+        };
+        near_start.iter().all(|&n| kin(n)).then_some((stroke, k, u))
     }
 
     /// Cuts the branch a slash drawn under `camera` crosses (see [`gesture`]):
@@ -2451,6 +2485,29 @@ mod tests {
         let limb_start = [[mid.x, mid.y], [mid.x + 2.0 * normal.x, mid.y + 2.0 * normal.y]];
         assert!(!a.cut_slashed(&limb_start, &camera));
         assert_eq!(a.document(), &doc);
+    }
+
+    #[test]
+    fn a_slash_that_starts_by_another_branch_is_a_new_limb_not_a_cut() {
+        // Two parallel limbs about 54 px apart; a 50 px slash across the lower one's
+        // middle, starting between them (29 px from the upper one) or from below.
+        let doc = r#"{"strokes": [{"points": [[400, 545], [400, 330], [401, 115]]},
+            {"points": [[400, 400], [500, 350], [600, 300]]},
+            {"points": [[400, 340], [500, 290], [600, 240]]}]}"#;
+        let mut a = TreesketchApp::headless(Options { document: Some(doc.to_owned()), ..Options::default() });
+        let before = a.document().clone();
+        let camera = before.camera_for(&before.strokes[1]);
+        let normal = glam::Vec2::new(100.0, 200.0).normalize() * 25.0;
+        let (above, below) = ([500.0 - normal.x, 350.0 - normal.y], [500.0 + normal.x, 350.0 + normal.y]);
+        assert!(
+            !a.cut_slashed(&[above, below], &camera),
+            "it starts within the snap radius of the upper limb"
+        );
+        assert_eq!(a.document(), &before);
+        assert!(a.cut_slashed(&[below, above], &camera), "{:?}", a.status.as_ref().map(|s| &s.text));
+        let cut = &a.document().strokes[1].points;
+        let end = cut.last().unwrap();
+        assert!((end[0] - 500.0).abs() < 1.0 && (end[1] - 350.0).abs() < 1.0, "{cut:?}");
     }
 
     #[test]
