@@ -33,6 +33,7 @@ function onGpuLost(message) {
       return;
     }
     losses.push(now);
+    note(`${message}; starting again on a new device…`);
     const old = window.treesketch;
     const json = old.save();
     old.destroy();
