@@ -8,9 +8,8 @@
 //! [`CUT_MIN_PX`], and straight (its path at most [`CUT_STRAIGHTNESS`] times its
 //! chord) ([`is_slash`]); the app then asks that it cross exactly one drawn branch,
 //! between [`CUT_FROM`] and `1 − CUT_FROM` of its chord (a new limb starts on its
-//! branch and leaves it, so it never crosses it in the middle), and that it not start
-//! within the snap radius of a drawn branch other than that one, its parent and its
-//! children (from there it would be a new limb that crosses it).
+//! branch and leaves it, so it never crosses it in the middle). A crossing at a vertex
+//! shared by two segments counts once.
 //!
 //! A scribble is told from a branch by its shape alone, before anything is lifted: the
 //! path is resampled every [`STEP`] pixels (so the pointer's jitter does not count) and

@@ -1778,10 +1778,8 @@ impl TreesketchApp {
     }
 
     /// The drawn branch a slash drawn under `camera` cuts ([`gesture`]): it has a cut's
-    /// shape, crosses exactly one drawn branch, between [`gesture::CUT_FROM`] and
-    /// `1 − CUT_FROM` of its chord, and does not start within the snap radius of a drawn
-    /// branch other than that one, its parent and its children (from which it would be
-    /// a new limb crossing this one). The branch's
+    /// shape and crosses exactly one drawn branch, between [`gesture::CUT_FROM`] and
+    /// `1 − CUT_FROM` of its chord. The branch's
     /// stroke, and where the slash crosses its lifted branch: the segment and the
     /// fraction along it.
     fn slashed(&self, points: &[[f32; 2]], camera: &treesketch_core::Camera) -> Option<(usize, usize, f32)> {
@@ -1791,12 +1789,7 @@ impl TreesketchApp {
         let (a, b) = (*points.first()?, *points.last()?);
         let built = self.built.as_ref()?;
         let (mut crossings, mut cut) = (0usize, None);
-        // The drawn branches (indices into the lift) whose projection passes within the
-        // snap radius of the slash's start.
-        let mut near_start = Vec::new();
-        let snap = self.doc.settings.snap_radius_px;
-        let lifted = &built.lifted;
-        for (li, l) in lifted.iter().enumerate() {
+        for l in &built.lifted {
             if self.doc.strokes.get(l.stroke).is_none_or(|s| s.tool == Tool::Leaf) {
                 continue;
             }
@@ -1816,28 +1809,12 @@ impl TreesketchApp {
                         crossings += 1;
                     }
                     if (gesture::CUT_FROM..=1.0 - gesture::CUT_FROM).contains(&t) {
-                        cut = Some((li, l.stroke, k, u));
+                        cut = Some((l.stroke, k, u));
                     }
-                }
-                let d = treesketch_core::lift::field::point_segment_distance(
-                    glam::Vec2::from(a),
-                    glam::Vec2::from(w[0]),
-                    glam::Vec2::from(w[1]),
-                );
-                if d <= snap && near_start.last() != Some(&li) {
-                    near_start.push(li);
                 }
             }
         }
-        // Near the cut branch, its parent or a child of it, the slash still cuts: that is
-        // where a cut at a fork starts.
-        let (ci, stroke, k, u) = cut.filter(|_| crossings == 1)?;
-        let kin = |n: usize| {
-            n == ci
-                || lifted.get(ci).is_some_and(|c| c.parent == Some(n))
-                || lifted.get(n).is_some_and(|x| x.parent == Some(ci))
-        };
-        near_start.iter().all(|&n| kin(n)).then_some((stroke, k, u))
+        cut.filter(|_| crossings == 1)
     }
 
     /// Cuts the branch a slash drawn under `camera` crosses (see [`gesture`]):
@@ -2488,22 +2465,16 @@ mod tests {
     }
 
     #[test]
-    fn a_slash_that_starts_by_another_branch_is_a_new_limb_not_a_cut() {
-        // Two parallel limbs about 54 px apart; a 50 px slash across the lower one's
-        // middle, starting between them (29 px from the upper one) or from below.
+    fn a_slash_through_a_vertex_of_a_limb_crosses_it_once_and_cuts_it() {
+        // A limb whose lifted polyline has a vertex at (500, 350), and a 50 px slash
+        // across it through that vertex.
         let doc = r#"{"strokes": [{"points": [[400, 545], [400, 330], [401, 115]]},
-            {"points": [[400, 400], [500, 350], [600, 300]]},
-            {"points": [[400, 340], [500, 290], [600, 240]]}]}"#;
+            {"points": [[400, 400], [500, 350], [600, 300]]}]}"#;
         let mut a = TreesketchApp::headless(Options { document: Some(doc.to_owned()), ..Options::default() });
         let before = a.document().clone();
         let camera = before.camera_for(&before.strokes[1]);
         let normal = glam::Vec2::new(100.0, 200.0).normalize() * 25.0;
         let (above, below) = ([500.0 - normal.x, 350.0 - normal.y], [500.0 + normal.x, 350.0 + normal.y]);
-        assert!(
-            !a.cut_slashed(&[above, below], &camera),
-            "it starts within the snap radius of the upper limb"
-        );
-        assert_eq!(a.document(), &before);
         assert!(a.cut_slashed(&[below, above], &camera), "{:?}", a.status.as_ref().map(|s| &s.text));
         let cut = &a.document().strokes[1].points;
         let end = cut.last().unwrap();
