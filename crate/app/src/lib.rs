@@ -923,20 +923,25 @@ impl TreesketchApp {
         self.render_state.as_ref().map(|rs| rs.device.clone())
     }
 
+    /// The GPU the view draws with, or why there is none to read back from.
+    fn drawing_gpu(&self) -> Result<&egui_wgpu::RenderState, String> {
+        match &self.render_state {
+            None => Err("no GPU".to_owned()),
+            Some(_) if self.device_lost => Err("the GPU device was lost".to_owned()),
+            Some(rs) => Ok(rs),
+        }
+    }
+
     /// Renders the 3D view offscreen and reads it back (for tests and thumbnails).
     /// `done` receives RGBA8 rows top to bottom, or an error.
     pub fn read_view_pixels(
         &self,
         done: impl FnOnce(Result<treesketch_render::Image, String>) + 'static + wgpu::WasmNotSend,
     ) {
-        let Some(rs) = &self.render_state else {
-            done(Err("no GPU".to_owned()));
-            return;
+        let rs = match self.drawing_gpu() {
+            Ok(rs) => rs,
+            Err(e) => return done(Err(e)),
         };
-        if self.device_lost {
-            done(Err("the GPU device was lost".to_owned()));
-            return;
-        }
         let renderer = rs.renderer.read();
         let Some(res) = renderer.callback_resources.get::<ViewResources>() else {
             done(Err("the view has not been set up".to_owned()));
@@ -962,14 +967,10 @@ impl TreesketchApp {
         transparent: bool,
         done: impl FnOnce(Result<treesketch_render::Image, String>) + 'static + wgpu::WasmNotSend,
     ) {
-        let Some(rs) = &self.render_state else {
-            done(Err("no GPU".to_owned()));
-            return;
+        let rs = match self.drawing_gpu() {
+            Ok(rs) => rs,
+            Err(e) => return done(Err(e)),
         };
-        if self.device_lost {
-            done(Err("the GPU device was lost".to_owned()));
-            return;
-        }
         let Some((points, px)) = self.view_size else {
             done(Err("the view has not been drawn yet".to_owned()));
             return;
