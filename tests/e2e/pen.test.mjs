@@ -1,10 +1,12 @@
 // Pen input, as a person with a tablet draws: pen strokes sent through the DevTools
 // protocol (pointer type "pen", with a pressure), so the page gets the pointer events a
 // tablet's pen gives. The same trunk drawn hard and drawn lightly: the pressure (and the
-// pen's tilt) is kept in the document and the hard one is visibly thicker; a mouse stroke keeps no pressure
-// and lies between the two. A palm touching the screen while the pen draws is ignored,
-// and a finger draws once the pen is up. One backend: the capture does not depend on it
-// (the radius is the core's, tested natively).
+// pen's tilt) is kept in the document and the hard one is visibly thicker; a mouse
+// stroke keeps no pressure and lies between the two. A palm touching the screen while
+// the pen draws is ignored, and a finger draws once the pen is up. A fast stroke in a
+// slow frame keeps every position the browser coalesced into one event, each with its
+// own pressure. One backend: the capture does not depend on it (the radius is the
+// core's, tested natively).
 //
 // usage: node --test tests/e2e/pen.test.mjs   (after scripts/build-web.sh)
 import { test } from "node:test";
@@ -109,6 +111,44 @@ test("pen pressure is recorded and sets a drawn branch's radius", { timeout: 300
     await touch("touchEnd", []);
     await until(page, (x) => x.strokes === 2);
     log("a palm under the pen is ignored; a finger alone draws");
+
+    // A fast stroke in a slow frame: while the page is busy the browser coalesces the
+    // pen's moves into one event, and the stroke still keeps every one of them, each
+    // with its own pressure.
+    await page.evaluate(() => window.treesketch.load('{"strokes":[]}'));
+    await until(page, (x) => x.strokes === 0);
+    await page.evaluate(() => {
+      window.mostCoalesced = 0;
+      document.addEventListener("pointermove", (e) => {
+        window.mostCoalesced = Math.max(window.mostCoalesced, e.getCoalescedEvents().length);
+      }, true);
+    });
+    const from = [cx - 150, view.h * 0.8];
+    const at = (i) => [from[0] + 7 * i, from[1] - 12 * i];
+    await send("mouseMoved", from, { buttons: 0, force: 0 });
+    await send("mousePressed", from, { button: "left", buttons: 1, clickCount: 1, force: 0.2 });
+    await page.waitForTimeout(100);
+    const busy = page.evaluate(() => {
+      const t = performance.now();
+      while (performance.now() - t < 600) { /* a slow frame */ }
+    });
+    await new Promise((r) => setTimeout(r, 50));
+    const moves = [];
+    for (let i = 1; i <= 40; i++) moves.push(send("mouseMoved", at(i), { button: "left", buttons: 1, force: 0.2 + 0.015 * i }));
+    await busy;
+    await Promise.all(moves);
+    await page.waitForTimeout(100);
+    await send("mouseReleased", at(40), { button: "left", buttons: 0, clickCount: 1, force: 0 });
+    await until(page, (x) => x.strokes === 1);
+    const most = await page.evaluate(() => window.mostCoalesced);
+    assert.ok(most >= 10, `the browser coalesced the moves (at most ${most} in one event)`);
+    const fast = JSON.parse(await page.evaluate(() => window.treesketch.save())).strokes[0];
+    log(`a fast stroke in a slow frame: ${fast.points.length} points from 41 positions, at most ${most} coalesced in one event`);
+    assert.ok(fast.points.length >= 40, `every coalesced position is kept: ${JSON.stringify(fast.points)}`);
+    const fp = fast.pressure;
+    assert.ok(Array.isArray(fp) && fp.length === fast.points.length, `one pressure per point: ${JSON.stringify(fp)}`);
+    assert.ok(fp.every((v, i) => i === 0 || v >= fp[i - 1] - 1e-6) && fp.at(-1) - fp[0] > 0.5,
+      `each point keeps its own pressure, 0.2 rising to 0.8: ${JSON.stringify(fp)}`);
     assert.deepEqual(errors, [], "no page errors");
   } finally {
     await close();

@@ -68,6 +68,16 @@ pub trait Host {
     fn pen_tilt(&self) -> Option<[f32; 2]> {
         None
     }
+    /// The pointer moves the platform delivered since the last frame, each with the
+    /// samples it coalesced into it, oldest first, in egui points (see
+    /// [`PointerSample`]); the queue is emptied. A browser sends a drawing pointer's
+    /// moves at most once a frame and keeps the positions in between in the event
+    /// (`getCoalescedEvents`): a stroke takes them all, so it keeps every point the pen
+    /// reported, however slow the frame. Empty where every move reaches egui itself
+    /// (native windows) or the platform has no coalesced events.
+    fn pointer_moves(&self, _zoom: f32) -> Vec<Vec<PointerSample>> {
+        Vec::new()
+    }
     /// A committed edit (a stroke drawn or changed, a setting, an undo or a redo, a
     /// document the person opened; not the host's own [`TreesketchApp::load_json`]):
     /// the document as it now stands (JSON), told after it is autosaved and before it
@@ -94,6 +104,35 @@ pub trait Host {
 pub struct Recovery {
     /// The last document that built and was drawn (JSON), if one was kept.
     pub last_good: Option<String>,
+}
+
+/// One position of a pointer that the platform coalesced into a move
+/// ([`Host::pointer_moves`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointerSample {
+    /// Where, in egui points (the app's screen).
+    pub pos: Pos2,
+    /// The pen's pressure, `[0, 1]`; `None` for a mouse or a finger.
+    pub pressure: Option<f32>,
+    /// The pen's tilt, `tiltX` and `tiltY` in degrees; `None` for a mouse or a finger.
+    pub tilt: Option<[f32; 2]>,
+}
+
+/// The samples of the move that egui reports at `pos`, from the host's coalesced
+/// `moves` of this frame, searched from `*next`: the first move whose last sample lies
+/// within a point and a half of `pos` (egui reads the event's position in whole CSS
+/// pixels, the samples keep its fractions). `*next` goes past it, so each move is
+/// taken once and in order; moves skipped on the way are ones egui did not report.
+/// `None` where no move ends there: the position alone is all there is.
+fn coalesced_samples<'a>(
+    moves: &'a [Vec<PointerSample>],
+    next: &mut usize,
+    pos: Pos2,
+) -> Option<&'a [PointerSample]> {
+    let ends_at = |m: &Vec<PointerSample>| m.last().is_some_and(|s| (s.pos - pos).abs().max_elem() <= 1.5);
+    let found = moves.get(*next..)?.iter().position(ends_at)? + *next;
+    *next = found + 1;
+    moves.get(found).map(Vec::as_slice)
 }
 
 /// A host that can do nothing (tests, or platforms without files).
@@ -1347,6 +1386,10 @@ impl TreesketchApp {
         let layer = ui.layer_id();
         let ctx = ui.ctx().clone();
         let events: Vec<egui::Event> = ui.input(|i| i.events.clone());
+        // The positions the platform coalesced into this frame's moves (taken every
+        // frame, drawing or not, so that none is left for a later stroke).
+        let moves = self.host.pointer_moves(ctx.zoom_factor());
+        let mut next_move = 0;
         let mut finished: Option<Vec<[f32; 2]>> = None;
         for event in &events {
             match event {
@@ -1369,11 +1412,23 @@ impl TreesketchApp {
                     self.select_at(to_local(*pos, rect), &camera);
                 }
                 egui::Event::PointerMoved(pos) => {
-                    if let Some(points) = self.drawing.as_mut()
-                        && push_point(points, to_local(*pos, rect))
-                    {
-                        push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
-                        push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
+                    if let Some(points) = self.drawing.as_mut() {
+                        match coalesced_samples(&moves, &mut next_move, *pos) {
+                            Some(samples) => {
+                                for s in samples {
+                                    if push_point(points, to_local(s.pos, rect)) {
+                                        push_pressure(&mut self.drawing_pressure, s.pressure);
+                                        push_tilt(&mut self.drawing_tilt, s.tilt);
+                                    }
+                                }
+                            }
+                            None => {
+                                if push_point(points, to_local(*pos, rect)) {
+                                    push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
+                                    push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
+                                }
+                            }
+                        }
                     }
                 }
                 egui::Event::PointerButton {
@@ -2520,6 +2575,103 @@ mod tests {
         a.set_document(big);
         let e = a.share_link().unwrap_err();
         assert!(e.contains("too large for a link"), "{e}");
+    }
+
+    #[test]
+    fn a_move_is_matched_to_the_samples_coalesced_into_it() {
+        let sample = |x: f32, y: f32| PointerSample { pos: Pos2::new(x, y), pressure: None, tilt: None };
+        let moves = vec![
+            vec![sample(1.0, 1.0), sample(2.0, 2.0)],
+            vec![sample(3.0, 3.0)],
+            vec![sample(4.5, 4.0), sample(6.4, 5.6)],
+        ];
+        let mut next = 0;
+        // The event's whole-pixel position matches the last sample's fractional one.
+        assert_eq!(coalesced_samples(&moves, &mut next, Pos2::new(2.0, 2.0)), Some(&moves[0][..]));
+        assert_eq!(next, 1);
+        // A move egui did not report is passed over.
+        assert_eq!(coalesced_samples(&moves, &mut next, Pos2::new(6.0, 5.0)), Some(&moves[2][..]));
+        assert_eq!(next, 3);
+        // Each move is taken once: nothing is left to match.
+        assert_eq!(coalesced_samples(&moves, &mut next, Pos2::new(6.0, 5.0)), None);
+        let mut next = 0;
+        assert_eq!(coalesced_samples(&moves, &mut next, Pos2::new(40.0, 5.0)), None, "no move ends there");
+        assert_eq!(next, 0, "and none is used up");
+        assert_eq!(coalesced_samples(&[], &mut next, Pos2::new(1.0, 1.0)), None);
+    }
+
+    /// A host whose pen is pressed at 0.2 and that coalesces the moves it is given.
+    #[derive(Clone, Default)]
+    struct Coalescing(std::sync::Arc<std::sync::Mutex<Vec<Vec<PointerSample>>>>);
+
+    impl Host for Coalescing {
+        fn download(&self, _: &str, _: &str, _: &[u8]) {}
+        fn pick_document(&self) {}
+        fn pen_pressure(&self) -> Option<f32> {
+            Some(0.2)
+        }
+        fn pointer_moves(&self, _zoom: f32) -> Vec<Vec<PointerSample>> {
+            std::mem::take(&mut *self.0.lock().unwrap())
+        }
+    }
+
+    #[test]
+    fn a_stroke_keeps_every_position_coalesced_into_its_moves() {
+        let host = Coalescing::default();
+        let mut a = TreesketchApp::headless(Options {
+            document: Some(r#"{"strokes":[]}"#.to_owned()),
+            host: Box::new(host.clone()),
+            ..Options::default()
+        });
+        let ctx = egui::Context::default();
+        let run = |a: &mut TreesketchApp, events: Vec<egui::Event>| {
+            let mut out =
+                ctx.run_ui(egui::RawInput { events, ..egui::RawInput::default() }, |ui| a.frame_ui(ui));
+            out.textures_delta.clear();
+        };
+        let button = |x: f32, y: f32, pressed: bool| egui::Event::PointerButton {
+            pos: Pos2::new(x, y),
+            button: PointerButton::Primary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        };
+        frame(&mut a, &ctx);
+        run(&mut a, vec![egui::Event::PointerMoved(Pos2::new(700.0, 600.0)), button(700.0, 600.0, true)]);
+        // One slow frame: the pen went through four positions, and egui heard only the
+        // last; then a move the platform coalesced nothing into.
+        let pen = |x: f32, y: f32, p: f32| PointerSample {
+            pos: Pos2::new(x, y),
+            pressure: Some(p),
+            tilt: Some([10.0, 0.0]),
+        };
+        host.0.lock().unwrap().push(vec![
+            pen(702.25, 590.0, 0.3),
+            pen(704.5, 580.0, 0.4),
+            pen(706.0, 570.0, 0.5),
+            pen(708.5, 560.5, 0.6),
+        ]);
+        run(
+            &mut a,
+            vec![
+                egui::Event::PointerMoved(Pos2::new(708.0, 560.0)),
+                egui::Event::PointerMoved(Pos2::new(720.0, 540.0)),
+            ],
+        );
+        run(&mut a, vec![button(720.0, 540.0, false)]);
+        frame(&mut a, &ctx);
+        let strokes = &a.document().strokes;
+        assert_eq!(strokes.len(), 1, "the stroke was drawn");
+        let s = &strokes[0];
+        let from = s.points[0];
+        let rel: Vec<[f32; 2]> = s.points.iter().map(|p| [p[0] - from[0], p[1] - from[1]]).collect();
+        assert_eq!(rel, [[0.0, 0.0], [2.25, -10.0], [4.5, -20.0], [6.0, -30.0], [8.5, -39.5], [20.0, -60.0]]);
+        assert_eq!(
+            s.pressure.as_deref(),
+            Some(&[0.2, 0.3, 0.4, 0.5, 0.6, 0.2][..]),
+            "each sample's own pressure"
+        );
+        let tilt = s.tilt.as_deref().unwrap();
+        assert_eq!(tilt[1..5], [[10.0, 0.0]; 4], "and tilt");
     }
 
     #[test]

@@ -3,7 +3,9 @@
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
-use treesketch_app::{ExportKind, Host, Inbox, Incoming, Options, ToolMode, TreesketchApp, WidgetRects};
+use treesketch_app::{
+    ExportKind, Host, Inbox, Incoming, Options, PointerSample, ToolMode, TreesketchApp, WidgetRects,
+};
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
@@ -29,6 +31,55 @@ struct PenSample {
     tilt: [f32; 2],
 }
 
+/// One position of a pointer move, as the browser coalesced it into the event.
+#[derive(Clone, Copy, Debug)]
+struct MoveSample {
+    /// `clientX` and `clientY`, CSS pixels with their fractions.
+    client: [f64; 2],
+    /// The pen's pressure and tilt; `None` for a mouse or a finger.
+    pen: Option<PenSample>,
+}
+
+/// The canvas's pointer moves since the app's last frame, each with the positions the
+/// browser coalesced into it ([`Host::pointer_moves`] empties it).
+type Moves = Rc<RefCell<Vec<Vec<MoveSample>>>>;
+
+/// At most this many moves wait for a frame; older ones go (a tab that draws no
+/// frames, or an app that does not take them, does not gather them for ever).
+const MAX_WAITING_MOVES: usize = 256;
+
+/// The positions `e` stands for, oldest first and ending at its own: what the browser
+/// coalesced into it (`getCoalescedEvents`, where the browser has it), else itself.
+fn coalesced(e: &web_sys::PointerEvent, pen: bool) -> Vec<MoveSample> {
+    let sample = |q: &web_sys::PointerEvent| {
+        // `clientX` as a double: pens report fractions of a pixel.
+        let get =
+            |name: &str| js_sys::Reflect::get(q, &JsValue::from_str(name)).ok().and_then(|v| v.as_f64());
+        MoveSample {
+            client: [
+                get("clientX").unwrap_or(q.client_x().into()),
+                get("clientY").unwrap_or(q.client_y().into()),
+            ],
+            pen: pen
+                .then(|| PenSample { pressure: q.pressure(), tilt: [q.tilt_x() as f32, q.tilt_y() as f32] }),
+        }
+    };
+    let has = js_sys::Reflect::has(e, &JsValue::from_str("getCoalescedEvents")).unwrap_or(false);
+    let mut list: Vec<MoveSample> = if has {
+        e.get_coalesced_events()
+            .iter()
+            .filter_map(|v| v.dyn_into::<web_sys::PointerEvent>().ok())
+            .map(|q| sample(&q))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    if list.is_empty() {
+        list.push(sample(e));
+    }
+    list
+}
+
 /// Reads the pen's pressure and tilt from the canvas's pointer events into the host
 /// ([`Host::pen_pressure`], [`Host::pen_tilt`]), and rejects the palm: while a pen is
 /// down on the canvas, touches on it (their pointer events and their touch events) are
@@ -36,8 +87,10 @@ struct PenSample {
 /// zooms. It listens in the capture phase, so it runs before the runner's own listeners
 /// on the canvas and the document: on a press the app handles the event inside the
 /// runner's listener, and reads the pressure this one has just stored. The pen's lift
-/// is also heard on the window, wherever it happens. Its listeners go when it is
-/// dropped (a handle freed) or the app is destroyed.
+/// is also heard on the window, wherever it happens. It also keeps each move's
+/// coalesced positions for the next frame ([`Moves`]), so that a stroke keeps every
+/// point the pointer reported. Its listeners go when it is dropped (a handle freed) or
+/// the app is destroyed.
 struct PenListener {
     canvas: web_sys::HtmlCanvasElement,
     pointer: Closure<dyn FnMut(web_sys::PointerEvent)>,
@@ -53,11 +106,20 @@ impl PenListener {
     fn install(
         canvas: &web_sys::HtmlCanvasElement,
         pen: Rc<Cell<Option<PenSample>>>,
+        moves: Moves,
     ) -> Result<Self, JsError> {
         let pen_down: Rc<Cell<bool>> = Rc::default();
         let down = pen_down.clone();
         let pointer = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
-            match e.pointer_type().as_str() {
+            let kind = e.pointer_type();
+            if e.type_() == "pointermove" && !(kind == "touch" && down.get()) {
+                let mut waiting = moves.borrow_mut();
+                if waiting.len() >= MAX_WAITING_MOVES {
+                    waiting.remove(0);
+                }
+                waiting.push(coalesced(&e, kind == "pen"));
+            }
+            match kind.as_str() {
                 // The pressure and tilt of a press or a move; a lift keeps the last
                 // ones (the stroke's last point is the last move's).
                 "pen" => match e.type_().as_str() {
@@ -354,12 +416,15 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
     let repaint: Rc<RefCell<Option<egui::Context>>> = Rc::default();
     let (inbox_for_drop, repaint_for_drop) = (inbox.clone(), repaint.clone());
     let pen: Rc<Cell<Option<PenSample>>> = Rc::default();
+    let moves: Moves = Rc::default();
     let host = WebHost {
         inbox: inbox.clone(),
         repaint: repaint.clone(),
         autosave_key,
         storage,
         pen: pen.clone(),
+        moves: moves.clone(),
+        canvas: canvas.clone(),
         on_change: get_function(&options, "onChange"),
         on_error: get_function(&options, "onError"),
         on_export: get_function(&options, "onExport"),
@@ -412,7 +477,7 @@ pub async fn mount(element: web_sys::Element, options: JsValue) -> Result<Handle
         })
         .map_err(|e| js_err(format!("could not listen for webglcontextlost: {e:?}")))?;
     // In the capture phase it runs before the runner's listeners whenever it is added.
-    let pen = PenListener::install(&canvas, pen)?;
+    let pen = PenListener::install(&canvas, pen, moves)?;
     let dropped = DropListener::install(&canvas, inbox_for_drop, repaint_for_drop)?;
     Ok(Handle { runner, widget_rects, canvas, owns_canvas, pen, dropped })
 }
@@ -661,6 +726,10 @@ struct WebHost {
     /// The pen's pressure and tilt as its last pointer event on the canvas reported
     /// them ([`PenListener`]).
     pen: Rc<Cell<Option<PenSample>>>,
+    /// The canvas's pointer moves waiting for a frame ([`PenListener`]).
+    moves: Moves,
+    /// The canvas the app draws on (where its points start).
+    canvas: web_sys::HtmlCanvasElement,
     /// The page's callbacks (mount options `onChange`, `onError`, `onExport`,
     /// `onSelect`, `onGpuLost`).
     on_change: Option<js_sys::Function>,
@@ -677,6 +746,40 @@ impl Host for WebHost {
 
     fn pen_tilt(&self) -> Option<[f32; 2]> {
         self.pen.get().map(|p| p.tilt)
+    }
+
+    fn pointer_moves(&self, zoom: f32) -> Vec<Vec<PointerSample>> {
+        let moves = std::mem::take(&mut *self.moves.borrow_mut());
+        if moves.is_empty() {
+            return Vec::new();
+        }
+        // Points from client pixels as the runner makes them: from the canvas's content
+        // box (inside its padding), divided by the zoom.
+        let rect = self.canvas.get_bounding_client_rect();
+        let padding = |name: &str| {
+            web_sys::window()
+                .and_then(|w| w.get_computed_style(&self.canvas).ok().flatten())
+                .and_then(|style| style.get_property_value(name).ok())
+                .and_then(|v| v.trim_end_matches("px").parse::<f64>().ok())
+                .unwrap_or(0.0)
+        };
+        let origin = [rect.left() + padding("padding-left"), rect.top() + padding("padding-top")];
+        let zoom = if zoom.is_finite() && zoom > 0.0 { zoom } else { 1.0 };
+        moves
+            .into_iter()
+            .map(|m| {
+                m.into_iter()
+                    .map(|s| PointerSample {
+                        pos: egui::pos2(
+                            (s.client[0] - origin[0]) as f32 / zoom,
+                            (s.client[1] - origin[1]) as f32 / zoom,
+                        ),
+                        pressure: s.pen.map(|p| p.pressure),
+                        tilt: s.pen.map(|p| p.tilt),
+                    })
+                    .collect()
+            })
+            .collect()
     }
 
     fn page_url(&self) -> Option<String> {
