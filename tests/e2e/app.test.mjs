@@ -53,6 +53,12 @@ for (const backend of Object.keys(BACKENDS)) {
       assert.equal(s.drawn, 3, "three drawn branches");
       assert.ok(s.twigs >= 30 && s.branches === s.drawn + s.twigs, `twigs grow on them: ${JSON.stringify(s)}`);
       assert.ok(s.triangles > 500);
+      // The last commit is timed stage by stage, and its upload.
+      assert.deepEqual(Object.keys(s.stages).sort(), ["grow", "lift", "mesh", "passes"], `the build's stages: ${JSON.stringify(s.stages)}`);
+      assert.ok(Object.values(s.stages).every((ms) => Number.isFinite(ms) && ms >= 0) && s.buildMs > 0, `stage times: ${JSON.stringify(s.stages)}`);
+      assert.ok(Math.abs(s.buildMs - Object.values(s.stages).reduce((a, b) => a + b, 0)) < 1e-6);
+      assert.ok(Number.isFinite(s.uploadMs), `the upload is timed: ${s.uploadMs}`);
+      log(`the third stroke's build (${backend}): ${Object.entries(s.stages).map(([k, v]) => `${k} ${v.toFixed(1)}`).join(", ")} ms; upload ${s.uploadMs.toFixed(1)} ms`);
       await page.waitForTimeout(300);
       const drawn = await shoot(page, view, `drawn-${backend}.png`);
       const drawnStats = await measure(page, drawn, empty);
@@ -91,6 +97,9 @@ for (const backend of Object.keys(BACKENDS)) {
       const report = await validateBytes(readFileSync(file), file);
       assert.equal(report.numErrors, 0, JSON.stringify(report.messages));
       assert.equal(report.numWarnings, 0, JSON.stringify(report.messages));
+      const exported = await stats(page);
+      assert.ok(exported.exportMs > 0, `the export is timed: ${exported.exportMs}`);
+      log(`export click (${backend}): ${exported.exportMs.toFixed(1)} ms to the bytes`);
 
       // The panel's screenshot: a PNG download of the view at twice its pixels.
       const shooting = page.waitForEvent("download", { timeout: 120_000 });

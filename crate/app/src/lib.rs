@@ -26,6 +26,7 @@ use std::sync::{Arc, Mutex};
 
 use egui::{Color32, Key, KeyboardShortcut, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke as UiStroke};
 use treesketch_core::document::Species;
+use treesketch_core::pipeline::Stage;
 use treesketch_core::{Built, Document, Stroke, Tool, export};
 
 use crate::history::History;
@@ -77,6 +78,12 @@ pub trait Host {
     /// (native windows) or the platform has no coalesced events.
     fn pointer_moves(&self, _zoom: f32) -> Vec<Vec<PointerSample>> {
         Vec::new()
+    }
+    /// A clock in milliseconds from any origin, that times the builds, uploads and
+    /// exports for [`TreesketchApp::build_times`]; `None` where the host has none (no
+    /// times are kept then).
+    fn now_ms(&self) -> Option<f64> {
+        None
     }
     /// A committed edit (a stroke drawn or changed, a setting, an undo or a redo, a
     /// document the person opened; not the host's own [`TreesketchApp::load_json`]):
@@ -389,6 +396,12 @@ pub struct TreesketchApp {
     /// Whether the panel's screenshot is being read back: frames poll the device until
     /// it comes (WebGL2 calls a mapping back only from a poll).
     screenshot_pending: bool,
+    /// The last committed build's stages and their milliseconds ([`Host::now_ms`]).
+    build_times: Vec<(Stage, f64)>,
+    /// Milliseconds the last mesh took to upload to the GPU.
+    upload_ms: Option<f64>,
+    /// Milliseconds the last .glb export took, from the built tree to the bytes.
+    export_ms: Option<f64>,
     /// Frames that reported GPU errors since the tree last changed; the first ones
     /// re-create the mesh buffers, after that the scene is drawn empty so that the rest
     /// of the UI (and the message) still shows, until the next edit tries again.
@@ -538,6 +551,9 @@ impl TreesketchApp {
             view_size: None,
             screenshot_transparent: false,
             screenshot_pending: false,
+            build_times: Vec::new(),
+            upload_ms: None,
+            export_ms: None,
             gpu_error_frames: 0,
             gpu_remade_at: 0,
             safe: None,
@@ -702,6 +718,13 @@ impl TreesketchApp {
 
     /// The .glb of the current tree, written as `kind`.
     pub fn export_glb_as(&mut self, kind: ExportKind) -> Result<Vec<u8>, String> {
+        let start = self.host.now_ms();
+        let glb = self.export_glb_untimed(kind);
+        self.export_ms = elapsed(start, self.host.now_ms());
+        glb
+    }
+
+    fn export_glb_untimed(&mut self, kind: ExportKind) -> Result<Vec<u8>, String> {
         let Some(built) = self.built.as_mut() else {
             return Err(self
                 .build_error
@@ -878,6 +901,27 @@ impl TreesketchApp {
         self.frames
     }
 
+    /// How long the last committed build took, stage by stage, in milliseconds on the
+    /// host's clock ([`Host::now_ms`]): the stages it reached, in order (a failed build
+    /// ends at the stage that failed). Empty where the host has no clock. The live
+    /// brush preview's builds are not counted.
+    pub fn build_times(&self) -> &[(Stage, f64)] {
+        &self.build_times
+    }
+
+    /// Milliseconds the last mesh took to upload to the GPU (buffers written, not
+    /// drawn), if the host has a clock and a mesh was uploaded.
+    pub fn upload_ms(&self) -> Option<f64> {
+        self.upload_ms
+    }
+
+    /// Milliseconds the last .glb export took, from the built tree to the file's bytes
+    /// (leaves written, textures made or reused, the file written), if the host has a
+    /// clock and an export was asked for.
+    pub fn export_ms(&self) -> Option<f64> {
+        self.export_ms
+    }
+
     fn rebuild(&mut self) {
         if let Some(old) = self.built.take() {
             self.cache.recycle(old);
@@ -889,7 +933,17 @@ impl TreesketchApp {
             self.build_error = None;
             return;
         }
-        match treesketch_core::pipeline::build_incremental(&self.doc, &mut self.cache) {
+        // Each stage's start, on the host's clock.
+        let mut marks: Vec<(Stage, f64)> = Vec::with_capacity(Stage::ALL.len());
+        let host = &self.host;
+        let built =
+            treesketch_core::pipeline::build_incremental_staged(&self.doc, &mut self.cache, &mut |stage| {
+                if let Some(t) = host.now_ms() {
+                    marks.push((stage, t));
+                }
+            });
+        self.build_times = stage_times(&marks, self.host.now_ms());
+        match built {
             Ok(b) => {
                 // Strokes that build nothing (too small for their canvas, say) say so.
                 self.build_error = b
@@ -921,10 +975,12 @@ impl TreesketchApp {
         let mut renderer = rs.renderer.write();
         if let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() {
             res.scene.set_species(self.doc.settings.species);
+            let start = self.host.now_ms();
             let uploaded = match &self.built {
                 Some(b) if self.gpu_error_frames <= GPU_RETRIES => res.scene.set_mesh(&rs.device, &b.mesh),
                 _ => res.scene.set_mesh(&rs.device, &treesketch_core::Mesh::default()),
             };
+            self.upload_ms = elapsed(start, self.host.now_ms());
             // Too large for this GPU: the tree drawn before stays, the document and the
             // export are untouched.
             if let Err(e) = uploaded {
@@ -1999,6 +2055,19 @@ fn build_budget(limits: Option<wgpu::Limits>) -> treesketch_core::pipeline::Budg
     budget
 }
 
+/// The milliseconds of each stage from the times they started (`marks`, in order) and
+/// the time the last one ended; empty without an end.
+fn stage_times(marks: &[(Stage, f64)], end: Option<f64>) -> Vec<(Stage, f64)> {
+    let Some(end) = end else { return Vec::new() };
+    let ends = marks.iter().skip(1).map(|m| m.1).chain(std::iter::once(end));
+    marks.iter().zip(ends).map(|(&(stage, start), end)| (stage, (end - start).max(0.0))).collect()
+}
+
+/// Milliseconds from `start` to `end`, where both were read.
+fn elapsed(start: Option<f64>, end: Option<f64>) -> Option<f64> {
+    Some((end? - start?).max(0.0))
+}
+
 /// Adds `q` to a stroke unless it lies within half a pixel of the last point; whether
 /// it was added.
 fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {
@@ -2575,6 +2644,44 @@ mod tests {
         a.set_document(big);
         let e = a.share_link().unwrap_err();
         assert!(e.contains("too large for a link"), "{e}");
+    }
+
+    /// A host whose clock moves on a millisecond each time it is read.
+    #[derive(Default)]
+    struct Ticking(std::sync::atomic::AtomicU32);
+
+    impl Host for Ticking {
+        fn download(&self, _: &str, _: &str, _: &[u8]) {}
+        fn pick_document(&self) {}
+        fn now_ms(&self) -> Option<f64> {
+            Some(f64::from(self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed)))
+        }
+    }
+
+    #[test]
+    fn builds_and_exports_are_timed_on_the_hosts_clock() {
+        let a = app();
+        assert!(a.build_times().is_empty() && a.export_ms().is_none(), "no clock, no times");
+        let mut a = TreesketchApp::headless(Options {
+            document: examples::example("minimal").map(str::to_owned),
+            host: Box::new(Ticking::default()),
+            ..Options::default()
+        });
+        // Each stage is read once as it starts and the end once: a millisecond each.
+        assert_eq!(a.build_times(), Stage::ALL.map(|s| (s, 1.0)));
+        a.add_stroke(Stroke { points: vec![[400.0, 300.0], [300.0, 200.0]], ..Stroke::default() });
+        assert_eq!(a.build_times().len(), 4, "the commit is timed again");
+        a.export_glb().unwrap();
+        assert_eq!(a.export_ms(), Some(1.0));
+        // A build that fails in the lift (leaf paint alone) has its lift timed alone.
+        a.load_json(r#"{"strokes":[{"points":[[1,1],[50,50]],"tool":"leaf"}]}"#).ok();
+        assert!(a.built().is_none());
+        assert_eq!(a.build_times(), [(Stage::Lift, 1.0)]);
+        assert_eq!(
+            stage_times(&[(Stage::Lift, 2.0), (Stage::Grow, 5.0)], Some(9.5)),
+            [(Stage::Lift, 3.0), (Stage::Grow, 4.5)]
+        );
+        assert!(stage_times(&[(Stage::Lift, 2.0)], None).is_empty());
     }
 
     #[test]

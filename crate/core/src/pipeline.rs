@@ -392,6 +392,37 @@ impl BuildCache {
     }
 }
 
+/// A stage of a build, as [`build_incremental_staged`] tells them, in the order they
+/// run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// Lifting the strokes to 3D (Okabe et al. 2005), or bringing the kept lift up to
+    /// date.
+    Lift,
+    /// Growing the brush strokes, the operations and the twigs, and the radii.
+    Grow,
+    /// The passes on the grown skeleton: limbs kept apart, forks staggered, twigs that
+    /// touch another branch dropped.
+    Passes,
+    /// Meshing: bark, junctions and leaves.
+    Mesh,
+}
+
+impl Stage {
+    /// Every stage, in the order they run.
+    pub const ALL: [Stage; 4] = [Stage::Lift, Stage::Grow, Stage::Passes, Stage::Mesh];
+
+    /// Its name: `lift`, `grow`, `passes`, `mesh`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Lift => "lift",
+            Stage::Grow => "grow",
+            Stage::Passes => "passes",
+            Stage::Mesh => "mesh",
+        }
+    }
+}
+
 /// [`build`] with a kept [`BuildCache`]: validates, brings the lifter up to date with
 /// [`Lifter::sync`] (appending strokes when only strokes were appended, lifting everything
 /// otherwise, or creating it when `None`), grows from cached derivations, then builds the
@@ -399,6 +430,19 @@ impl BuildCache {
 /// [`BuildCache::leaves_listed`] is on). On a lift error the lifter is
 /// reset to `None`.
 pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built, Error> {
+    build_incremental_staged(doc, cache, &mut |_| {})
+}
+
+/// [`build_incremental`], telling `stage` as each [`Stage`] starts (a stage that is not
+/// reached, because an earlier one failed, is not told). The result is the same: the
+/// caller may read a clock in `stage` to time the stages, as the app does; the build
+/// reads none.
+pub fn build_incremental_staged(
+    doc: &Document,
+    cache: &mut BuildCache,
+    stage: &mut dyn FnMut(Stage),
+) -> Result<Built, Error> {
+    stage(Stage::Lift);
     doc.validate()?;
     let lifter = &mut cache.lifter;
     let synced = match lifter {
@@ -422,6 +466,7 @@ pub fn build_incremental(doc: &Document, cache: &mut BuildCache) -> Result<Built
         welded,
         &cache.budget,
         Some(&mut cache.junctions),
+        stage,
     )
 }
 
@@ -449,6 +494,7 @@ pub fn build_lifted_into(
         welded,
         budget,
         None,
+        &mut |_| {},
     )
 }
 
@@ -472,7 +518,7 @@ pub fn build_preview_into(
 ) -> Result<Built, Error> {
     let LiftPreview { branches, hull, report, .. } = preview;
     let preview = Meshing { weld: false, leaf_vertices: false };
-    build_from(doc, branches, report, &hull, grower, mesh, preview, budget, None)
+    build_from(doc, branches, report, &hull, grower, mesh, preview, budget, None, &mut |_| {})
 }
 
 /// How [`build_from`] meshes: [`MeshSettings::weld`] (off only for the live preview, which
@@ -494,7 +540,9 @@ fn build_from(
     meshing: Meshing,
     budget: &Budget,
     junctions: Option<&mut JunctionMemo>,
+    stage: &mut dyn FnMut(Stage),
 ) -> Result<Built, Error> {
+    stage(Stage::Grow);
     grower.max_branches = Some(budget.max_branches());
     let Meshing { weld, leaf_vertices } = meshing;
     let settings = MeshSettings {
@@ -516,9 +564,11 @@ fn build_from(
         check_early(&skeleton, grower, &settings, &paint)?;
     }
     // The preview does not grow again on limbs moved apart (see `finish_skeleton`).
+    stage(Stage::Passes);
     let (skeleton, grow) = finish_skeleton(doc, &lifted, Some(hull), grower, skeleton, grow, weld)?;
     // An error before the mesh leaves the memo as it was: it still describes the last
     // build that meshed.
+    stage(Stage::Mesh);
     mesh_skeleton_memo_into(&skeleton, settings, &paint, &mut mesh, junctions)?;
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
@@ -527,6 +577,22 @@ fn build_from(
 mod tests {
     use super::*;
     use crate::document::Stroke;
+
+    #[test]
+    fn a_staged_build_tells_each_stage_once_in_order_and_builds_the_same() {
+        let doc = Document::from_json(include_str!("../../../static/examples/oak.json")).unwrap();
+        let mut told = Vec::new();
+        let staged =
+            build_incremental_staged(&doc, &mut BuildCache::default(), &mut |s| told.push(s)).unwrap();
+        assert_eq!(told, Stage::ALL);
+        let plain = build_incremental(&doc, &mut BuildCache::default()).unwrap();
+        assert_eq!(staged.mesh, plain.mesh);
+        // A build that fails in the lift tells no later stage.
+        let mut told = Vec::new();
+        let empty = Document::default();
+        assert!(build_incremental_staged(&empty, &mut BuildCache::default(), &mut |s| told.push(s)).is_err());
+        assert_eq!(told, [Stage::Lift]);
+    }
 
     #[test]
     fn incremental_build_equals_build() {

@@ -559,7 +559,10 @@ impl Handle {
     /// A JSON summary: strokes, branches, trunks, triangles, backend, frames, cameras
     /// (the distinct cameras strokes were drawn under), safe (whether safe mode is on),
     /// error (why the drawing did not build, or null), gpuErrors (how many errors the GPU
-    /// reported on its own), gpuLost (whether its device was lost), status (the status line's text, or null).
+    /// reported on its own), gpuLost (whether its device was lost), status (the status line's text, or null),
+    /// stages (the last committed build's milliseconds by stage: lift, grow, passes,
+    /// mesh), buildMs (their sum), uploadMs (its mesh's upload to the GPU) and exportMs
+    /// (the last .glb export), each null or empty until there is one.
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -589,6 +592,12 @@ impl Handle {
                 "status": a.status_text(),
                 "viewer": a.is_viewer(),
                 "tool": a.tool().name(),
+                // The last committed build, stage by stage, its upload and the last
+                // export, in milliseconds.
+                "stages": a.build_times().iter().map(|(s, ms)| (s.name().to_owned(), serde_json::json!(ms))).collect::<serde_json::Map<_, _>>(),
+                "buildMs": a.build_times().iter().map(|t| t.1).sum::<f64>(),
+                "uploadMs": a.upload_ms(),
+                "exportMs": a.export_ms(),
             })
             .to_string()
         })
@@ -746,6 +755,10 @@ impl Host for WebHost {
 
     fn pen_tilt(&self) -> Option<[f32; 2]> {
         self.pen.get().map(|p| p.tilt)
+    }
+
+    fn now_ms(&self) -> Option<f64> {
+        Some(web_sys::window()?.performance()?.now())
     }
 
     fn pointer_moves(&self, zoom: f32) -> Vec<Vec<PointerSample>> {
