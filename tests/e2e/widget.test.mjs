@@ -131,16 +131,35 @@ for (const backend of ["WebGPU", "WebGL2"]) {
       await waitFor("select", 1, "a click with the Select tool is a select event");
       const selected = (await events()).find((e) => e.name === "select");
       assert.deepEqual([selected.id, selected.stroke], ["editor", oak.strokes], "the new limb's stroke");
+      // Dragged with the Select tool, the limb slides along its parent: one change, every
+      // point shifted alike, and undo puts it back.
+      const limbBefore = JSON.parse(await on(page, "editor", (el) => el.save())).strokes.at(-1).points;
+      const changesAtMove = (await events()).filter((e) => e.name === "change").length;
+      await drawIn(editorView, [[0.3, 0.38], [0.3, 0.33], [0.3, 0.28]]);
+      await waitFor("change", changesAtMove + 1, "the move is a change");
+      const afterMove = await until("editor", (s) => s.frames > 0, "the moved limb is drawn");
+      assert.equal(afterMove.strokes, oak.strokes + 1, `a move adds no stroke (status: ${afterMove.status})`);
+      assert.match(afterMove.status ?? "", /^moved stroke/);
+      const limbMoved = JSON.parse(await on(page, "editor", (el) => el.save())).strokes.at(-1).points;
+      const [dx, dy] = [limbMoved[0][0] - limbBefore[0][0], limbMoved[0][1] - limbBefore[0][1]];
+      assert.ok(Math.hypot(dx, dy) > 8, `the limb's base moved: ${dx}, ${dy}`);
+      assert.ok(limbMoved.every((p, i) => Math.abs(p[0] - limbBefore[i][0] - dx) < 0.01 && Math.abs(p[1] - limbBefore[i][1] - dy) < 0.01),
+        "the whole limb moved with its base");
+      log(`move: the limb's base went ${dx.toFixed(1)}, ${dy.toFixed(1)} px along its parent`);
+      await on(page, "editor", (el) => el.undo());
+      await until("editor", (s) => s.strokes === oak.strokes + 1, "undo after the move");
+      assert.deepEqual(JSON.parse(await on(page, "editor", (el) => el.save())).strokes.at(-1).points, limbBefore, "undo puts the limb back");
       await on(page, "editor", (el) => el.setTool("draw"));
 
       // A drag in the viewer orbits: the picture turns, the drawing stays.
+      const changesBeforeOrbit = (await events()).filter((e) => e.name === "change").length;
       await drawIn(viewerView, [[0.3, 0.5], [0.45, 0.5], [0.6, 0.5]]);
       await page.waitForTimeout(1500);
       const orbited = await shootView(viewerView, `widget-${backend}-viewer-orbited.png`);
       const turned = await measure(page, orbited, viewerAfter);
       assert.ok(turned.changed > 0.02, `the viewer orbits (${turned.changed} changed)`);
       assert.equal((await stats("viewer")).strokes, oak.strokes + 1, "the viewer did not draw");
-      assert.equal((await events()).filter((e) => e.name === "change").length, 1);
+      assert.equal((await events()).filter((e) => e.name === "change").length, changesBeforeOrbit, "the orbit is no change");
 
       // Methods: undo and redo (each a change), the screenshot's PNG, the tool.
       await on(page, "editor", (el) => el.undo());

@@ -113,6 +113,44 @@ pub struct Recovery {
     pub last_good: Option<String>,
 }
 
+/// A drawn limb that the select tool drags by its base along its parent branch
+/// ([`TreesketchApp::begin_move`]). The limb and every stroke that grows from it move
+/// together; the document changes once, on release.
+#[derive(Clone, Debug)]
+struct Moving {
+    /// The limb's stroke.
+    stroke: usize,
+    /// The strokes that move: the limb's and its descendants'.
+    strokes: std::collections::BTreeSet<usize>,
+    /// The parent branch's centre line.
+    parent: Vec<glam::Vec3>,
+    /// The limb's base, as built.
+    base: glam::Vec3,
+    /// Where the press was, in view pixels: the base moves as the pointer moves from
+    /// it, once the pointer has left it by [`Moving::SLACK`] (a click only selects).
+    press: [f32; 2],
+    /// Where the base goes, once the pointer has moved.
+    to: Option<glam::Vec3>,
+}
+
+impl Moving {
+    /// How far, in view pixels, the pointer must go before a press becomes a move.
+    const SLACK: f32 = 4.0;
+}
+
+/// The point of the polyline `line` nearest `p`: its segment and the fraction along it;
+/// `None` for a line of fewer than two points.
+fn nearest_on_line(p: glam::Vec2, line: &[glam::Vec2]) -> Option<(usize, f32)> {
+    let mut best: Option<(f32, usize, f32)> = None;
+    for (i, w) in line.windows(2).enumerate() {
+        let (d, u) = treesketch_core::geom::point_segment_2d(p, w[0], w[1]);
+        if best.is_none_or(|(bd, _, _)| d < bd) {
+            best = Some((d, i, u));
+        }
+    }
+    best.map(|(_, i, u)| (i, u))
+}
+
 /// One position of a pointer that the platform coalesced into a move
 /// ([`Host::pointer_moves`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -342,6 +380,8 @@ pub struct TreesketchApp {
     /// The selection the host was last told of ([`Host::selected`]).
     told_selection: Option<usize>,
     drawing: Option<Vec<[f32; 2]>>,
+    /// A drawn limb being moved along its parent with the select tool.
+    moving: Option<Moving>,
     /// Pen pressure at each point of `drawing`, while `drawing_pen` (the stroke started
     /// with a pen): sampled when each point's event is handled, so the points of one
     /// frame share the pressure the pen last reported.
@@ -524,6 +564,7 @@ impl TreesketchApp {
             hosted_edit: false,
             told_selection: None,
             drawing: None,
+            moving: None,
             drawing_pressure: Vec::new(),
             drawing_tilt: Vec::new(),
             help: false,
@@ -1378,6 +1419,10 @@ impl TreesketchApp {
         ("L-system brush", "the stroke is the main axis; its length, the growth"),
         ("Leaves", "paint where leaves go"),
         ("Select", "click a branch (the example to multiply, the brush to edit)"),
+        (
+            "Move",
+            "with Select, drag a limb: its base slides along its parent, and what grows on it comes along",
+        ),
         ("Erase", "scribble over a branch (back and forth a few times)"),
         ("Cut", "a short straight slash across a branch cuts it there"),
         ("Delete / Backspace", "remove the selected stroke and what grows from it"),
@@ -1465,9 +1510,14 @@ impl TreesketchApp {
                         && rect.contains(*pos)
                         && ctx.layer_id_at(*pos) == Some(layer) =>
                 {
-                    self.select_at(to_local(*pos, rect), &camera);
+                    let at = to_local(*pos, rect);
+                    self.select_at(at, &camera);
+                    self.moving = self.selected.and_then(|s| self.begin_move(s, at));
                 }
                 egui::Event::PointerMoved(pos) => {
+                    if self.moving.is_some() {
+                        self.drag_move(to_local(*pos, rect), &camera);
+                    }
                     if let Some(points) = self.drawing.as_mut() {
                         match coalesced_samples(&moves, &mut next_move, *pos) {
                             Some(samples) => {
@@ -1490,6 +1540,10 @@ impl TreesketchApp {
                 egui::Event::PointerButton {
                     pos, button: PointerButton::Primary, pressed: false, ..
                 } => {
+                    if self.moving.is_some() {
+                        self.drag_move(to_local(*pos, rect), &camera);
+                        self.finish_move();
+                    }
                     if let Some(mut points) = self.drawing.take() {
                         if push_point(&mut points, to_local(*pos, rect)) {
                             push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
@@ -1499,14 +1553,19 @@ impl TreesketchApp {
                     }
                 }
                 egui::Event::PointerGone => {
-                    // The pointer left the canvas mid-stroke: keep what was drawn.
+                    // The pointer left the canvas mid-stroke: keep what was drawn (and a
+                    // move, where it got to).
                     finished = self.drawing.take().or(finished);
+                    self.finish_move();
                 }
                 _ => {}
             }
         }
         if self.drawing.is_some() && !ui.input(|i| i.pointer.primary_down()) {
             finished = self.drawing.take();
+        }
+        if self.moving.is_some() && !ui.input(|i| i.pointer.primary_down()) {
+            self.finish_move();
         }
         if self.tool == ToolMode::Brush
             && finished.is_none()
@@ -1590,6 +1649,27 @@ impl TreesketchApp {
                 _ => (3.0, Color32::from_rgb(250, 240, 200)),
             };
             ui.painter().add(egui::Shape::line(line, UiStroke::new(width, colour)));
+        }
+        // A limb being moved: its branches and its descendants', where they will go.
+        if let (Some(m), Some(built)) = (&self.moving, &self.built)
+            && let Some(to) = m.to
+            && let (Some(a), Some(b)) = (camera.project(m.base), camera.project(to))
+        {
+            let shift = egui::vec2(b.x - a.x, b.y - a.y);
+            for br in
+                built.skeleton.branches.iter().filter(|br| {
+                    !br.source.is_generated() && br.stroke.is_some_and(|s| m.strokes.contains(&s))
+                })
+            {
+                let line: Vec<Pos2> = br
+                    .points
+                    .iter()
+                    .filter_map(|p| camera.project(*p))
+                    .map(|q| rect.min + egui::vec2(q.x, q.y) + shift)
+                    .collect();
+                ui.painter()
+                    .add(egui::Shape::line(line, UiStroke::new(3.0, Color32::from_rgb(250, 240, 200))));
+            }
         }
         // The selected stroke's branches, outlined.
         if let (Some(sel), Some(built)) = (self.selected, &self.built) {
@@ -1870,6 +1950,83 @@ impl TreesketchApp {
         }
         let (stroke, n) = votes.into_iter().max_by_key(|&(s, n)| (n, std::cmp::Reverse(s)))?;
         (n * 3 >= samples.len()).then_some(stroke)
+    }
+
+    /// Starts moving `stroke`'s limb from a press at `press` (view pixels), if it is a
+    /// drawn or brush limb that grows from another branch (a trunk stands where it was
+    /// drawn). Nothing changes until [`TreesketchApp::finish_move`].
+    fn begin_move(&self, stroke: usize, press: [f32; 2]) -> Option<Moving> {
+        use treesketch_core::skeleton::Source;
+        if self.viewer || !self.doc.strokes.get(stroke)?.tool.lifts() {
+            return None;
+        }
+        let branches = &self.built.as_ref()?.skeleton.branches;
+        let limb = branches
+            .iter()
+            .find(|b| b.stroke == Some(stroke) && matches!(b.source, Source::Drawn | Source::Brush))?;
+        let parent = branches.get(limb.parent?)?.points.clone();
+        Some(Moving {
+            stroke,
+            strokes: self.with_descendants(stroke),
+            parent,
+            base: *limb.points.first()?,
+            press,
+            to: None,
+        })
+    }
+
+    /// Follows the pointer at `at` (view pixels, under `camera`) with the moving limb's
+    /// base: the base, moved on screen as the pointer moved from the press, goes to the
+    /// point of its parent whose projection lies nearest (the limb can be taken anywhere
+    /// along it).
+    fn drag_move(&mut self, at: [f32; 2], camera: &treesketch_core::Camera) {
+        let Some(m) = self.moving.as_mut() else { return };
+        let moved = glam::Vec2::from(at) - glam::Vec2::from(m.press);
+        if m.to.is_none() && moved.length() < Moving::SLACK {
+            return;
+        }
+        let line: Option<Vec<glam::Vec2>> = m.parent.iter().map(|p| camera.project(*p)).collect();
+        // A parent or a base behind the camera is not followed.
+        let (Some(line), Some(base)) = (line, camera.project(m.base)) else { return };
+        if let Some((i, u)) = nearest_on_line(base + moved, &line)
+            && let (Some(a), Some(b)) = (m.parent.get(i), m.parent.get(i + 1))
+        {
+            m.to = Some(a.lerp(*b, u));
+        }
+    }
+
+    /// Ends a move: each moving stroke is shifted, in the camera it was drawn under, by
+    /// how far the base moved as that camera sees it, so the limb starts on its parent at
+    /// the new place and what grows from it comes along. One undoable change; nothing
+    /// if the base did not move.
+    fn finish_move(&mut self) {
+        let Some(m) = self.moving.take() else { return };
+        let Some(to) = m.to else { return };
+        if to.distance(m.base) <= 1e-6 {
+            return;
+        }
+        let mut doc = self.doc.clone();
+        for &s in &m.strokes {
+            let Some(stroke) = doc.strokes.get(s) else { continue };
+            let camera = doc.camera_for(stroke);
+            let (Some(a), Some(b)) = (camera.project(m.base), camera.project(to)) else { continue };
+            let d = b - a;
+            if let Some(stroke) = doc.strokes.get_mut(s) {
+                for p in &mut stroke.points {
+                    *p = [p[0] + d.x, p[1] + d.y];
+                }
+            }
+        }
+        self.set_document(doc);
+        let n = m.strokes.len();
+        self.status = Some(Status {
+            text: format!(
+                "moved stroke {} along its parent{} (undo puts it back)",
+                m.stroke,
+                if n > 1 { format!(", with {} growing from it", n - 1) } else { String::new() }
+            ),
+            error: false,
+        });
     }
 
     /// Erases what a scribble drawn under `camera` covers ([`gesture`]); says so in the
@@ -2464,6 +2621,72 @@ mod tests {
     }
 
     #[test]
+    fn dragging_a_limb_with_select_slides_its_base_along_its_parent() {
+        let (mut a, limb, child) = oak_with_a_forked_limb();
+        let doc = a.document().clone();
+        let camera = doc.camera_for(&doc.strokes[limb]);
+        let branches = &a.built().unwrap().skeleton.branches;
+        let own = branches.iter().find(|b| b.stroke == Some(limb)).unwrap();
+        let parent = branches[own.parent.unwrap()].points.clone();
+        let base = own.points[0];
+        // To the parent's point a few past the one nearest the base (or before it, near
+        // the parent's tip).
+        let near = (0..parent.len())
+            .min_by(|&i, &j| parent[i].distance(base).total_cmp(&parent[j].distance(base)))
+            .unwrap();
+        let target = parent[if near + 4 < parent.len() { near + 4 } else { near.saturating_sub(4) }];
+        let press = camera.project(base).unwrap().to_array();
+        let there = camera.project(target).unwrap().to_array();
+        // Neither a trunk nor a click moves anything.
+        assert!(a.begin_move(0, press).is_none(), "a trunk stands where it was drawn");
+        a.moving = a.begin_move(limb, press);
+        assert!(a.moving.is_some());
+        a.drag_move([press[0] + 1.0, press[1]], &camera);
+        a.finish_move();
+        assert_eq!(a.document(), &doc, "a press that hardly moves only selects");
+        // The drag: the limb and what grows from it shift, nothing else does.
+        let moving = a.with_descendants(limb);
+        assert!(moving.contains(&child));
+        a.moving = a.begin_move(limb, press);
+        a.drag_move([there[0] + 3.0, there[1] - 2.0], &camera);
+        let to = a.moving.as_ref().and_then(|m| m.to).unwrap();
+        assert!(to.distance(target) < 0.05 * parent[0].distance(*parent.last().unwrap()), "{to} {target}");
+        a.finish_move();
+        let moved = a.document().clone();
+        assert_eq!(moved.strokes.len(), doc.strokes.len());
+        let shift = |i: usize| {
+            let (p, q) = (&doc.strokes[i].points, &moved.strokes[i].points);
+            assert_eq!(p.len(), q.len());
+            [q[0][0] - p[0][0], q[0][1] - p[0][1]]
+        };
+        let d = shift(limb);
+        assert!(d[0].hypot(d[1]) > 5.0, "the limb moved: {d:?}");
+        for i in 0..doc.strokes.len() {
+            if moving.contains(&i) {
+                // Every point by the same amount (one camera in the oak).
+                let (p, q) = (&doc.strokes[i].points, &moved.strokes[i].points);
+                assert!(
+                    p.iter()
+                        .zip(q)
+                        .all(|(p, q)| ((q[0] - p[0]) - d[0]).abs() < 1e-3
+                            && ((q[1] - p[1]) - d[1]).abs() < 1e-3)
+                );
+            } else {
+                assert_eq!(doc.strokes[i], moved.strokes[i], "stroke {i} stays");
+            }
+        }
+        // Built again, the limb starts on its parent where it was taken to.
+        let branches = &a.built().unwrap().skeleton.branches;
+        let rebuilt = branches.iter().find(|b| b.stroke == Some(limb)).unwrap();
+        let height = parent[0].distance(*parent.last().unwrap());
+        assert!(rebuilt.points[0].distance(to) < 0.05 * height, "{} from {to}", rebuilt.points[0]);
+        assert!(rebuilt.points[0].distance(base) > rebuilt.points[0].distance(to));
+        assert!(a.status.as_ref().is_some_and(|s| s.text.starts_with(&format!("moved stroke {limb}"))));
+        a.undo();
+        assert_eq!(a.document(), &doc, "one undo puts it back");
+    }
+
+    #[test]
     fn deleting_a_stroke_takes_its_children_and_undoes_in_one_step() {
         let (mut a, limb, child) = oak_with_a_forked_limb();
         let before = a.document().clone();
@@ -2809,9 +3032,19 @@ mod tests {
         assert!(!a.help, "? closes it");
         // Every gesture and shortcut the app knows is listed.
         let listed: Vec<&str> = TreesketchApp::HELP.iter().map(|(w, _)| *w).collect();
-        for what in
-            ["Draw", "Erase", "Cut", "Delete / Backspace", "Orbit", "Pan", "Zoom", "Undo", "Redo", "Help"]
-        {
+        for what in [
+            "Draw",
+            "Erase",
+            "Cut",
+            "Move",
+            "Delete / Backspace",
+            "Orbit",
+            "Pan",
+            "Zoom",
+            "Undo",
+            "Redo",
+            "Help",
+        ] {
             assert!(listed.contains(&what), "{what} is not in the help");
         }
     }
