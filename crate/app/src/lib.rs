@@ -1650,17 +1650,18 @@ impl TreesketchApp {
             };
             ui.painter().add(egui::Shape::line(line, UiStroke::new(width, colour)));
         }
-        // A limb being moved: its branches and its descendants', where they will go.
+        // A limb being moved: its branches and its descendants' (drawn and brush-grown),
+        // where they will go.
         if let (Some(m), Some(built)) = (&self.moving, &self.built)
             && let Some(to) = m.to
             && let (Some(a), Some(b)) = (camera.project(m.base), camera.project(to))
         {
             let shift = egui::vec2(b.x - a.x, b.y - a.y);
-            for br in
-                built.skeleton.branches.iter().filter(|br| {
-                    !br.source.is_generated() && br.stroke.is_some_and(|s| m.strokes.contains(&s))
-                })
-            {
+            for br in built.skeleton.branches.iter().filter(|br| {
+                use treesketch_core::skeleton::Source;
+                matches!(br.source, Source::Drawn | Source::Brush)
+                    && br.stroke.is_some_and(|s| m.strokes.contains(&s))
+            }) {
                 let line: Vec<Pos2> = br
                     .points
                     .iter()
