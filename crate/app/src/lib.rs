@@ -1518,23 +1518,17 @@ impl TreesketchApp {
                     if self.moving.is_some() {
                         self.drag_move(to_local(*pos, rect), &camera);
                     }
+                    // Where the platform coalesced nothing, the move's own position.
+                    let own = [self.pointer_sample(*pos)];
                     if let Some(points) = self.drawing.as_mut() {
-                        match coalesced_samples(&moves, &mut next_move, *pos) {
-                            Some(samples) => {
-                                for s in samples {
-                                    if push_point(points, to_local(s.pos, rect)) {
-                                        push_pressure(&mut self.drawing_pressure, s.pressure);
-                                        push_tilt(&mut self.drawing_tilt, s.tilt);
-                                    }
-                                }
-                            }
-                            None => {
-                                if push_point(points, to_local(*pos, rect)) {
-                                    push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
-                                    push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
-                                }
-                            }
-                        }
+                        let samples = coalesced_samples(&moves, &mut next_move, *pos).unwrap_or(&own);
+                        push_samples(
+                            points,
+                            &mut self.drawing_pressure,
+                            &mut self.drawing_tilt,
+                            samples,
+                            rect,
+                        );
                     }
                 }
                 egui::Event::PointerButton {
@@ -1545,10 +1539,14 @@ impl TreesketchApp {
                         self.finish_move();
                     }
                     if let Some(mut points) = self.drawing.take() {
-                        if push_point(&mut points, to_local(*pos, rect)) {
-                            push_pressure(&mut self.drawing_pressure, self.host.pen_pressure());
-                            push_tilt(&mut self.drawing_tilt, self.host.pen_tilt());
-                        }
+                        let own = [self.pointer_sample(*pos)];
+                        push_samples(
+                            &mut points,
+                            &mut self.drawing_pressure,
+                            &mut self.drawing_tilt,
+                            &own,
+                            rect,
+                        );
                         finished = Some(points);
                     }
                 }
@@ -1953,6 +1951,11 @@ impl TreesketchApp {
         (n * 3 >= samples.len()).then_some(stroke)
     }
 
+    /// The pointer at `pos` with the pen's pressure and tilt as the host last read them.
+    fn pointer_sample(&self, pos: Pos2) -> PointerSample {
+        PointerSample { pos, pressure: self.host.pen_pressure(), tilt: self.host.pen_tilt() }
+    }
+
     /// Starts moving `stroke`'s limb from a press at `press` (view pixels), if it is a
     /// drawn or brush limb that grows from another branch (a trunk stands where it was
     /// drawn). Nothing changes until [`TreesketchApp::finish_move`].
@@ -2234,6 +2237,23 @@ fn push_point(points: &mut Vec<[f32; 2]>, q: [f32; 2]) -> bool {
         points.push(q);
     }
     add
+}
+
+/// Adds `samples` (egui points, in `rect`) to a stroke being drawn, with each one's
+/// pressure and tilt ([`push_pressure`], [`push_tilt`]) where [`push_point`] keeps it.
+fn push_samples(
+    points: &mut Vec<[f32; 2]>,
+    pressure: &mut Vec<f32>,
+    tilt: &mut Vec<[f32; 2]>,
+    samples: &[PointerSample],
+    rect: Rect,
+) {
+    for s in samples {
+        if push_point(points, to_local(s.pos, rect)) {
+            push_pressure(pressure, s.pressure);
+            push_tilt(tilt, s.tilt);
+        }
+    }
 }
 
 /// Moves the camera for `fingers` touches moving by `delta` points: two orbit, three or

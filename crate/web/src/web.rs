@@ -111,8 +111,8 @@ impl PenListener {
         let pen_down: Rc<Cell<bool>> = Rc::default();
         let down = pen_down.clone();
         let pointer = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |e: web_sys::PointerEvent| {
-            let kind = e.pointer_type();
-            if e.type_() == "pointermove" && !(kind == "touch" && down.get()) {
+            let (kind, event) = (e.pointer_type(), e.type_());
+            if event == "pointermove" && !(kind == "touch" && down.get()) {
                 let mut waiting = moves.borrow_mut();
                 if waiting.len() >= MAX_WAITING_MOVES {
                     waiting.remove(0);
@@ -122,7 +122,7 @@ impl PenListener {
             match kind.as_str() {
                 // The pressure and tilt of a press or a move; a lift keeps the last
                 // ones (the stroke's last point is the last move's).
-                "pen" => match e.type_().as_str() {
+                "pen" => match event.as_str() {
                     "pointerup" | "pointercancel" => down.set(false),
                     kind => {
                         down.set(down.get() || kind == "pointerdown");
@@ -769,9 +769,10 @@ impl Host for WebHost {
         // Points from client pixels as the runner makes them: from the canvas's content
         // box (inside its padding), divided by the zoom.
         let rect = self.canvas.get_bounding_client_rect();
+        let style = web_sys::window().and_then(|w| w.get_computed_style(&self.canvas).ok().flatten());
         let padding = |name: &str| {
-            web_sys::window()
-                .and_then(|w| w.get_computed_style(&self.canvas).ok().flatten())
+            style
+                .as_ref()
                 .and_then(|style| style.get_property_value(name).ok())
                 .and_then(|v| v.trim_end_matches("px").parse::<f64>().ok())
                 .unwrap_or(0.0)
