@@ -401,6 +401,9 @@ pub struct TreesketchApp {
     settings_before: Option<Document>,
     ctx: Option<egui::Context>,
     frames: u64,
+    /// Committed edits so far ([`Self::changed`]): a frame whose view made one lays its
+    /// side panel out again before it is drawn (see [`Self::frame_ui`]).
+    edits: u64,
     /// The L-system brush.
     brush: grow_ui::Brush,
     /// Whether the rule editor's edits since the last other change share one undo step.
@@ -578,6 +581,7 @@ impl TreesketchApp {
             settings_before: None,
             ctx: None,
             frames: 0,
+            edits: 0,
             brush: grow_ui::Brush::default(),
             brush_editing: false,
             selected: None,
@@ -838,6 +842,7 @@ impl TreesketchApp {
     }
 
     fn changed(&mut self) {
+        self.edits += 1;
         self.brush_editing = false;
         if self.selected.is_some_and(|s| s >= self.doc.strokes.len()) {
             self.selected = None;
@@ -1709,7 +1714,17 @@ impl TreesketchApp {
                 egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
             });
         }
+        let edits = self.edits;
         egui::CentralPanel::no_frame().show(ui, |ui| self.view(ui));
+        if self.edits != edits && !self.viewer {
+            // The view committed an edit after the side panel was laid out for the
+            // drawing before it (New disabled on an empty one, Undo on no history). egui
+            // hit-tests the next press against the widgets of the pass drawn last, so a
+            // click that comes before another frame would meet the stale panel and be
+            // lost. Lay it out again now: the pass runs without input, so nothing is
+            // handled twice.
+            ui.ctx().request_discard("an edit committed in the view changes the side panel");
+        }
         if self.help && !self.viewer {
             self.help_window(&ui.ctx().clone());
         }
@@ -1753,7 +1768,11 @@ impl TreesketchApp {
                 ctx.request_repaint();
             }
         }
-        self.frames += 1;
+        // A pass egui discards is not drawn: the frames count what reached the screen
+        // (the building mark is cleared only after a frame with the build was drawn).
+        if !ui.ctx().will_discard() {
+            self.frames += 1;
+        }
     }
 }
 
@@ -3023,6 +3042,44 @@ mod tests {
         );
         let tilt = s.tilt.as_deref().unwrap();
         assert_eq!(tilt[1..5], [[10.0, 0.0]; 4], "and tilt");
+    }
+
+    #[test]
+    fn a_click_right_after_a_committed_stroke_is_not_lost() {
+        // The first stroke of an empty drawing is committed in the view, after the side
+        // panel was laid out with New disabled; a click on New in the very next frame
+        // must still be heard.
+        let mut a = TreesketchApp::headless(Options {
+            document: Some(r#"{"strokes":[]}"#.to_owned()),
+            ..Options::default()
+        });
+        let ctx = egui::Context::default();
+        let run = |a: &mut TreesketchApp, events: Vec<egui::Event>| {
+            let mut out =
+                ctx.run_ui(egui::RawInput { events, ..egui::RawInput::default() }, |ui| a.frame_ui(ui));
+            out.textures_delta.clear();
+        };
+        let button = |p: Pos2, pressed: bool| egui::Event::PointerButton {
+            pos: p,
+            button: PointerButton::Primary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        };
+        frame(&mut a, &ctx);
+        let from = Pos2::new(700.0, 700.0);
+        run(&mut a, vec![egui::Event::PointerMoved(from), button(from, true)]);
+        for k in 1..=10 {
+            run(&mut a, vec![egui::Event::PointerMoved(from - egui::vec2(0.0, 30.0 * k as f32))]);
+        }
+        let frames = a.frames();
+        run(&mut a, vec![button(from - egui::vec2(0.0, 300.0), false)]);
+        assert_eq!(a.document().strokes.len(), 1, "the stroke was committed");
+        assert_eq!(a.frames(), frames + 1, "the panel laid out again is one frame, not two");
+        let [x, y, w, h] = a.widget_rects.lock().unwrap()["New"];
+        let new = Pos2::new(x + w / 2.0, y + h / 2.0);
+        run(&mut a, vec![egui::Event::PointerMoved(new), button(new, true), button(new, false)]);
+        frame(&mut a, &ctx);
+        assert!(a.document().strokes.is_empty(), "New was clicked");
     }
 
     #[test]
