@@ -573,6 +573,70 @@ fn build_from(
     Ok(Built { lifted, report, grow, skeleton, mesh })
 }
 
+/// Bytes a scan point costs through a trace: its coordinates, the index's copy, the voxel
+/// keys and samples, the neighbour graph and the search (generously).
+pub const BYTES_PER_SCAN_POINT: usize = 160;
+
+/// The build of a trace document whose scan the caller holds, placed and indexed
+/// (`scan`): the document's `trace` strokes traced over it with the scanned wood no
+/// stroke went over filled in from the automatic trace, or with no trace strokes the
+/// automatic trace alone (Qiu 2009, "Polygonal models from range scanned trees", ch. 3
+/// and §4.2–4.4: see `crate::scan`); then twigs, radii and the scanned trunk's radius
+/// ([`crate::scan::finish_traced`]) and the welded mesh, within `cache`'s budget and into
+/// its spare buffers. It is what `treesketch trace DOC.json` builds, with the automatic
+/// trace's samples bounded by the budget. Sketched strokes of the document (branches,
+/// brushes) are not built on a scan. With the trace's report.
+pub fn build_traced(
+    doc: &Document,
+    scan: &crate::scan::IndexedCloud,
+    cache: &mut BuildCache,
+    stage: &mut dyn FnMut(Stage),
+) -> Result<(Built, crate::scan::TraceReport), Error> {
+    use crate::scan::{StrokeSettings, TraceSettings};
+    stage(Stage::Lift);
+    doc.validate()?;
+    let points = scan.points();
+    let budget = cache.budget;
+    let most = (budget.bytes / BYTES_PER_SCAN_POINT).max(1);
+    if points.len() > most {
+        return Err(crate::error::ScanError::TooManyPoints { count: points.len(), limit: most }.into());
+    }
+    stage(Stage::Grow);
+    let fill = TraceSettings { max_samples: most, ..TraceSettings::default() };
+    let mut traced = if doc.strokes.iter().any(|s| s.tool == crate::document::Tool::Trace) {
+        crate::scan::trace_strokes_in(
+            scan.index(),
+            doc,
+            &StrokeSettings { fill: Some(fill), ..StrokeSettings::default() },
+        )?
+    } else {
+        crate::scan::trace_auto(points, &fill, &doc.settings)?
+    };
+    stage(Stage::Passes);
+    let (twigs, _) = crate::scan::finish_traced(&mut traced, doc, points)?;
+    let branches = traced.skeleton.branches.len();
+    if branches > budget.max_branches() {
+        let limit = budget.max_branches();
+        return Err(
+            GrowError::OverBudget { what: "the trace and its twigs".into(), count: branches, limit }.into()
+        );
+    }
+    stage(Stage::Mesh);
+    let settings = MeshSettings {
+        weld: true,
+        leaf_vertices: !cache.leaves_listed,
+        max_vertices: budget.max_vertices(),
+        ..mesh_settings_seeded(&doc.settings, doc.seed)
+    };
+    let mut mesh = std::mem::take(&mut cache.spare);
+    let paint = LeafPaint::from_document(doc);
+    mesh_skeleton_memo_into(&traced.skeleton, settings, &paint, &mut mesh, None)?;
+    let grow = GrowReport { twigs, ..GrowReport::default() };
+    let built =
+        Built { lifted: Vec::new(), report: LiftReport::default(), grow, skeleton: traced.skeleton, mesh };
+    Ok((built, traced.report))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

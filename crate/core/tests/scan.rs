@@ -226,3 +226,38 @@ fn las_written_by_laspy_reads_as_laspy_reads_it() {
     let laz = read_cloud(include_bytes!("data/laspy-format0.laz"), 1000);
     assert!(matches!(&laz, Err(ScanError::LasHeader(m)) if m.contains("compressed (LAZ)")), "{laz:?}");
 }
+
+#[test]
+fn a_trace_document_builds_from_a_held_scan_as_the_command_line_traces_it() {
+    use treesketch_core::pipeline::{Budget, BuildCache, build_traced};
+    use treesketch_core::scan::{IndexedCloud, StrokeSettings, finish_traced, trace_strokes};
+    use treesketch_core::{Camera, Document};
+    let truth = sample_tree();
+    let points = scan_skeleton(&truth, &ScanSettings::around(&truth, 3, 10.0, 0.01, 42));
+    let index = IndexedCloud::new(points.clone()).unwrap();
+    let camera = Camera { distance: 13.0, target: [0.0, 3.2, 0.0], ..Camera::default() };
+    // No trace strokes: the automatic trace, finished.
+    let mut doc = Document::default();
+    let mut cache = BuildCache::default();
+    let mut told = Vec::new();
+    let (auto, report) = build_traced(&doc, &index, &mut cache, &mut |s| told.push(s)).unwrap();
+    assert_eq!(told, treesketch_core::pipeline::Stage::ALL);
+    let mut expected = trace_auto(&points, &TraceSettings::default(), &doc.settings).unwrap();
+    finish_traced(&mut expected, &doc, &points).unwrap();
+    assert_eq!(auto.skeleton, expected.skeleton);
+    assert_eq!(report, expected.report);
+    assert!(auto.lifted.is_empty() && auto.mesh.triangle_count() > 10_000, "{}", auto.mesh.triangle_count());
+    // Strokes: traced over the scan, the rest filled in, finished.
+    doc.strokes = strokes_over_limbs(&truth, camera);
+    cache.recycle(auto);
+    let (stroked, report) = build_traced(&doc, &index, &mut cache, &mut |_| {}).unwrap();
+    let mut expected = trace_strokes(&points, &doc, &StrokeSettings::default()).unwrap();
+    finish_traced(&mut expected, &doc, &points).unwrap();
+    assert!(stroked.skeleton == expected.skeleton, "{report:?} {:?}", expected.report);
+    assert_eq!(report.filled, expected.report.filled);
+    assert!(stroked.grow.twigs.total() > 0, "twigs grown: {:?}", stroked.grow.twigs);
+    // A budget too small for the scan's points refuses it before tracing.
+    let mut small = BuildCache { budget: Budget::from_bytes(points.len() * 100), ..BuildCache::default() };
+    let e = build_traced(&doc, &index, &mut small, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("over this build's budget"), "{e}");
+}

@@ -76,6 +76,33 @@ pub fn place(raw: &[[f64; 3]], up: Up) -> Result<Cloud, ScanError> {
     Ok(Cloud { points, offset })
 }
 
+/// A placed cloud held for tracing over and over, as an editor does: the points in the
+/// file's order (the automatic trace's input) and their [`CloudIndex`] (the stroke
+/// trace's), made once.
+#[derive(Clone, Debug)]
+pub struct IndexedCloud {
+    points: Vec<Vec3>,
+    index: CloudIndex,
+}
+
+impl IndexedCloud {
+    /// Indexes `points`; an empty cloud or a non-finite point is an error.
+    pub fn new(points: Vec<Vec3>) -> Result<Self, ScanError> {
+        let index = CloudIndex::new(&points)?;
+        Ok(Self { points, index })
+    }
+
+    /// The points, in the order they were given.
+    pub fn points(&self) -> &[Vec3] {
+        &self.points
+    }
+
+    /// Their index.
+    pub fn index(&self) -> &CloudIndex {
+        &self.index
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
