@@ -200,6 +200,11 @@ struct Globals {
     crown_radii: [f32; 4],
     shadow: [f32; 4],
     ground: [f32; 4],
+    /// The scan's points: x, y the size of a pixel in clip space, z the point's side in
+    /// pixels.
+    points: [f32; 4],
+    /// x, y: the nearest and farthest the scan's points lie from the eye, metres.
+    points_depth: [f32; 4],
 }
 
 /// One leaf for the instanced leaf pipelines (`LeafIn` in the shader).
@@ -562,6 +567,15 @@ pub struct SceneRenderer {
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     mesh: Option<GpuMesh>,
+    /// A scanned point cloud drawn as depth-coloured squares (`vs_point`).
+    point_pipeline: wgpu::RenderPipeline,
+    points: AttributeBuffer,
+    /// Points uploaded, and their bounds.
+    point_count: u32,
+    point_bounds: Option<(Vec3, Vec3)>,
+    /// Whether the points are drawn, and their side in pixels.
+    show_points: bool,
+    point_px: f32,
     target: Option<Target>,
     sample_count: u32,
     /// The largest side the offscreen target may have: the device's
@@ -839,6 +853,25 @@ impl SceneRenderer {
             blend: None,
             shadow: true,
         });
+        // The scan's points: one square of two triangles per point, from its position
+        // alone (an instance).
+        let point_attributes = wgpu::vertex_attr_array![0 => Float32x3];
+        let point_buffers = [Some(wgpu::VertexBufferLayout {
+            array_stride: 12,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &point_attributes,
+        })];
+        let point_pipeline = pipeline(ScenePipeline {
+            label: "treesketch scan points",
+            layout: &layout,
+            vertex: "vs_point",
+            fragment: Some("fs_point"),
+            buffers: &point_buffers,
+            cull: None,
+            depth_write: true,
+            blend: None,
+            shadow: false,
+        });
         let (tpl_positions, tpl_normals, tpl_uvs) = leaf_template_vertices();
         let init = |label: &'static str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -893,6 +926,12 @@ impl SceneRenderer {
             globals,
             bind_group,
             mesh: None,
+            point_pipeline,
+            points: AttributeBuffer::new(device, "treesketch scan points", vertex),
+            point_count: 0,
+            point_bounds: None,
+            show_points: true,
+            point_px: 3.0,
             target: None,
             sample_count,
             lighting: Lighting::default(),
@@ -978,6 +1017,34 @@ impl SceneRenderer {
         Ok(())
     }
 
+    /// Uploads a scanned point cloud to draw as depth-coloured squares of `px` pixels
+    /// (replacing the previous one; none draws nothing). Checked against the device's
+    /// `max_buffer_size` as [`SceneRenderer::set_mesh`] checks a mesh: a cloud that does
+    /// not fit is refused with [`UploadError::TooLarge`] and the previous one stays.
+    pub fn set_points(&mut self, device: &wgpu::Device, points: &[Vec3], px: f32) -> Result<(), UploadError> {
+        let bytes = std::mem::size_of_val(points) as u64;
+        let limit = device.limits().max_buffer_size;
+        if bytes > limit {
+            return Err(UploadError::TooLarge { what: "scan points", bytes, limit });
+        }
+        let count = u32::try_from(points.len()).map_err(|_| UploadError::TooLarge {
+            what: "scan points",
+            bytes,
+            limit,
+        })?;
+        let flat: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
+        self.points.write(device, bytemuck::cast_slice(&flat));
+        self.point_bounds = points.iter().fold(None, |acc, &p| grow(acc, p));
+        self.point_count = count;
+        self.point_px = if px.is_finite() { px.clamp(1.0, 16.0) } else { 3.0 };
+        Ok(())
+    }
+
+    /// Whether the uploaded points are drawn.
+    pub fn show_points(&mut self, show: bool) {
+        self.show_points = show;
+    }
+
     /// Changes the lighting; a new sun direction redraws the shadow map on the next
     /// render.
     pub fn set_lighting(&mut self, lighting: Lighting) {
@@ -1023,7 +1090,7 @@ impl SceneRenderer {
         self.target.as_ref().map(|t| &t.resolve_view)
     }
 
-    fn globals(&self, view: &View) -> Globals {
+    fn globals(&self, view: &View, size: [u32; 2]) -> Globals {
         let l = self.lighting;
         let sun = l.sun_dir();
         let (lo, hi) = self.mesh.as_ref().map_or((Vec3::ZERO, Vec3::ONE), |m| m.bounds);
@@ -1055,6 +1122,13 @@ impl SceneRenderer {
                 if l.shadows { 1.0 } else { 0.0 },
             ],
             ground: [0.0, 0.0, 0.0, reach],
+            points: [2.0 / size[0].max(1) as f32, 2.0 / size[1].max(1) as f32, self.point_px, 0.0],
+            points_depth: self.point_bounds.map_or([0.0, 1.0, 0.0, 0.0], |(lo, hi)| {
+                // The nearest and farthest a point can be: the bounding sphere's.
+                let (centre, radius) = ((lo + hi) * 0.5, (hi - lo).length() * 0.5);
+                let d = centre.distance(view.eye);
+                [(d - radius).max(0.0), d + radius, 0.0, 0.0]
+            }),
         }
     }
 
@@ -1076,7 +1150,7 @@ impl SceneRenderer {
         if reallocated {
             self.target = Some(create_target(device, size, self.sample_count));
         }
-        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&self.globals(view)));
+        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&self.globals(view, size)));
         if !self.leaf_uploaded {
             queue.write_texture(
                 wgpu::TexelCopyTextureInfo {
@@ -1136,6 +1210,14 @@ impl SceneRenderer {
         pass.set_bind_group(2, &self.shadow.bind_group, &[]);
         if let Some(mesh) = &self.mesh {
             self.draw_mesh(&mut pass, mesh, [&self.tree, &self.leaf, &self.leaf_instanced]);
+        }
+        if self.show_points
+            && self.point_count > 0
+            && let Some(points) = self.points.slice(u64::from(self.point_count) * 12)
+        {
+            pass.set_pipeline(&self.point_pipeline);
+            pass.set_vertex_buffer(0, points);
+            pass.draw(0..6, 0..self.point_count);
         }
         if self.lighting.ground {
             pass.set_pipeline(&self.ground);

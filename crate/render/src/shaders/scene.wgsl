@@ -28,6 +28,8 @@ struct Globals {
     shadow: vec4<f32>,            // x: PCF tap spacing (shadow-map uv), y: normal offset (m),
                                   // z: slope bias (depth units), w: shadow strength (0 off)
     ground: vec4<f32>,            // w: ground half extent (m)
+    points: vec4<f32>,            // xy: a pixel's size in clip space, z: a point's side (px)
+    points_depth: vec4<f32>,      // xy: nearest and farthest scan point from the eye (m)
 };
 
 @group(0) @binding(0) var<uniform> g: Globals;
@@ -301,4 +303,37 @@ fn fs_ground(i: GroundOut) -> @location(0) vec4<f32> {
     // The ground fades out at its rim.
     let alpha = 1.0 - smoothstep(0.55, 1.0, r);
     return vec4<f32>(albedo * (sun + ambient) * 0.8, alpha);
+}
+
+// A scanned point cloud: each point a square of `g.points.z` pixels facing the screen,
+// coloured by its distance from the eye (near warm, far cool) so that a branch in
+// front of another reads apart from it, as a depth image does (Qiu 2009, §4.2.1).
+
+struct PointOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) colour: vec3<f32>,
+};
+
+@vertex
+fn vs_point(@builtin(vertex_index) vi: u32, @location(0) p: vec3<f32>) -> PointOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    var o: PointOut;
+    let clip = g.view_proj * vec4<f32>(p, 1.0);
+    let offset = corners[vi] * g.points.xy * (0.5 * g.points.z) * clip.w;
+    o.clip = vec4<f32>(clip.xy + offset, clip.zw);
+    let span = max(g.points_depth.y - g.points_depth.x, 1e-3);
+    let t = clamp((distance(g.eye.xyz, p) - g.points_depth.x) / span, 0.0, 1.0);
+    let near = vec3<f32>(0.95, 0.45, 0.08);
+    let middle = vec3<f32>(0.85, 0.80, 0.30);
+    let far = vec3<f32>(0.10, 0.25, 0.70);
+    o.colour = select(mix(middle, far, t * 2.0 - 1.0), mix(near, middle, t * 2.0), t < 0.5);
+    return o;
+}
+
+@fragment
+fn fs_point(i: PointOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(i.colour, 1.0);
 }
