@@ -9,7 +9,11 @@
 //!    candidates. Each keeps its depth and its signed offset across the stroke. Only
 //!    the cubes of the scan's [`CloudIndex`] whose image can reach the band are
 //!    projected, at most 1,024 points of each (an even pick), and a station keeps at
-//!    most 384 candidates: a dense scan costs a stroke what a fine one does.
+//!    most 384 candidates: a dense scan costs a stroke what a fine one does. A branch
+//!    whose points fill the band from side to side (a trunk drawn over closely) is
+//!    traced again in a band twice as wide, up to 80 px, until the band holds its whole
+//!    width: in a band narrower than the branch, the points' spread says nothing of its
+//!    radius, and a scan that saw it all round puts its far side in a layer of its own.
 //! 2. **Depth layers.** A station's candidates are split into layers where their depths
 //!    jump by more than `layer_gap` metres: a branch in front of the traced one, or the
 //!    trunk behind it, is a layer of its own. A Viterbi pass along the stroke picks one
@@ -345,13 +349,46 @@ pub fn trace_strokes_in(
 }
 
 /// The traced axis of one stroke (3D points, one per station) and its radius.
+/// How much of the band a branch's points may fill across (their half spread, 10th to
+/// 90th percentile, over the band's half width) before it counts as wider than the band:
+/// a scan's rings of points are sparse, so a branch as wide as the band may show only a
+/// few columns of points across it.
+const BAND_FILLED: f32 = 0.5;
+/// The widest a band is made for a branch wider than it, pixels.
+const MAX_BAND_PX: f32 = 80.0;
+
+/// Traces one stroke: its axis and radius (see the module docs), or `None` where it went
+/// over no points. A branch wider than the band (a trunk drawn over closely) fills it
+/// from side to side: its points' spread then says nothing of its radius, a scan that saw
+/// it all round puts its far side in a layer of its own behind the near one, and the axis
+/// would lie too near the view. It is traced again in a band twice as wide, until the
+/// band holds its whole width (in which its near and far sides meet at its silhouette in
+/// one layer) or reaches [`MAX_BAND_PX`].
 fn trace_one(
     index: &CloudIndex,
     camera: &Camera,
     stroke: &[[f32; 2]],
     settings: &StrokeSettings,
 ) -> Option<(Vec<Vec3>, f32)> {
-    let band = settings.band_px.max(1.0);
+    let mut band = settings.band_px.max(1.0);
+    let (mut points, mut radius, mut filled) = trace_band(index, camera, stroke, settings, band)?;
+    while filled >= BAND_FILLED * band && band < MAX_BAND_PX {
+        band = (band * 2.0).min(MAX_BAND_PX);
+        let Some(wider) = trace_band(index, camera, stroke, settings, band) else { break };
+        (points, radius, filled) = wider;
+    }
+    Some((points, radius))
+}
+
+/// [`trace_one`] in a band of `band` pixels: the axis, the radius, and the median half
+/// spread of the chosen layers' points across the stroke, pixels.
+fn trace_band(
+    index: &CloudIndex,
+    camera: &Camera,
+    stroke: &[[f32; 2]],
+    settings: &StrokeSettings,
+    band: f32,
+) -> Option<(Vec<Vec3>, f32, f32)> {
     let stations = resample(stroke, settings.station_px.max(1.0));
     if stations.len() < 2 {
         return None;
@@ -431,10 +468,12 @@ fn trace_one(
     let mut depth: Vec<Option<f32>> = vec![None; stations.len()];
     let mut offset: Vec<Option<f32>> = vec![None; stations.len()];
     let mut radii = Vec::new();
+    let mut spread = Vec::new();
     for (k, c) in chosen.iter().enumerate() {
         if let Some(l) = c.map(|i| &layers[k][i]) {
             let r = l.half_width * camera.world_per_px(l.depth);
             radii.push(r);
+            spread.push(l.half_width);
             depth[k] = Some(l.front + r);
             offset[k] = Some(l.offset);
         }
@@ -448,7 +487,8 @@ fn trace_one(
         centre.iter().zip(&depth).map(|(&c, &d)| camera.point_at_depth(c, d)).collect();
     smooth(&mut points, 2);
     let radius = median(&mut radii).unwrap_or(0.0);
-    Some((points, radius))
+    let filled = median(&mut spread).unwrap_or(0.0);
+    Some((points, radius, filled))
 }
 
 /// The stroke's points (finite ones, repeats dropped) resampled every `step` pixels,
@@ -814,6 +854,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_trunk_wider_than_the_band_is_traced_on_its_axis() {
+        // A trunk of 15 cm radius scanned all round, drawn over closely: 50 px across,
+        // five times the band. Its far side is a layer of its own behind its near one,
+        // and the band's points alone would put the axis 4 cm in front of the truth.
+        let (a, b, r) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 4.0, 0.0), 0.15);
+        let mut cloud = Vec::new();
+        let (u, w) = (Vec3::X, Vec3::Z);
+        for i in 0..=200 {
+            let c = a.lerp(b, i as f32 / 200.0);
+            for j in 0..24 {
+                let t = std::f32::consts::TAU * j as f32 / 24.0 + i as f32 * 0.3;
+                cloud.push(c + (u * t.cos() + w * t.sin()) * r);
+            }
+        }
+        let camera = Camera { distance: 6.6, target: [0.0, 2.0, 0.0], ..Camera::default() };
+        let stroke: Vec<[f32; 2]> = (0..=20)
+            .map(|i| camera.project(a.lerp(b, 0.02 + 0.96 * i as f32 / 20.0)).unwrap().to_array())
+            .collect();
+        let index = CloudIndex::new(&cloud).unwrap();
+        let (axis, radius) = trace_one(&index, &camera, &stroke, &StrokeSettings::default()).unwrap();
+        let off = axis.iter().map(|p| Vec2::new(p.x, p.z).length()).fold(0.0f32, f32::max);
+        assert!(off < 0.03, "the axis strays {off} m from the trunk's");
+        assert!((radius / r - 1.0).abs() < 0.25, "radius {radius}");
+        // In the narrow band alone it does not.
+        let (narrow, _, _) = trace_band(&index, &camera, &stroke, &StrokeSettings::default(), 10.0).unwrap();
+        let off = narrow.iter().map(|p| Vec2::new(p.x, p.z).length()).fold(0.0f32, f32::max);
+        assert!(off > 0.05, "the narrow band's axis strays {off} m");
     }
 
     #[test]
