@@ -181,6 +181,20 @@ export class TreeSketchElement extends HTMLElement {
     return `${base}#${this.#mounted().shareFragment()}`;
   }
 
+  /**
+   * Opens a laser scan: `bytes` (a Uint8Array) of the file `name` (.xyz/.txt, .ply or
+   * .las), traced automatically as a new trace document; the "trace" tool then traces
+   * strokes drawn over its points. Throws, keeping the drawing, when it cannot be read.
+   */
+  openScan(name, bytes) {
+    this.#mounted().openScan(name, bytes);
+  }
+
+  /** Where a world point (metres, y up) lies in the view: [x, y] CSS pixels in the element. */
+  project(x, y, z) {
+    return this.#mounted().project(x, y, z);
+  }
+
   /** The tree as .glb bytes: as the glb menu is set, or as `kind` says. */
   exportGlb(kind) {
     return this.#mounted().exportGlb(kind);

@@ -19,6 +19,7 @@ pub mod examples;
 pub mod gesture;
 mod grow_ui;
 pub mod history;
+mod scan_ui;
 pub mod view;
 
 use std::collections::BTreeMap;
@@ -28,6 +29,8 @@ use egui::{Color32, Key, KeyboardShortcut, Modifiers, PointerButton, Pos2, Rect,
 use treesketch_core::document::Species;
 use treesketch_core::pipeline::Stage;
 use treesketch_core::{Built, Document, Stroke, Tool, export};
+
+pub use crate::scan_ui::{SCAN_EXTENSIONS, ScanSummary, is_scan_name};
 
 use crate::history::History;
 use crate::view::{Orbit, ViewCallback, ViewResources};
@@ -39,6 +42,10 @@ pub trait Host {
     /// Opens a file picker; the chosen file's text arrives later through the
     /// [`Inbox`] as [`Incoming::Open`].
     fn pick_document(&self);
+    /// Opens a file picker for a laser scan (`SCAN_EXTENSIONS`); the chosen file's bytes
+    /// arrive later through the [`Inbox`] as [`Incoming::Scan`]. A host without one does
+    /// nothing.
+    fn pick_scan(&self) {}
     /// Stores the current document so that a reload loses nothing: the latest edit,
     /// stored before it is built.
     fn autosave(&self, _json: &str) -> Result<(), String> {
@@ -198,6 +205,14 @@ pub enum Incoming {
         /// The file's text.
         text: String,
     },
+    /// A laser scan the person opened: file name and bytes
+    /// ([`TreesketchApp::open_scan`]).
+    Scan {
+        /// File name: the document names the scan by it.
+        name: String,
+        /// The file's bytes.
+        bytes: Vec<u8>,
+    },
     /// A file the person gave that the host would not read (dropped, but not a
     /// document): its name and why, for the status line.
     Refused {
@@ -262,15 +277,17 @@ pub enum ToolMode {
     Select,
     /// Primary drag orbits.
     Orbit,
+    /// Primary drag draws a trace stroke over the scan's points (with a scan open).
+    Trace,
 }
 
 impl ToolMode {
     /// Every tool, in the order the side panel lists them.
-    pub const ALL: [ToolMode; 5] =
-        [ToolMode::Draw, ToolMode::Brush, ToolMode::Leaf, ToolMode::Select, ToolMode::Orbit];
+    pub const ALL: [ToolMode; 6] =
+        [ToolMode::Draw, ToolMode::Brush, ToolMode::Leaf, ToolMode::Select, ToolMode::Orbit, ToolMode::Trace];
 
     /// The tool's name in the widget API (`setTool`, the `tool` attribute): "draw",
-    /// "brush", "leaf", "select" or "orbit".
+    /// "brush", "leaf", "select", "orbit" or "trace".
     pub fn name(self) -> &'static str {
         match self {
             ToolMode::Draw => "draw",
@@ -278,6 +295,7 @@ impl ToolMode {
             ToolMode::Leaf => "leaf",
             ToolMode::Select => "select",
             ToolMode::Orbit => "orbit",
+            ToolMode::Trace => "trace",
         }
     }
 
@@ -401,6 +419,10 @@ pub struct TreesketchApp {
     settings_before: Option<Document>,
     ctx: Option<egui::Context>,
     frames: u64,
+    /// The laser scan opened, if any ([`TreesketchApp::open_scan`]).
+    scan: Option<scan_ui::HeldScan>,
+    /// Whether the scan's points are drawn.
+    show_scan: bool,
     /// Committed edits so far ([`Self::changed`]): a frame whose view made one lays its
     /// side panel out again before it is drawn (see [`Self::frame_ui`]).
     edits: u64,
@@ -582,6 +604,8 @@ impl TreesketchApp {
             ctx: None,
             frames: 0,
             edits: 0,
+            scan: None,
+            show_scan: true,
             brush: grow_ui::Brush::default(),
             brush_editing: false,
             selected: None,
@@ -685,6 +709,15 @@ impl TreesketchApp {
     /// Why the document did not build (the pipeline's error), if it did not.
     pub fn build_error(&self) -> Option<&str> {
         self.build_error.as_deref()
+    }
+
+    /// Where the world point `p` (metres) lies in the view as last drawn: points (CSS
+    /// pixels on the web) relative to the canvas, as [`WidgetRects`] are; `None` before
+    /// the view was laid out, or for a point behind the camera.
+    pub fn project(&self, p: [f32; 3]) -> Option<[f32; 2]> {
+        let [x, y, w, h] = *self.widget_rects.lock().ok()?.get("view")?;
+        let q = self.orbit.camera_for(w, h).project(glam::Vec3::from(p))?;
+        Some([x + q.x, y + q.y])
     }
 
     /// The last successful build, if any.
@@ -820,6 +853,9 @@ impl TreesketchApp {
     pub fn set_tool(&mut self, tool: ToolMode) -> Result<(), String> {
         if self.viewer && tool != ToolMode::Orbit {
             return Err(format!("a viewer only orbits: the {} tool is for the editor", tool.name()));
+        }
+        if tool == ToolMode::Trace && self.scan.is_none() {
+            return Err("the trace tool draws over a scan: open one first".to_owned());
         }
         if tool != self.tool {
             // As the side panel's buttons switch it (a stroke in progress goes on).
@@ -979,6 +1015,29 @@ impl TreesketchApp {
             self.build_error = None;
             return;
         }
+        if self.doc.scan.is_some() {
+            // A trace document: traced over the scan held, if it is the one named.
+            let held = self.scan_for_document().is_some();
+            match self.rebuild_traced() {
+                Ok(b) => {
+                    self.build_error = b
+                        .mesh
+                        .positions
+                        .is_empty()
+                        .then(|| "the trace builds an empty mesh: nothing to draw or export".to_owned());
+                    self.built = Some(b);
+                }
+                Err(message) => {
+                    self.built = None;
+                    if held {
+                        self.host.build_failed(&message);
+                    }
+                    self.build_error = Some(message);
+                }
+            }
+            self.mesh_dirty = true;
+            return;
+        }
         // Each stage's start, on the host's clock.
         let mut marks: Vec<(Stage, f64)> = Vec::with_capacity(Stage::ALL.len());
         let host = &self.host;
@@ -1011,6 +1070,29 @@ impl TreesketchApp {
             }
         }
         self.mesh_dirty = true;
+    }
+
+    /// Gives the renderer the held scan's points once they are placed, and whether to
+    /// draw them (only while the document traces that scan).
+    fn upload_scan(&mut self) {
+        if self.device_lost {
+            return;
+        }
+        let Some(rs) = &self.render_state else { return };
+        let traced = self.doc.scan.as_ref().map(|s| s.path.as_str());
+        let mut renderer = rs.renderer.write();
+        let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() else { return };
+        let shown = self.scan.as_ref().is_some_and(|s| Some(s.name.as_str()) == traced);
+        res.scene.show_points(shown && self.show_scan);
+        if let Some(held) = self.scan.as_mut()
+            && !held.uploaded
+        {
+            held.uploaded = true;
+            if let Err(e) = res.scene.set_points(&rs.device, held.cloud.points(), 3.0) {
+                self.status =
+                    Some(Status { text: format!("the scan's points cannot be drawn: {e}"), error: true });
+            }
+        }
     }
 
     fn upload_mesh(&mut self) {
@@ -1173,6 +1255,14 @@ impl TreesketchApp {
                         })
                     }
                 },
+                Incoming::Scan { name, bytes } => {
+                    if let Err(e) = self.open_scan(&name, &bytes) {
+                        self.status = Some(Status {
+                            text: format!("could not open {e} (your drawing is unchanged)"),
+                            error: true,
+                        });
+                    }
+                }
                 Incoming::Refused { name, reason } => {
                     self.status = Some(Status {
                         text: format!("could not open {name}: {reason} (your drawing is unchanged)"),
@@ -1245,7 +1335,11 @@ impl TreesketchApp {
                 (ToolMode::Leaf, "Leaves", "tool:leaf"),
                 (ToolMode::Select, "Select", "tool:select"),
                 (ToolMode::Orbit, "⟲ Orbit", "tool:orbit"),
+                (ToolMode::Trace, "Trace", "tool:trace"),
             ] {
+                if mode == ToolMode::Trace && self.scan.is_none() {
+                    continue;
+                }
                 let r = ui.selectable_value(&mut self.tool, mode, label);
                 self.record_rect(name, r.rect);
             }
@@ -1365,6 +1459,7 @@ impl TreesketchApp {
         if self.button(ui, "Open…", true) {
             self.host.pick_document();
         }
+        self.scan_panel(ui);
         if self.button(ui, "New", !self.doc.strokes.is_empty()) {
             self.set_document(Document { settings: self.doc.settings, ..Document::default() });
             self.orbit = Orbit::default();
@@ -1437,6 +1532,10 @@ impl TreesketchApp {
         ("Undo", "Ctrl+Z"),
         ("Redo", "Ctrl+Shift+Z or Ctrl+Y"),
         ("Pen", "pressure sets the branch radius; a palm on the screen is ignored"),
+        (
+            "Trace",
+            "with a scan open (Open scan…, or drop a .xyz, .ply or .las), draw over a branch's points to trace it",
+        ),
         ("Help", "? shows and hides this"),
     ];
 
@@ -1488,7 +1587,8 @@ impl TreesketchApp {
         // in one frame, and waiting for egui's drag detection would drop the first few
         // pixels of every stroke (the press point is where the person started drawing).
         let primary_draws =
-            matches!(self.tool, ToolMode::Draw | ToolMode::Brush | ToolMode::Leaf) && !two_fingers;
+            matches!(self.tool, ToolMode::Draw | ToolMode::Brush | ToolMode::Leaf | ToolMode::Trace)
+                && !two_fingers;
         let layer = ui.layer_id();
         let ctx = ui.ctx().clone();
         let events: Vec<egui::Event> = ui.input(|i| i.events.clone());
@@ -1583,6 +1683,9 @@ impl TreesketchApp {
                     ToolMode::Brush => self.brush.stroke(points, camera),
                     ToolMode::Leaf => {
                         Stroke { points, camera: Some(camera), tool: Tool::Leaf, ..Stroke::default() }
+                    }
+                    ToolMode::Trace => {
+                        Stroke { points, camera: Some(camera), tool: Tool::Trace, ..Stroke::default() }
                     }
                     _ => {
                         // Pen pressure goes with a drawn branch (it sets its radius).
@@ -1694,10 +1797,15 @@ impl TreesketchApp {
             self.safe_mode_view(ui, rect);
         }
         if self.doc.strokes.is_empty() && self.drawing.is_none() {
+            let hint = if self.doc.scan.is_some() {
+                "Traced automatically: draw over a branch's points to trace it"
+            } else {
+                "Draw a trunk from the ground up, then branches from it"
+            };
             ui.painter().text(
                 rect.center_top() + egui::vec2(0.0, 40.0),
                 egui::Align2::CENTER_CENTER,
-                "Draw a trunk from the ground up, then branches from it",
+                hint,
                 egui::FontId::proportional(18.0),
                 Color32::from_rgb(30, 40, 60),
             );
@@ -1742,6 +1850,7 @@ impl TreesketchApp {
             ui.ctx().request_repaint();
         }
         self.upload_mesh();
+        self.upload_scan();
         let reported = self.gpu_errors.lock().map(|mut e| std::mem::take(&mut *e)).unwrap_or_default();
         self.gpu_errors_seen += reported.len() as u64;
         if let Some(first) = reported.first() {
@@ -2237,7 +2346,7 @@ fn build_budget(limits: Option<wgpu::Limits>) -> treesketch_core::pipeline::Budg
 
 /// The milliseconds of each stage from the times they started (`marks`, in order) and
 /// the time the last one ended; empty without an end.
-fn stage_times(marks: &[(Stage, f64)], end: Option<f64>) -> Vec<(Stage, f64)> {
+pub(crate) fn stage_times(marks: &[(Stage, f64)], end: Option<f64>) -> Vec<(Stage, f64)> {
     let Some(end) = end else { return Vec::new() };
     let ends = marks.iter().skip(1).map(|m| m.1).chain(std::iter::once(end));
     marks.iter().zip(ends).map(|(&(stage, start), end)| (stage, (end - start).max(0.0))).collect()
@@ -3318,10 +3427,16 @@ mod tests {
         assert!(rects.contains_key("view"), "{:?}", rects.keys().collect::<Vec<_>>());
         assert!(!rects.contains_key("Export .glb") && !rects.contains_key("tool:draw"));
         drop(rects);
-        // An editor lists its panel's buttons, and takes any tool.
+        // An editor lists its panel's buttons, and takes any tool (the trace tool once a
+        // scan is open).
         let mut e = app();
         frame(&mut e, &ctx);
         assert!(e.widget_rects.lock().unwrap().contains_key("tool:draw"));
+        assert!(!e.widget_rects.lock().unwrap().contains_key("tool:trace"));
+        assert!(e.set_tool(ToolMode::Trace).is_err());
+        e.open_scan("tree.xyz", b"0 0 0\n0 0 1\n0.1 0 0.5\n").unwrap();
+        frame(&mut e, &ctx);
+        assert!(e.widget_rects.lock().unwrap().contains_key("tool:trace"));
         for t in ToolMode::ALL {
             e.set_tool(t).unwrap();
             assert_eq!(e.tool(), t);

@@ -203,7 +203,7 @@ struct Globals {
     /// The scan's points: x, y the size of a pixel in clip space, z the point's side in
     /// pixels.
     points: [f32; 4],
-    /// x, y: the nearest and farthest the scan's points lie from the eye, metres.
+    /// x, y: the nearest and farthest depth along the view (clip w) of the scan's bounds.
     points_depth: [f32; 4],
 }
 
@@ -1124,10 +1124,16 @@ impl SceneRenderer {
             ground: [0.0, 0.0, 0.0, reach],
             points: [2.0 / size[0].max(1) as f32, 2.0 / size[1].max(1) as f32, self.point_px, 0.0],
             points_depth: self.point_bounds.map_or([0.0, 1.0, 0.0, 0.0], |(lo, hi)| {
-                // The nearest and farthest a point can be: the bounding sphere's.
-                let (centre, radius) = ((lo + hi) * 0.5, (hi - lo).length() * 0.5);
-                let d = centre.distance(view.eye);
-                [(d - radius).max(0.0), d + radius, 0.0, 0.0]
+                // The nearest and farthest a point can be along the view: the bounding
+                // box's corners' depths (clip w).
+                let (mut near, mut far) = (f32::MAX, f32::MIN);
+                for k in 0..8 {
+                    let pick = |bit: usize, l: f32, h: f32| if k & bit == 0 { l } else { h };
+                    let c = Vec3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z));
+                    let w = (view.view_proj * c.extend(1.0)).w;
+                    (near, far) = (near.min(w), far.max(w));
+                }
+                [near.max(0.0), far, 0.0, 0.0]
             }),
         }
     }

@@ -190,11 +190,21 @@ impl PenListener {
     }
 }
 
-/// Opens a document dropped on the canvas: the first file of a drop, read as text and
-/// put in the app's inbox as the panel's Open does ([`Incoming::Open`]); a file that is
-/// not a `.json` document, or is larger than [`DropListener::MAX_BYTES`], is refused
-/// with a message instead ([`Incoming::Refused`]). It listens in the capture phase and
+/// Opens a document or a scan dropped on the canvas: the first file of a drop, a
+/// document read as text and put in the app's inbox as the panel's Open does
+/// ([`Incoming::Open`]), a scan (`treesketch_app::SCAN_EXTENSIONS`) read as bytes as
+/// Open scan does ([`Incoming::Scan`]); another file, or one larger than
+/// [`DropListener::MAX_BYTES`] ([`DropListener::MAX_SCAN_BYTES`] for a scan), is
+/// refused with a message instead ([`Incoming::Refused`]). It listens in the capture phase and
 /// stops the events, so the runner does not also take the file.
+/// A file's bytes, or why they could not be read.
+async fn read_bytes(file: &web_sys::File) -> Result<Vec<u8>, String> {
+    let buffer = wasm_bindgen_futures::JsFuture::from(file.array_buffer())
+        .await
+        .map_err(|e| format!("the file could not be read ({e:?})"))?;
+    Ok(js_sys::Uint8Array::new(&buffer).to_vec())
+}
+
 struct DropListener {
     canvas: web_sys::HtmlCanvasElement,
     over: Closure<dyn FnMut(web_sys::DragEvent)>,
@@ -205,6 +215,9 @@ impl DropListener {
     /// The largest file read: a document of the format's limits (2,000,000 points) is
     /// about 40 MB of JSON.
     const MAX_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+    /// The largest scan read: 1M points as text is about 30 MB; the app's budget then
+    /// bounds the points it takes.
+    const MAX_SCAN_BYTES: f64 = 512.0 * 1024.0 * 1024.0;
 
     fn install(
         canvas: &web_sys::HtmlCanvasElement,
@@ -232,9 +245,22 @@ impl DropListener {
                     }
                 }
             };
+            if treesketch_app::is_scan_name(&name) {
+                if file.size() > Self::MAX_SCAN_BYTES {
+                    let reason = format!("{:.0} MB is larger than a scan the app opens", file.size() / 1e6);
+                    return push(Incoming::Refused { name, reason });
+                }
+                return wasm_bindgen_futures::spawn_local(async move {
+                    push(match read_bytes(&file).await {
+                        Ok(bytes) => Incoming::Scan { name, bytes },
+                        Err(reason) => Incoming::Refused { name, reason },
+                    })
+                });
+            }
             let json = name.to_ascii_lowercase().ends_with(".json") || file.type_() == "application/json";
             if !json {
-                let reason = "only treesketch documents (.json) can be dropped here".to_owned();
+                let reason = "only treesketch documents (.json) and scans (.xyz, .txt, .ply, .las) can be dropped here"
+                    .to_owned();
                 return push(Incoming::Refused { name, reason });
             }
             if file.size() > Self::MAX_BYTES {
@@ -497,6 +523,21 @@ impl Handle {
         self.with_app(|a| a.load_json(json))?.map_err(js_err)
     }
 
+    /// Opens a laser scan, the file `name` holding `bytes` (`.xyz`/`.txt`, `.ply` or
+    /// `.las`), as a new trace document traced automatically; the trace tool then traces
+    /// strokes drawn over its points. On error the drawing is kept and the error thrown.
+    #[wasm_bindgen(js_name = openScan)]
+    pub fn open_scan(&self, name: &str, bytes: &[u8]) -> Result<(), JsError> {
+        self.with_app(|a| a.open_scan(name, bytes))?.map_err(js_err)
+    }
+
+    /// Where the world point `(x, y, z)` (metres, y up) lies in the 3D view as last
+    /// drawn: `[x, y]` in CSS pixels relative to the canvas, as [`Handle::widget_rect`]
+    /// gives them; undefined before the first frame or for a point behind the camera.
+    pub fn project(&self, x: f32, y: f32, z: f32) -> Option<Vec<f32>> {
+        self.with_app(|a| a.project([x, y, z])).ok().flatten().map(|p| p.to_vec())
+    }
+
     /// The current document as JSON.
     pub fn save(&self) -> Result<String, JsError> {
         self.with_app(|a| a.document_json())
@@ -538,8 +579,8 @@ impl Handle {
         self.with_app(|a| a.redo())
     }
 
-    /// Chooses the tool: "draw", "brush", "leaf", "select" or "orbit" (a viewer only
-    /// orbits; another name throws).
+    /// Chooses the tool: "draw", "brush", "leaf", "select", "orbit" or, with a scan open,
+    /// "trace" (a viewer only orbits; another name throws).
     #[wasm_bindgen(js_name = setTool)]
     pub fn set_tool(&self, name: &str) -> Result<(), JsError> {
         let tool = tool_named(name)?;
@@ -562,7 +603,10 @@ impl Handle {
     /// reported on its own), gpuLost (whether its device was lost), status (the status line's text, or null),
     /// stages (the last committed build's milliseconds by stage: lift, grow, passes,
     /// mesh), buildMs (their sum), uploadMs (its mesh's upload to the GPU) and exportMs
-    /// (the last .glb export), each null or empty until there is one.
+    /// (the last .glb export), each null or empty until there is one; and scan, with a
+    /// scan open: its file name, points, whether its points are drawn, the trace strokes,
+    /// those that found no points (skipped), the branches filled in from the automatic
+    /// trace, the trunk radius measured in it and the traced tree's height (metres).
     pub fn stats(&self) -> Result<String, JsError> {
         self.with_app(|a| {
             let doc = a.document();
@@ -596,6 +640,16 @@ impl Handle {
                 // export, in milliseconds.
                 "stages": a.build_times().iter().map(|(s, ms)| (s.name().to_owned(), serde_json::json!(ms))).collect::<serde_json::Map<_, _>>(),
                 "buildMs": a.build_times().iter().map(|t| t.1).sum::<f64>(),
+                "scan": a.scan_summary().map(|s| serde_json::json!({
+                    "name": s.name,
+                    "points": s.points,
+                    "shown": s.shown,
+                    "traceStrokes": s.trace_strokes,
+                    "skipped": s.report.as_ref().map(|r| r.skipped_strokes.len()),
+                    "filled": s.report.as_ref().map(|r| r.filled),
+                    "trunkRadius": s.report.as_ref().and_then(|r| r.trunk_radius),
+                    "height": s.height,
+                })),
                 "uploadMs": a.upload_ms(),
                 "exportMs": a.export_ms(),
             })
@@ -886,6 +940,38 @@ impl Host for WebHost {
                 };
                 if let Ok(mut q) = inbox.lock() {
                     q.push(Incoming::Open { name, text });
+                }
+                if let Some(ctx) = repaint.borrow().as_ref() {
+                    ctx.request_repaint();
+                }
+            });
+        });
+        input.set_onchange(Some(onchange.unchecked_ref()));
+        input.click();
+    }
+
+    fn pick_scan(&self) {
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+        let Ok(input) =
+            document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
+        else {
+            return;
+        };
+        input.set_type("file");
+        input.set_accept(&treesketch_app::SCAN_EXTENSIONS.join(","));
+        let inbox = self.inbox.clone();
+        let repaint = self.repaint.clone();
+        let input2 = input.clone();
+        let onchange = Closure::once_into_js(move || {
+            let Some(file) = input2.files().and_then(|f| f.get(0)) else { return };
+            let name = file.name();
+            wasm_bindgen_futures::spawn_local(async move {
+                let item = match read_bytes(&file).await {
+                    Ok(bytes) => Incoming::Scan { name, bytes },
+                    Err(reason) => Incoming::Refused { name, reason },
+                };
+                if let Ok(mut q) = inbox.lock() {
+                    q.push(item);
                 }
                 if let Some(ctx) = repaint.borrow().as_ref() {
                     ctx.request_repaint();

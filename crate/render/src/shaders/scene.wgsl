@@ -29,7 +29,7 @@ struct Globals {
                                   // z: slope bias (depth units), w: shadow strength (0 off)
     ground: vec4<f32>,            // w: ground half extent (m)
     points: vec4<f32>,            // xy: a pixel's size in clip space, z: a point's side (px)
-    points_depth: vec4<f32>,      // xy: nearest and farthest scan point from the eye (m)
+    points_depth: vec4<f32>,      // xy: nearest and farthest depth (clip w) of the scan's bounds
 };
 
 @group(0) @binding(0) var<uniform> g: Globals;
@@ -306,7 +306,7 @@ fn fs_ground(i: GroundOut) -> @location(0) vec4<f32> {
 }
 
 // A scanned point cloud: each point a square of `g.points.z` pixels facing the screen,
-// coloured by its distance from the eye (near warm, far cool) so that a branch in
+// coloured by its depth along the view across the cloud's bounds (near warm, far cool) so that a branch in
 // front of another reads apart from it, as a depth image does (Qiu 2009, §4.2.1).
 
 struct PointOut {
@@ -325,7 +325,7 @@ fn vs_point(@builtin(vertex_index) vi: u32, @location(0) p: vec3<f32>) -> PointO
     let offset = corners[vi] * g.points.xy * (0.5 * g.points.z) * clip.w;
     o.clip = vec4<f32>(clip.xy + offset, clip.zw);
     let span = max(g.points_depth.y - g.points_depth.x, 1e-3);
-    let t = clamp((distance(g.eye.xyz, p) - g.points_depth.x) / span, 0.0, 1.0);
+    let t = clamp((clip.w - g.points_depth.x) / span, 0.0, 1.0);
     let near = vec3<f32>(0.95, 0.45, 0.08);
     let middle = vec3<f32>(0.85, 0.80, 0.30);
     let far = vec3<f32>(0.10, 0.25, 0.70);
