@@ -287,7 +287,7 @@ mod tests {
         assert!(report.skipped_strokes.is_empty() && report.filled >= 1, "{report:?}");
         // The document names its scan; without the scan held, it says which to open.
         let json = a.document_json();
-        let mut b = TreesketchApp::headless(Options { document: Some(json), ..Options::default() });
+        let b = TreesketchApp::headless(Options { document: Some(json), ..Options::default() });
         assert!(b.built().is_none());
         assert!(b.build_error.as_deref().unwrap().contains("tree.xyz"), "{:?}", b.build_error);
         assert_eq!(b.document().strokes.len(), 1, "the strokes are kept");

@@ -592,7 +592,7 @@ pub fn build_traced(
     cache: &mut BuildCache,
     stage: &mut dyn FnMut(Stage),
 ) -> Result<(Built, crate::scan::TraceReport), Error> {
-    use crate::scan::{StrokeSettings, TraceSettings};
+    use crate::scan::{AutoOf, StrokeSettings, TraceSettings};
     stage(Stage::Lift);
     doc.validate()?;
     let points = scan.points();
@@ -603,14 +603,15 @@ pub fn build_traced(
     }
     stage(Stage::Grow);
     let fill = TraceSettings { max_samples: most, ..TraceSettings::default() };
+    // The automatic traces are kept with the scan: each stroke drawn traces the strokes
+    // again, and fills them in from the same automatic trace.
     let mut traced = if doc.strokes.iter().any(|s| s.tool == crate::document::Tool::Trace) {
-        crate::scan::trace_strokes_in(
-            scan.index(),
-            doc,
-            &StrokeSettings { fill: Some(fill), ..StrokeSettings::default() },
-        )?
+        // A scan too poor for the automatic trace keeps the strokes alone.
+        let auto = scan.auto_trace(AutoOf::Index, &fill, &doc.settings).ok();
+        let settings = StrokeSettings { fill: Some(fill), ..StrokeSettings::default() };
+        crate::scan::trace_strokes_filled(scan.index(), doc, &settings, auto.as_ref().map(|t| &t.skeleton))?
     } else {
-        crate::scan::trace_auto(points, &fill, &doc.settings)?
+        scan.auto_trace(AutoOf::File, &fill, &doc.settings)?
     };
     stage(Stage::Passes);
     let (twigs, _) = crate::scan::finish_traced(&mut traced, doc, points)?;

@@ -256,6 +256,16 @@ fn a_trace_document_builds_from_a_held_scan_as_the_command_line_traces_it() {
     assert!(stroked.skeleton == expected.skeleton, "{report:?} {:?}", expected.report);
     assert_eq!(report.filled, expected.report.filled);
     assert!(stroked.grow.twigs.total() > 0, "twigs grown: {:?}", stroked.grow.twigs);
+    // Built again, from the automatic trace the scan kept: the same tree.
+    let (again, _) = build_traced(&doc, &index, &mut BuildCache::default(), &mut |_| {}).unwrap();
+    assert!(again.skeleton == stroked.skeleton && again.mesh == stroked.mesh);
+    // Other radii make the automatic trace again, as a new scan would.
+    let mut thin = doc.clone();
+    thin.settings.tip_radius *= 0.5;
+    let kept = build_traced(&thin, &index, &mut BuildCache::default(), &mut |_| {}).unwrap().0;
+    let fresh = IndexedCloud::new(points.clone()).unwrap();
+    let new = build_traced(&thin, &fresh, &mut BuildCache::default(), &mut |_| {}).unwrap().0;
+    assert!(kept.skeleton == new.skeleton);
     // A budget too small for the scan's points refuses it before tracing.
     let mut small = BuildCache { budget: Budget::from_bytes(points.len() * 100), ..BuildCache::default() };
     let e = build_traced(&doc, &index, &mut small, &mut |_| {}).unwrap_err().to_string();

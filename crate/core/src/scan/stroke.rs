@@ -294,6 +294,20 @@ pub fn trace_strokes_in(
     doc: &Document,
     settings: &StrokeSettings,
 ) -> Result<Traced, ScanError> {
+    // A scan too poor for the automatic trace keeps the strokes alone.
+    let auto = settings.fill.and_then(|fill| trace_auto(index.points(), &fill, &doc.settings).ok());
+    trace_strokes_filled(index, doc, settings, auto.as_ref().map(|t| &t.skeleton))
+}
+
+/// [`trace_strokes_in`] with the automatic trace to fill in from given (`fill`, made by
+/// the caller: an editor that traces the same scan again and again makes it once);
+/// `None` keeps the strokes' branches alone. `settings.fill` is not read.
+pub fn trace_strokes_filled(
+    index: &CloudIndex,
+    doc: &Document,
+    settings: &StrokeSettings,
+    fill: Option<&Skeleton>,
+) -> Result<Traced, ScanError> {
     let cloud = index.points();
     let mut report = TraceReport { points: cloud.len(), ..TraceReport::default() };
     let count = doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count();
@@ -319,20 +333,18 @@ pub fn trace_strokes_in(
         return Err(ScanError::NoTree("no trace stroke found scanned points under it".into()));
     }
     let mut skeleton = join(traced.clone());
-    if let Some(auto) = &settings.fill {
+    if let Some(auto) = fill {
         // The scanned wood no stroke went over, from the automatic trace of the whole
-        // scan. A scan too poor for it keeps the strokes alone.
-        if let Ok(auto) = trace_auto(cloud, auto, &doc.settings) {
-            let reach: Vec<f32> = skeleton
-                .branches
-                .iter()
-                .map(|b| {
-                    let r = traced.iter().find(|t| Some(t.stroke) == b.stroke).map_or(0.05, |t| t.radius);
-                    FILL_MARGIN + 1.5 * r
-                })
-                .collect();
-            report.filled = fill_from(&mut skeleton, &auto.skeleton, &reach);
-        }
+        // scan.
+        let reach: Vec<f32> = skeleton
+            .branches
+            .iter()
+            .map(|b| {
+                let r = traced.iter().find(|t| Some(t.stroke) == b.stroke).map_or(0.05, |t| t.radius);
+                FILL_MARGIN + 1.5 * r
+            })
+            .collect();
+        report.filled = fill_from(&mut skeleton, auto, &reach);
     }
     // Radii: the allometry, scaled to the trunk the scan shows.
     assign_radii_with(&mut skeleton, radius_settings(&doc.settings), doc.settings.allometry);
@@ -348,7 +360,6 @@ pub fn trace_strokes_in(
     Ok(Traced { skeleton, report })
 }
 
-/// The traced axis of one stroke (3D points, one per station) and its radius.
 /// How much of the band a branch's points may fill across (their half spread, 10th to
 /// 90th percentile, over the band's half width) before it counts as wider than the band:
 /// a scan's rings of points are sparse, so a branch as wide as the band may show only a
