@@ -592,7 +592,7 @@ pub fn build_traced(
     cache: &mut BuildCache,
     stage: &mut dyn FnMut(Stage),
 ) -> Result<(Built, crate::scan::TraceReport), Error> {
-    use crate::scan::{AutoOf, StrokeSettings, TraceSettings};
+    use crate::scan::{StrokeSettings, TraceSettings};
     stage(Stage::Lift);
     doc.validate()?;
     let points = scan.points();
@@ -607,11 +607,11 @@ pub fn build_traced(
     // again, and fills them in from the same automatic trace.
     let mut traced = if doc.strokes.iter().any(|s| s.tool == crate::document::Tool::Trace) {
         // A scan too poor for the automatic trace keeps the strokes alone.
-        let auto = scan.auto_trace(AutoOf::Index, &fill, &doc.settings).ok();
+        let auto = scan.auto_trace(&fill, &doc.settings).ok();
         let settings = StrokeSettings { fill: Some(fill), ..StrokeSettings::default() };
         crate::scan::trace_strokes_filled(scan.index(), doc, &settings, auto.as_ref().map(|t| &t.skeleton))?
     } else {
-        scan.auto_trace(AutoOf::File, &fill, &doc.settings)?
+        scan.auto_trace(&fill, &doc.settings)?
     };
     stage(Stage::Passes);
     let (twigs, _) = crate::scan::finish_traced(&mut traced, doc, points)?;

@@ -78,17 +78,15 @@ pub fn place(raw: &[[f64; 3]], up: Up) -> Result<Cloud, ScanError> {
 
 /// A placed cloud held for tracing over and over, as an editor does: the points in the
 /// file's order (the automatic trace's input) and their [`CloudIndex`] (the stroke
-/// trace's), made once; and the automatic traces made of them, kept for the settings
-/// they were made with ([`IndexedCloud::auto_trace`]): each stroke drawn traces the
-/// strokes again, but the scan and the automatic trace they are filled in from stay the
-/// same.
+/// trace's), made once; and the automatic trace made of them, kept for the settings it
+/// was made with ([`IndexedCloud::auto_trace`]): each stroke drawn traces the strokes
+/// again, but the scan and the automatic trace they are filled in from stay the same.
 #[derive(Debug)]
 pub struct IndexedCloud {
     points: Vec<Vec3>,
     index: CloudIndex,
-    /// The automatic traces of `points` and of the index's points (the fill's), each
-    /// with the settings it was made with.
-    autos: std::sync::Mutex<[Option<AutoTrace>; 2]>,
+    /// The automatic trace of `points`, with the settings it was made with.
+    auto: std::sync::Mutex<Option<AutoTrace>>,
 }
 
 /// An automatic trace kept with what it was made of.
@@ -100,55 +98,34 @@ struct AutoTrace {
     traced: Result<Traced, ScanError>,
 }
 
-/// Which points an automatic trace is of: the cloud's in the file's order (as
-/// `treesketch trace --auto` traces them), or the index's (as a stroke trace's fill is).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum AutoOf {
-    /// The points in the file's order.
-    File,
-    /// The index's order.
-    Index,
-}
-
 impl IndexedCloud {
     /// Indexes `points`; an empty cloud or a non-finite point is an error.
     pub fn new(points: Vec<Vec3>) -> Result<Self, ScanError> {
         let index = CloudIndex::new(&points)?;
-        Ok(Self { points, index, autos: std::sync::Mutex::new([None, None]) })
+        Ok(Self { points, index, auto: std::sync::Mutex::new(None) })
     }
 
-    /// The automatic trace ([`trace_auto`]) of the points in `of`'s order, with
-    /// `settings` and the radii of `doc`: the one made before when those are the same
-    /// (the same result as a new one), a new one otherwise.
+    /// The automatic trace ([`trace_auto`]) of the points, with `settings` and the radii
+    /// of `doc`: the one made before when those are the same (the same result as a new
+    /// one), a new one otherwise. A stroke trace's fill is made from it too, as
+    /// [`trace_strokes`] makes it.
     pub fn auto_trace(
         &self,
-        of: AutoOf,
         settings: &TraceSettings,
         doc: &crate::document::Settings,
     ) -> Result<Traced, ScanError> {
         let radii = crate::pipeline::radius_settings(doc);
-        let slot = of as usize;
-        let mut autos = self.autos.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some(kept) = autos.get(slot).and_then(Option::as_ref)
+        let mut auto = self.auto.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(kept) = auto.as_ref()
             && kept.settings == *settings
             && kept.radii == radii
             && kept.allometry == doc.allometry
         {
             return kept.traced.clone();
         }
-        let points = match of {
-            AutoOf::File => &self.points[..],
-            AutoOf::Index => self.index.points(),
-        };
-        let traced = trace_auto(points, settings, doc);
-        if let Some(s) = autos.get_mut(slot) {
-            *s = Some(AutoTrace {
-                settings: *settings,
-                radii,
-                allometry: doc.allometry,
-                traced: traced.clone(),
-            });
-        }
+        let traced = trace_auto(&self.points, settings, doc);
+        *auto =
+            Some(AutoTrace { settings: *settings, radii, allometry: doc.allometry, traced: traced.clone() });
         traced
     }
 

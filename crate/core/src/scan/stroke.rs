@@ -283,7 +283,11 @@ impl CloudIndex {
 /// into a skeleton with radii (see the module docs): [`trace_strokes_in`] on a
 /// [`CloudIndex`] made for the call.
 pub fn trace_strokes(cloud: &[Vec3], doc: &Document, settings: &StrokeSettings) -> Result<Traced, ScanError> {
-    trace_strokes_in(&CloudIndex::new(cloud)?, doc, settings)
+    let index = CloudIndex::new(cloud)?;
+    // The fill's automatic trace is of the points as given, as `trace --auto` traces them
+    // (and as an editor holding the scan keeps it: one automatic trace serves both).
+    let auto = settings.fill.and_then(|fill| trace_auto(cloud, &fill, &doc.settings).ok());
+    trace_strokes_filled(&index, doc, settings, auto.as_ref().map(|t| &t.skeleton))
 }
 
 /// Traces the document's `trace` strokes over an indexed scan and joins them into a
