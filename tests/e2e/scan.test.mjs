@@ -79,7 +79,16 @@ for (const backend of Object.keys(BACKENDS)) {
       assert.equal(s.tool, "trace", "the trace tool is picked");
       assert.ok(s.scan.shown && s.branches >= 3 && s.triangles > 1000, `traced automatically: ${JSON.stringify(s)}`);
       await page.waitForTimeout(300);
-      const auto = await measure(page, await shoot(page, view, `scan-${backend}-auto.png`));
+      const autoPng = await shoot(page, view, `scan-${backend}-auto.png`);
+      const auto = await measure(page, autoPng);
+      // The points alone, the tree hidden: what a person traces over.
+      await click(page, "scan:tree");
+      s = await until(page, (x) => x.scan?.treeShown === false);
+      await page.waitForTimeout(300);
+      const points = await measure(page, await shoot(page, view, `scan-${backend}-points.png`), autoPng);
+      assert.ok(points.changed > 0.01 && points.leaf < 100, `the tree is hidden, the points stay: ${JSON.stringify(points)}`);
+      await click(page, "scan:tree");
+      await until(page, (x) => x.scan?.treeShown === true);
       log(`scan opened and traced automatically (${backend}): ${s.branches} branches, ${JSON.stringify(auto)}`);
 
       const canvas = await page.locator("canvas").boundingBox();

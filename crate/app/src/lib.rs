@@ -423,6 +423,8 @@ pub struct TreesketchApp {
     scan: Option<scan_ui::HeldScan>,
     /// Whether the scan's points are drawn.
     show_scan: bool,
+    /// Whether the tree is drawn over a scan (it always is without one).
+    show_traced: bool,
     /// Committed edits so far ([`Self::changed`]): a frame whose view made one lays its
     /// side panel out again before it is drawn (see [`Self::frame_ui`]).
     edits: u64,
@@ -606,6 +608,7 @@ impl TreesketchApp {
             edits: 0,
             scan: None,
             show_scan: true,
+            show_traced: true,
             brush: grow_ui::Brush::default(),
             brush_editing: false,
             selected: None,
@@ -1084,6 +1087,7 @@ impl TreesketchApp {
         let Some(res) = renderer.callback_resources.get_mut::<ViewResources>() else { return };
         let shown = self.scan.as_ref().is_some_and(|s| Some(s.name.as_str()) == traced);
         res.scene.show_points(shown && self.show_scan);
+        res.scene.show_mesh(!shown || self.show_traced);
         if let Some(held) = self.scan.as_mut()
             && !held.uploaded
         {

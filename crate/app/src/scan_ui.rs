@@ -61,6 +61,8 @@ pub struct ScanSummary {
     pub points: usize,
     /// Whether the document traces it and its points are drawn.
     pub shown: bool,
+    /// Whether the tree traced in it is drawn.
+    pub tree_shown: bool,
     /// The document's trace strokes.
     pub trace_strokes: usize,
     /// What the last trace found (`None` before one, or when it failed).
@@ -78,6 +80,7 @@ impl TreesketchApp {
             name: held.name.clone(),
             points: held.cloud.points().len(),
             shown: traced && self.show_scan,
+            tree_shown: self.show_traced,
             trace_strokes: self.doc.strokes.iter().filter(|s| s.tool == Tool::Trace).count(),
             report: held.report.clone(),
             height: self
@@ -160,7 +163,7 @@ impl TreesketchApp {
     }
 
     /// The side panel's scan section: open a scan; with one held, its points, up axis,
-    /// whether its points are drawn, and what the trace found.
+    /// whether its points and the tree traced in it are drawn, and what the trace found.
     pub(crate) fn scan_panel(&mut self, ui: &mut egui::Ui) {
         if self.button(ui, "Open scan…", true) {
             self.host.pick_scan();
@@ -190,8 +193,6 @@ impl TreesketchApp {
             self.record_rect("scan:up-z", z.rect);
             let y = ui.radio_value(&mut up, ScanUp::Y, "y");
             self.record_rect("scan:up-y", y.rect);
-            let r = ui.checkbox(&mut self.show_scan, "points");
-            self.record_rect("scan:points", r.rect);
             if up != source.up {
                 let mut doc = self.doc.clone();
                 doc.scan = Some(ScanSource { up, ..source.clone() });
@@ -200,6 +201,13 @@ impl TreesketchApp {
                     self.orbit = framing(&held.cloud);
                 }
             }
+        });
+        ui.horizontal(|ui| {
+            ui.label("show");
+            let r = ui.checkbox(&mut self.show_scan, "points");
+            self.record_rect("scan:points", r.rect);
+            let r = ui.checkbox(&mut self.show_traced, "tree");
+            self.record_rect("scan:tree", r.rect);
         });
     }
 }

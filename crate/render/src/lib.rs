@@ -575,6 +575,8 @@ pub struct SceneRenderer {
     point_bounds: Option<(Vec3, Vec3)>,
     /// Whether the points are drawn, and their side in pixels.
     show_points: bool,
+    /// Whether the mesh is drawn (its shadow too).
+    show_mesh: bool,
     point_px: f32,
     target: Option<Target>,
     sample_count: u32,
@@ -931,6 +933,7 @@ impl SceneRenderer {
             point_count: 0,
             point_bounds: None,
             show_points: true,
+            show_mesh: true,
             point_px: 3.0,
             target: None,
             sample_count,
@@ -1043,6 +1046,15 @@ impl SceneRenderer {
     /// Whether the uploaded points are drawn.
     pub fn show_points(&mut self, show: bool) {
         self.show_points = show;
+    }
+
+    /// Whether the mesh is drawn, with its shadow (hidden, it stays uploaded): a scan's
+    /// points can then be seen where the tree traced in them would cover them.
+    pub fn show_mesh(&mut self, show: bool) {
+        if show != self.show_mesh {
+            self.show_mesh = show;
+            self.shadow.dirty = true;
+        }
     }
 
     /// Changes the lighting; a new sun direction redraws the shadow map on the next
@@ -1214,7 +1226,7 @@ impl SceneRenderer {
         pass.set_bind_group(0, &self.bind_group, &[]);
         pass.set_bind_group(1, &self.leaf_bind_group, &[]);
         pass.set_bind_group(2, &self.shadow.bind_group, &[]);
-        if let Some(mesh) = &self.mesh {
+        if let Some(mesh) = self.mesh.as_ref().filter(|_| self.show_mesh) {
             self.draw_mesh(&mut pass, mesh, [&self.tree, &self.leaf, &self.leaf_instanced]);
         }
         if self.show_points
@@ -1250,7 +1262,7 @@ impl SceneRenderer {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        let Some(mesh) = &self.mesh else { return };
+        let Some(mesh) = self.mesh.as_ref().filter(|_| self.show_mesh) else { return };
         pass.set_bind_group(0, &self.bind_group, &[]);
         pass.set_bind_group(1, &self.leaf_bind_group, &[]);
         self.draw_mesh(&mut pass, mesh, [&self.shadow_bark, &self.shadow_leaf, &self.shadow_leaf_instanced]);

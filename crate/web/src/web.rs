@@ -644,6 +644,7 @@ impl Handle {
                     "name": s.name,
                     "points": s.points,
                     "shown": s.shown,
+                    "treeShown": s.tree_shown,
                     "traceStrokes": s.trace_strokes,
                     "skipped": s.report.as_ref().map(|r| r.skipped_strokes.len()),
                     "filled": s.report.as_ref().map(|r| r.filled),

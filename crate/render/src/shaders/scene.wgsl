@@ -326,9 +326,10 @@ fn vs_point(@builtin(vertex_index) vi: u32, @location(0) p: vec3<f32>) -> PointO
     o.clip = vec4<f32>(clip.xy + offset, clip.zw);
     let span = max(g.points_depth.y - g.points_depth.x, 1e-3);
     let t = clamp((clip.w - g.points_depth.x) / span, 0.0, 1.0);
-    let near = vec3<f32>(0.95, 0.45, 0.08);
-    let middle = vec3<f32>(0.85, 0.80, 0.30);
-    let far = vec3<f32>(0.10, 0.25, 0.70);
+    // Linear colours (the target is sRGB): orange red, yellow, blue.
+    let near = vec3<f32>(0.90, 0.15, 0.02);
+    let middle = vec3<f32>(0.80, 0.60, 0.05);
+    let far = vec3<f32>(0.02, 0.10, 0.60);
     o.colour = select(mix(middle, far, t * 2.0 - 1.0), mix(near, middle, t * 2.0), t < 0.5);
     return o;
 }
