@@ -1688,7 +1688,8 @@ impl TreesketchApp {
                     ToolMode::Leaf => {
                         Stroke { points, camera: Some(camera), tool: Tool::Leaf, ..Stroke::default() }
                     }
-                    ToolMode::Trace => {
+                    // On a scan, drawing traces: a sketched branch is not built there.
+                    ToolMode::Trace | ToolMode::Draw if self.doc.scan.is_some() => {
                         Stroke { points, camera: Some(camera), tool: Tool::Trace, ..Stroke::default() }
                     }
                     _ => {
@@ -1801,10 +1802,13 @@ impl TreesketchApp {
             self.safe_mode_view(ui, rect);
         }
         if self.doc.strokes.is_empty() && self.drawing.is_none() {
-            let hint = if self.doc.scan.is_some() {
-                "Traced automatically: draw over a branch's points to trace it"
-            } else {
-                "Draw a trunk from the ground up, then branches from it"
+            let held = |name: &str| self.scan.as_ref().is_some_and(|h| h.name == name);
+            let hint = match &self.doc.scan {
+                Some(scan) if held(&scan.path) => {
+                    "Traced automatically: draw over a branch's points to trace it"
+                }
+                Some(_) => "Open this drawing's scan again (Open scan…) to trace it",
+                None => "Draw a trunk from the ground up, then branches from it",
             };
             ui.painter().text(
                 rect.center_top() + egui::vec2(0.0, 40.0),

@@ -325,6 +325,39 @@ mod tests {
     }
 
     #[test]
+    fn drawing_on_a_scan_traces() {
+        let mut a = TreesketchApp::headless(Options {
+            document: Some("{\"strokes\":[]}".into()),
+            ..Options::default()
+        });
+        a.open_scan("tree.xyz", tree_xyz().as_bytes()).unwrap();
+        a.set_tool(ToolMode::Draw).unwrap();
+        let ctx = egui::Context::default();
+        let run = |a: &mut TreesketchApp, events: Vec<egui::Event>| {
+            let mut out =
+                ctx.run_ui(egui::RawInput { events, ..egui::RawInput::default() }, |ui| a.frame_ui(ui));
+            out.textures_delta.clear();
+        };
+        let button = |p: egui::Pos2, pressed: bool| egui::Event::PointerButton {
+            pos: p,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        };
+        run(&mut a, Vec::new());
+        let [x, y, w, h] = a.widget_rects.lock().unwrap()["view"];
+        let at = |f: f32| egui::Pos2::new(x + w * 0.5, y + h * (0.9 - 0.6 * f));
+        run(&mut a, vec![egui::Event::PointerMoved(at(0.0)), button(at(0.0), true)]);
+        for k in 1..=8 {
+            run(&mut a, vec![egui::Event::PointerMoved(at(k as f32 / 8.0))]);
+        }
+        run(&mut a, vec![button(at(1.0), false)]);
+        let strokes = &a.document().strokes;
+        assert_eq!(strokes.len(), 1);
+        assert_eq!(strokes[0].tool, Tool::Trace, "the Draw tool traces on a scan");
+    }
+
+    #[test]
     fn scan_names() {
         assert!(is_scan_name("Tree1.XYZ") && is_scan_name("a.las") && is_scan_name("b.ply"));
         assert!(is_scan_name("c.laz") && !is_scan_name("oak.json") && !is_scan_name("tree.e57"));

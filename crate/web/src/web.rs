@@ -190,13 +190,6 @@ impl PenListener {
     }
 }
 
-/// Opens a document or a scan dropped on the canvas: the first file of a drop, a
-/// document read as text and put in the app's inbox as the panel's Open does
-/// ([`Incoming::Open`]), a scan (`treesketch_app::SCAN_EXTENSIONS`) read as bytes as
-/// Open scan does ([`Incoming::Scan`]); another file, or one larger than
-/// [`DropListener::MAX_BYTES`] ([`DropListener::MAX_SCAN_BYTES`] for a scan), is
-/// refused with a message instead ([`Incoming::Refused`]). It listens in the capture phase and
-/// stops the events, so the runner does not also take the file.
 /// A file's bytes, or why they could not be read.
 async fn read_bytes(file: &web_sys::File) -> Result<Vec<u8>, String> {
     let buffer = wasm_bindgen_futures::JsFuture::from(file.array_buffer())
@@ -205,6 +198,13 @@ async fn read_bytes(file: &web_sys::File) -> Result<Vec<u8>, String> {
     Ok(js_sys::Uint8Array::new(&buffer).to_vec())
 }
 
+/// Opens a document or a scan dropped on the canvas: the first file of a drop, a
+/// document read as text and put in the app's inbox as the panel's Open does
+/// ([`Incoming::Open`]), a scan (`treesketch_app::SCAN_EXTENSIONS`) read as bytes as
+/// Open scan does ([`Incoming::Scan`]); another file, or one larger than
+/// [`DropListener::MAX_BYTES`] ([`DropListener::MAX_SCAN_BYTES`] for a scan), is
+/// refused with a message instead ([`Incoming::Refused`]). It listens in the capture phase and
+/// stops the events, so the runner does not also take the file.
 struct DropListener {
     canvas: web_sys::HtmlCanvasElement,
     over: Closure<dyn FnMut(web_sys::DragEvent)>,
@@ -604,7 +604,8 @@ impl Handle {
     /// stages (the last committed build's milliseconds by stage: lift, grow, passes,
     /// mesh), buildMs (their sum), uploadMs (its mesh's upload to the GPU) and exportMs
     /// (the last .glb export), each null or empty until there is one; and scan, with a
-    /// scan open: its file name, points, whether its points are drawn, the trace strokes,
+    /// scan open: its file name, points, whether its points and the tree are drawn
+    /// (shown, treeShown), the trace strokes,
     /// those that found no points (skipped), the branches filled in from the automatic
     /// trace, the trunk radius measured in it and the traced tree's height (metres).
     pub fn stats(&self) -> Result<String, JsError> {
@@ -779,6 +780,39 @@ impl WebHost {
             _ => Ok(()),
         }
     }
+
+    /// Opens the browser's file picker for files matching `accept`; the chosen file is
+    /// read by `read` and what it gives put in the app's inbox.
+    fn pick_file<F>(&self, accept: &str, read: impl FnOnce(web_sys::File) -> F + 'static)
+    where
+        F: std::future::Future<Output = Incoming> + 'static,
+    {
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+        let Ok(input) =
+            document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
+        else {
+            return;
+        };
+        input.set_type("file");
+        input.set_accept(accept);
+        let inbox = self.inbox.clone();
+        let repaint = self.repaint.clone();
+        let input2 = input.clone();
+        let onchange = Closure::once_into_js(move || {
+            let Some(file) = input2.files().and_then(|f| f.get(0)) else { return };
+            wasm_bindgen_futures::spawn_local(async move {
+                let item = read(file).await;
+                if let Ok(mut q) = inbox.lock() {
+                    q.push(item);
+                }
+                if let Some(ctx) = repaint.borrow().as_ref() {
+                    ctx.request_repaint();
+                }
+            });
+        });
+        input.set_onchange(Some(onchange.unchecked_ref()));
+        input.click();
+    }
 }
 
 /// Browser services for one mounted app.
@@ -920,67 +954,24 @@ impl Host for WebHost {
     }
 
     fn pick_document(&self) {
-        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
-        let Ok(input) =
-            document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
-        else {
-            return;
-        };
-        input.set_type("file");
-        input.set_accept(".json,application/json");
-        let inbox = self.inbox.clone();
-        let repaint = self.repaint.clone();
-        let input2 = input.clone();
-        let onchange = Closure::once_into_js(move || {
-            let Some(file) = input2.files().and_then(|f| f.get(0)) else { return };
+        self.pick_file(".json,application/json", |file| async move {
             let name = file.name();
-            wasm_bindgen_futures::spawn_local(async move {
-                let text = match wasm_bindgen_futures::JsFuture::from(file.text()).await {
-                    Ok(t) => t.as_string().unwrap_or_default(),
-                    Err(_) => String::new(),
-                };
-                if let Ok(mut q) = inbox.lock() {
-                    q.push(Incoming::Open { name, text });
-                }
-                if let Some(ctx) = repaint.borrow().as_ref() {
-                    ctx.request_repaint();
-                }
-            });
+            let text = match wasm_bindgen_futures::JsFuture::from(file.text()).await {
+                Ok(t) => t.as_string().unwrap_or_default(),
+                Err(_) => String::new(),
+            };
+            Incoming::Open { name, text }
         });
-        input.set_onchange(Some(onchange.unchecked_ref()));
-        input.click();
     }
 
     fn pick_scan(&self) {
-        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
-        let Ok(input) =
-            document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
-        else {
-            return;
-        };
-        input.set_type("file");
-        input.set_accept(&treesketch_app::SCAN_EXTENSIONS.join(","));
-        let inbox = self.inbox.clone();
-        let repaint = self.repaint.clone();
-        let input2 = input.clone();
-        let onchange = Closure::once_into_js(move || {
-            let Some(file) = input2.files().and_then(|f| f.get(0)) else { return };
+        self.pick_file(&treesketch_app::SCAN_EXTENSIONS.join(","), |file| async move {
             let name = file.name();
-            wasm_bindgen_futures::spawn_local(async move {
-                let item = match read_bytes(&file).await {
-                    Ok(bytes) => Incoming::Scan { name, bytes },
-                    Err(reason) => Incoming::Refused { name, reason },
-                };
-                if let Ok(mut q) = inbox.lock() {
-                    q.push(item);
-                }
-                if let Some(ctx) = repaint.borrow().as_ref() {
-                    ctx.request_repaint();
-                }
-            });
+            match read_bytes(&file).await {
+                Ok(bytes) => Incoming::Scan { name, bytes },
+                Err(reason) => Incoming::Refused { name, reason },
+            }
         });
-        input.set_onchange(Some(onchange.unchecked_ref()));
-        input.click();
     }
 
     fn autosave(&self, json: &str) -> Result<(), String> {
