@@ -187,6 +187,8 @@ const INDEX_CELL: f32 = 0.25;
 /// The most points of one index cube a stroke projects (an even pick): 1,024 on a
 /// cube's 0.25 m face is a point every 8 mm, far finer than a stroke's band.
 const MAX_PER_CELL: usize = 1024;
+/// The fewest points of a cube a band wider than the first takes.
+const MIN_PER_CELL: usize = 64;
 
 /// A placed scan's points sorted into cubes of 0.25 m, each with its
 /// bounding sphere. Built once when a scan is opened, it lets each stroke project only
@@ -247,8 +249,9 @@ impl CloudIndex {
     }
 
     /// The points whose image under `camera` may fall in the pixel rectangle `lo..hi`,
-    /// projected: canvas pixels and depth along the view.
-    fn project_near(&self, camera: &Camera, lo: Vec2, hi: Vec2) -> Vec<(Vec2, f32)> {
+    /// projected: canvas pixels and depth along the view; at most `per_cell` of each
+    /// cube (an even pick).
+    fn project_near(&self, camera: &Camera, lo: Vec2, hi: Vec2, per_cell: usize) -> Vec<(Vec2, f32)> {
         let vp = camera.view_proj();
         // Pixels per metre at unit depth.
         let focal = camera.viewport[1] / (2.0 * libm::tanf(camera.fov_y.to_radians() * 0.5)).max(1e-6);
@@ -266,7 +269,7 @@ impl CloudIndex {
             // A dense cube gives an even pick of its points: a station needs a few
             // hundred candidates, and a cube is about a band wide.
             let points = &self.points[cell.start as usize..cell.end as usize];
-            for &p in points.iter().step_by(points.len().div_ceil(MAX_PER_CELL).max(1)) {
+            for &p in points.iter().step_by(points.len().div_ceil(per_cell.max(1)).max(1)) {
                 let c = vp * p.extend(1.0);
                 // A perspective's clip w is the depth along the view (`Camera::depth_of`),
                 // without its trigonometry per point.
@@ -421,7 +424,12 @@ fn trace_band(
     if lo.x >= hi.x || lo.y >= hi.y {
         return None;
     }
-    let screen = index.project_near(camera, lo, hi);
+    // A station keeps a few hundred candidates whatever the band: in a band wider than
+    // the first, as many come from fewer points of each cube (a wider band's disc spans
+    // more of them).
+    let widening = (band / settings.band_px.max(1.0)).max(1.0);
+    let per_cell = ((MAX_PER_CELL as f32 / (widening * widening)) as usize).max(MIN_PER_CELL);
+    let screen = index.project_near(camera, lo, hi, per_cell);
     let dims = (((hi - lo) / band).ceil().max(Vec2::ONE)).min(Vec2::splat(4096.0));
     let (nx, ny) = (dims.x as usize, dims.y as usize);
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
@@ -953,11 +961,20 @@ mod tests {
                 let inside = |p: Vec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
                 // The same projection, of every point and of the index's: as many inside.
                 let want = cloud.iter().filter(|&&p| camera.project(p).is_some_and(inside)).count();
-                let got = index.project_near(&camera, lo, hi).iter().filter(|(q, _)| inside(*q)).count();
+                let got = index
+                    .project_near(&camera, lo, hi, MAX_PER_CELL)
+                    .iter()
+                    .filter(|(q, _)| inside(*q))
+                    .count();
                 assert_eq!(want, got, "{camera:?} {lo} {hi}");
             }
         }
-        let all = index.project_near(&Camera::default(), Vec2::new(380.0, 100.0), Vec2::new(420.0, 500.0));
+        let all = index.project_near(
+            &Camera::default(),
+            Vec2::new(380.0, 100.0),
+            Vec2::new(420.0, 500.0),
+            MAX_PER_CELL,
+        );
         assert!(all.len() < cloud.len() / 2, "the index culled nothing: {}", all.len());
     }
 
