@@ -107,7 +107,9 @@ impl TreesketchApp {
             scan: Some(ScanSource { path: name.to_owned(), up: ScanUp::Z }),
             ..Document::default()
         });
-        self.tool = ToolMode::Trace;
+        if !self.viewer {
+            self.tool = ToolMode::Trace;
+        }
         self.status = Some(Status { text: format!("opened the scan {name}: {points} points"), error: false });
         Ok(())
     }
@@ -135,12 +137,12 @@ impl TreesketchApp {
     /// file to open again when the app does not hold it.
     pub(crate) fn rebuild_traced(&mut self) -> Result<treesketch_core::Built, String> {
         let path = self.doc.scan.as_ref().map(|s| s.path.clone()).unwrap_or_default();
+        let missing =
+            || format!("this drawing traces the scan {path}: open it again (Open scan…) to see the tree");
         if self.scan_for_document().is_none() {
-            return Err(format!(
-                "this drawing traces the scan {path}: open it again (Open scan…) to see the tree"
-            ));
+            return Err(missing());
         }
-        let Some(held) = self.scan.as_mut() else { return Err(String::new()) };
+        let Some(held) = self.scan.as_mut() else { return Err(missing()) };
         let host = &self.host;
         let mut marks = Vec::with_capacity(4);
         let built =
