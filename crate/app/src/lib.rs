@@ -1022,14 +1022,7 @@ impl TreesketchApp {
             // A trace document: traced over the scan held, if it is the one named.
             let held = self.scan_for_document().is_some();
             match self.rebuild_traced() {
-                Ok(b) => {
-                    self.build_error = b
-                        .mesh
-                        .positions
-                        .is_empty()
-                        .then(|| "the trace builds an empty mesh: nothing to draw or export".to_owned());
-                    self.built = Some(b);
-                }
+                Ok(b) => self.keep_built(b, "the trace builds"),
                 Err(message) => {
                     self.built = None;
                     if held {
@@ -1052,15 +1045,8 @@ impl TreesketchApp {
             });
         self.build_times = stage_times(&marks, self.host.now_ms());
         match built {
-            Ok(b) => {
-                // Strokes that build nothing (too small for their canvas, say) say so.
-                self.build_error = b
-                    .mesh
-                    .positions
-                    .is_empty()
-                    .then(|| "the strokes build an empty mesh: nothing to draw or export".to_owned());
-                self.built = Some(b);
-            }
+            // Strokes that build nothing (too small for their canvas, say) say so.
+            Ok(b) => self.keep_built(b, "the strokes build"),
             Err(treesketch_core::Error::Lift(treesketch_core::error::LiftError::NoStrokes)) => {
                 self.built = None;
                 self.build_error = None;
@@ -1097,6 +1083,14 @@ impl TreesketchApp {
                     Some(Status { text: format!("the scan's points cannot be drawn: {e}"), error: true });
             }
         }
+    }
+
+    /// Keeps a build to draw; for an empty mesh the build error says "`what` an empty
+    /// mesh" (`what`: who builds it, with its verb).
+    fn keep_built(&mut self, b: Built, what: &str) {
+        self.build_error =
+            b.mesh.positions.is_empty().then(|| format!("{what} an empty mesh: nothing to draw or export"));
+        self.built = Some(b);
     }
 
     fn upload_mesh(&mut self) {

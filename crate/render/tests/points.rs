@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{device, out_dir, px, write_png};
+use common::{device, out_dir, px, read_back, write_png};
 use glam::Vec3;
 use treesketch_core::Camera;
 use treesketch_render::{Image, Lighting, SceneRenderer, View, supported_sample_count};
@@ -25,12 +25,7 @@ fn render(points: &[Vec3], side: f32, show: bool) -> (Image, Camera) {
         .with_viewport(W as f32, H as f32);
     let mut encoder = device.create_command_encoder(&Default::default());
     r.render(&device, &queue, &mut encoder, &View::from_camera(&camera), [W, H]);
-    let readback = r.read_pixels(&device, &mut encoder).expect("rendered");
-    queue.submit([encoder.finish()]);
-    let (tx, rx) = std::sync::mpsc::channel();
-    readback.map(move |img| tx.send(img).unwrap());
-    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    (rx.recv().unwrap().expect("mapped"), camera)
+    (read_back(&r, &device, &queue, encoder), camera)
 }
 
 #[test]

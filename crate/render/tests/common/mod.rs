@@ -69,7 +69,17 @@ pub fn render_species(
     let mut encoder = device.create_command_encoder(&Default::default());
     let camera = camera.with_viewport(width as f32, height as f32);
     r.render(&device, &queue, &mut encoder, &View::from_camera(&camera), [width, height]);
-    let readback = r.read_pixels(&device, &mut encoder).expect("rendered");
+    read_back(&r, &device, &queue, encoder)
+}
+
+/// Submits `encoder` with a copy of `r`'s last render, and waits for its pixels.
+pub fn read_back(
+    r: &SceneRenderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    mut encoder: wgpu::CommandEncoder,
+) -> Image {
+    let readback = r.read_pixels(device, &mut encoder).expect("rendered");
     queue.submit([encoder.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
     readback.map(move |img| tx.send(img).unwrap());
