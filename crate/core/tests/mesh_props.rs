@@ -321,6 +321,68 @@ fn limbs_swell_into_a_collar_where_they_leave_the_parent() {
     assert!(radii.iter().all(|r| r.1 <= r_limb * 1.001), "a limb as thick as its parent swelled");
 }
 
+/// The root flare: a trunk widens towards the ground, smoothly, to 1.6 times its radius
+/// there, and is back to the pipe model's radius one and a half base diameters up; the
+/// skeleton keeps its radii; a stem under 1 cm gets none.
+#[test]
+fn trunks_flare_into_the_ground() {
+    for (r, flares) in [(0.05f32, true), (0.2, true), (0.008, false)] {
+        let points: Vec<Vec3> = (0..6).map(|i| Vec3::Y * (i as f32 * 0.8)).collect();
+        let mut s = Skeleton {
+            branches: vec![Branch {
+                attach: Attachment { t: 0.0, point: Vec3::ZERO },
+                points,
+                radii: Vec::new(),
+                parent: None,
+                stroke: None,
+                order: 0,
+                source: Source::Drawn,
+            }],
+        };
+        assign_radii(&mut s, RadiusSettings { tip_radius: r, taper: 0.0 });
+        let settings = MeshSettings {
+            leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
+            ..MeshSettings::default()
+        };
+        let m = mesh_skeleton(&s, settings).unwrap();
+        assert!(s.branches[0].radii.iter().all(|&x| x == r), "the skeleton's radii changed");
+        // Each ring's radius, by height (the side's vertices; the caps sit on the axis).
+        let mut rings: Vec<(f32, f32)> = Vec::new();
+        for p in &m.positions {
+            let d = (p[0] * p[0] + p[2] * p[2]).sqrt();
+            if d < 0.5 * r {
+                continue;
+            }
+            match rings.iter_mut().find(|(y, _)| (y - p[1]).abs() < 1e-5) {
+                Some(e) => e.1 = e.1.max(d),
+                None => rings.push((p[1], d)),
+            }
+        }
+        rings.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let base = rings[0].1;
+        if !flares {
+            assert!(
+                rings.iter().all(|e| (e.1 - r).abs() < 1e-4 * r.max(1e-3)),
+                "r = {r}: a thin stem flared"
+            );
+            continue;
+        }
+        assert!((base / r - 1.6).abs() < 0.01, "r = {r}: {base} m at the ground");
+        let h = 3.0 * r;
+        // Rings through the flare, so its curve is followed, not cut straight.
+        assert!(rings.iter().filter(|e| e.0 > 0.0 && e.0 < h).count() >= 5, "r = {r}: {rings:?}");
+        for w in rings.windows(2) {
+            assert!(w[1].1 <= w[0].1 + 1e-6, "r = {r}: the flare widens upwards at {}", w[1].0);
+        }
+        for e in rings.iter().filter(|e| e.0 >= h - 1e-4) {
+            assert!((e.1 - r).abs() < 1e-4 * r, "r = {r}: {} m at {} m, above the flare", e.1, e.0);
+        }
+        // Concave and smooth: the slope falls from about 2 × 0.6 r / h at the ground.
+        let slope = (rings[0].1 - rings[1].1) / (rings[1].0 - rings[0].0);
+        assert!(slope > 0.3 && slope < 0.45, "r = {r}: slope {slope} at the ground");
+    }
+}
+
 /// Bark texel density: every branch thicker than a tile starts with about one texture
 /// repeat per `BARK_TILE` around and along (within the rounding of the repeat count),
 /// whatever its radius; texels stay square.
@@ -359,8 +421,18 @@ fn bark_texel_density_is_about_constant_across_radii() {
             "r = {r}: {density_around} repeats per metre around, want {} ± {rounding}",
             1.0 / BARK_TILE
         );
-        // Along: the same density, so texels are square (a straight tube of constant radius).
-        let along = m.uvs.iter().map(|uv| uv[1]).fold(0.0f32, f32::max) / 2.0;
+        // Along: the same density, so texels are square (a straight tube of constant
+        // radius above its root flare, which ends within a third of its 2 m: measured
+        // from the ring at 1.2 m to the tip).
+        let v_at = |y: f32| {
+            m.positions
+                .iter()
+                .zip(&m.uvs)
+                .find(|(p, _)| (p[1] - y).abs() < 1e-4)
+                .map(|(_, uv)| uv[1])
+                .unwrap()
+        };
+        let along = (v_at(2.0) - v_at(1.2)) / 0.8;
         assert!((along - density_around).abs() < 1e-3 * density_around, "r = {r}: {along} along");
     }
 }

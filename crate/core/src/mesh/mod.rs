@@ -33,8 +33,8 @@ use crate::skeleton::Skeleton;
 use junction::{Claim, Curve, JunctionScratch, Refusal, Trim};
 use leaves::{BARE_FRACTION, BARE_FRACTION_TRUNK, emit_leaves, place_leaves};
 use tube::{
-    COLLAR_RINGS, MAX_SUBDIVISIONS, RING_SPACING, Scratch, Tube, branch_curve, clamp_detail, collared,
-    insert_rings, ring_segments, tube_cap, tube_faces, tube_vertices,
+    COLLAR_RINGS, FLARE_RINGS, MAX_SUBDIVISIONS, RING_SPACING, Scratch, Tube, branch_curve, clamp_detail,
+    collared, flared, insert_rings, ring_segments, tube_cap, tube_faces, tube_vertices,
 };
 
 /// Material of a mesh part.
@@ -1233,7 +1233,11 @@ fn estimate(
             (Some(_), Some(&first)) => pieces(b.attach.point, first),
             _ => 0,
         };
-        let collar = if b.parent.is_some() && collared(r0, detail) { COLLAR_RINGS } else { 0 };
+        let collar = match b.parent {
+            Some(_) if collared(r0, detail) => COLLAR_RINGS,
+            None if flared(r0, detail) => FLARE_RINGS,
+            _ => 0,
+        };
         // Saturating: on wasm32 a stroke far off the canvas could overflow 32 bits here.
         let rings =
             b.points.windows(2).fold(1 + attach + collar, |n, w| n.saturating_add(pieces(w[0], w[1])));

@@ -52,6 +52,20 @@ const COLLAR_MIN_RADIUS: f32 = 0.008;
 /// Rings added to a collared branch so the swell has samples to follow.
 pub(super) const COLLAR_RINGS: usize = 5;
 
+/// Root flare: how much thicker a trunk is at the ground than the pipe model makes it
+/// there, as a fraction of that radius.
+const FLARE_SWELL: f32 = 0.6;
+/// Root flare: the height over which the swell fades, in trunk base diameters.
+const FLARE_HEIGHT: f32 = 1.5;
+/// Root flare: trunks thinner than this (metres, at detail 1) get none (a sapling's stem,
+/// an L-system plant's axis).
+const FLARE_MIN_RADIUS: f32 = 0.01;
+/// Where the flare's rings go, as fractions of its height: closer together near the
+/// ground, where the profile curves most.
+const FLARE_MARKS: [f32; 6] = [0.05, 0.13, 0.25, 0.42, 0.65, 1.0];
+/// Rings added to a flared trunk.
+pub(super) const FLARE_RINGS: usize = FLARE_MARKS.len();
+
 /// World size of one bark texture repeat around a branch, metres (the bark texture has
 /// seven furrows across, so they are about 4 cm apart).
 pub const BARK_TILE: f32 = 0.3;
@@ -109,7 +123,40 @@ pub(super) fn branch_curve(skeleton: &Skeleton, bi: usize, detail: f32, s: &mut 
     }
     tangents(&s.curve, &mut s.tangents);
     rmf_normals(&s.curve, &s.tangents, &mut s.normals);
+    if b.parent.is_none() && flared(r0, detail) {
+        flare(s, r0);
+    }
     true
+}
+
+/// Whether a trunk of base radius `r0` gets a root [`flare`] at `detail`.
+pub(super) fn flared(r0: f32, detail: f32) -> bool {
+    r0 * detail >= FLARE_MIN_RADIUS
+}
+
+/// Swells a trunk's tube towards the ground, as a grown tree's trunk widens into its
+/// roots (the butt swell foresters measure above, at breast height, to avoid). Over
+/// the height `h = FLARE_HEIGHT · 2 r0` (at most a third of the trunk) the radius is
+/// multiplied by `1 + FLARE_SWELL · (1 − a / h)²`, `a` the arc length from the base: a
+/// concave profile, steepest at the ground and meeting the pipe model's radius with
+/// zero slope at `h`. Rings are added at [`FLARE_MARKS`] on the polyline, so the axis
+/// does not change. Only the mesh changes, as with the collar: the skeleton's radii, and
+/// so the allometry, stay as they are; a limb leaving inside the flare is trimmed
+/// against the swollen tube, which the junctions read from the curve.
+fn flare(s: &mut Scratch, r0: f32) {
+    let Some(&total) = s.arc.last() else { return };
+    let h = (FLARE_HEIGHT * 2.0 * r0).min(total / 3.0);
+    if h <= 1e-4 {
+        return;
+    }
+    let marks = FLARE_MARKS.map(|f| f * h);
+    insert_rings(s, &marks);
+    for (r, &a) in s.curve_r.iter_mut().zip(&s.arc) {
+        if a < h {
+            let w = 1.0 - a / h;
+            *r *= 1.0 + FLARE_SWELL * w * w;
+        }
+    }
 }
 
 /// The axis a branch's tube is built around, with its radii: the attachment point first
