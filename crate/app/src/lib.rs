@@ -442,6 +442,9 @@ pub struct TreesketchApp {
     /// encoded on the first export of a tree of that species and reused by every later
     /// one (they depend on nothing else the person edits).
     textures: [std::sync::OnceLock<treesketch_core::texture::Textures>; Species::ALL.len()],
+    /// The document species' textures being made over idle frames, one texture a frame
+    /// ([`Self::make_textures_when_idle`]), so the first Export finds them made.
+    texture_steps: Option<treesketch_core::texture::TextureSteps>,
     /// While a brush stroke is drawn: the point count last previewed (the preview lifts
     /// the partial stroke on top of the kept lift, which it leaves as it is).
     preview: Option<usize>,
@@ -615,6 +618,7 @@ impl TreesketchApp {
             jitter: 0.15,
             export_kind: ExportKind::Plain,
             textures: Default::default(),
+            texture_steps: None,
             preview: None,
             gpu_errors: Default::default(),
             gpu_errors_seen: 0,
@@ -820,20 +824,67 @@ impl TreesketchApp {
         built.mesh.write_leaves().map_err(|e| e.to_string())?;
         // Refused before the textures are made, the first time the slow part.
         export::check_not_empty(&built.mesh).map_err(|e| e.to_string())?;
-        let textures = self.textures()?;
+        let k = self.make_textures()?;
+        let textures = self.textures[k].get().ok_or("the export textures were not kept")?;
         let built = self.built.as_ref().ok_or("nothing to export yet: draw a tree first")?;
         export::to_glb_with_options(&built.mesh, textures, kind.options()).map_err(|e| e.to_string())
     }
 
-    /// The export textures of the document's species, generated on first use.
-    fn textures(&self) -> Result<&treesketch_core::texture::Textures, String> {
+    /// The export textures of the document's species: made over idle frames, or here
+    /// on first use (finishing the steps idle frames began).
+    #[cfg(test)]
+    fn textures(&mut self) -> Result<&treesketch_core::texture::Textures, String> {
+        let k = self.make_textures()?;
+        self.textures[k].get().ok_or_else(|| "the export textures were not kept".to_owned())
+    }
+
+    /// Makes the document species' export textures if they are not kept yet; the
+    /// species' slot in [`Self::textures`].
+    fn make_textures(&mut self) -> Result<usize, String> {
         let species = self.doc.settings.species;
-        let slot = &self.textures[species as usize];
-        if let Some(t) = slot.get() {
-            return Ok(t);
+        if self.textures[species as usize].get().is_none() {
+            let mut steps = match self.texture_steps.take() {
+                Some(steps) if steps.species() == species => steps,
+                _ => treesketch_core::texture::TextureSteps::new(species),
+            };
+            let t = loop {
+                if let Some(t) = steps.step().map_err(|e| e.to_string())? {
+                    break t;
+                }
+            };
+            let _ = self.textures[species as usize].set(t);
         }
-        let t = treesketch_core::texture::Textures::generate(species).map_err(|e| e.to_string())?;
-        Ok(slot.get_or_init(|| t))
+        Ok(species as usize)
+    }
+
+    /// Makes one of the document species' export textures, when the app is idle: a
+    /// tree is built and on screen, no build waits to be drawn, no button is held (a
+    /// stroke, an orbit), and the species' textures are not made yet. One texture a
+    /// frame (10–40 ms natively each; see `core::texture::TextureSteps`), with a repaint
+    /// asked for the next, so a click on Export finds them made and pays for the file
+    /// alone. Run at the end of a frame that egui does not discard.
+    fn make_textures_when_idle(&mut self, ctx: &egui::Context) {
+        let species = self.doc.settings.species;
+        let idle = self.built.is_some()
+            && self.unconfirmed.is_none()
+            && !self.safe_mode()
+            && !ctx.input(|i| i.pointer.any_down() || i.any_touches());
+        if !idle || self.textures[species as usize].get().is_some() {
+            return;
+        }
+        let steps = match &mut self.texture_steps {
+            Some(steps) if steps.species() == species => steps,
+            slot => slot.insert(treesketch_core::texture::TextureSteps::new(species)),
+        };
+        match steps.step() {
+            Ok(Some(t)) => {
+                let _ = self.textures[species as usize].set(t);
+                self.texture_steps = None;
+            }
+            Ok(None) => ctx.request_repaint(),
+            // Export makes them again and reports what fails.
+            Err(_) => self.texture_steps = None,
+        }
     }
 
     /// A link that opens the current drawing: the page's address and the document in
@@ -1883,6 +1934,7 @@ impl TreesketchApp {
         // (the building mark is cleared only after a frame with the build was drawn).
         if !ui.ctx().will_discard() {
             self.frames += 1;
+            self.make_textures_when_idle(&ui.ctx().clone());
         }
     }
 }
@@ -2750,6 +2802,63 @@ mod tests {
         assert_eq!(a.textures[0].get().unwrap(), &fresh);
         let mesh = &a.built().unwrap().mesh;
         assert_eq!(first, export::to_glb_with_options(mesh, &fresh, ExportKind::Plain.options()).unwrap());
+    }
+
+    #[test]
+    fn idle_frames_make_the_export_textures_one_a_frame_and_not_while_a_button_is_held() {
+        let (mut a, _journal, ctx) = oak_journaled();
+        let press = |pressed: bool| egui::RawInput {
+            events: vec![egui::Event::PointerButton {
+                pos: Pos2::new(400.0, 300.0),
+                button: PointerButton::Secondary,
+                pressed,
+                modifiers: Modifiers::NONE,
+            }],
+            ..Default::default()
+        };
+        // A button held from the first frame: the opening build reaches the screen, and
+        // nothing is made.
+        let mut out = ctx.run_ui(press(true), |ui| a.frame_ui(ui));
+        out.textures_delta.clear();
+        for _ in 0..8 {
+            frame(&mut a, &ctx);
+        }
+        assert!(ctx.input(|i| i.pointer.any_down()));
+        assert!(a.texture_steps.is_none(), "textures were made while a button was held");
+        assert!(a.textures[0].get().is_none());
+        // Released: five idle frames (the release's own the first) make the five
+        // steps, one each.
+        let mut out = ctx.run_ui(press(false), |ui| a.frame_ui(ui));
+        out.textures_delta.clear();
+        let mut frames = 1;
+        while a.textures[0].get().is_none() && frames < 20 {
+            assert!(a.texture_steps.is_some());
+            frame(&mut a, &ctx);
+            frames += 1;
+        }
+        assert_eq!(frames, 5);
+        assert!(a.texture_steps.is_none());
+        let fresh = treesketch_core::texture::Textures::generate(Species::Broadleaf).unwrap();
+        assert_eq!(a.textures[0].get().unwrap(), &fresh, "the steps made other textures");
+        // Export uses them.
+        let kept: *const treesketch_core::texture::Textures = a.textures[0].get().unwrap();
+        a.export_glb().unwrap();
+        assert!(std::ptr::eq(kept, a.textures[0].get().unwrap()));
+    }
+
+    #[test]
+    fn an_export_finishes_the_textures_idle_frames_began() {
+        let (mut a, _journal, ctx) = oak_journaled();
+        for _ in 0..4 {
+            frame(&mut a, &ctx);
+        }
+        assert!(a.texture_steps.is_some() && a.textures[0].get().is_none(), "some steps are made, not all");
+        let glb = a.export_glb().unwrap();
+        assert!(a.texture_steps.is_none());
+        let fresh = treesketch_core::texture::Textures::generate(Species::Broadleaf).unwrap();
+        assert_eq!(a.textures[0].get().unwrap(), &fresh);
+        let mesh = &a.built().unwrap().mesh;
+        assert_eq!(glb, export::to_glb_with_options(mesh, &fresh, a.export_kind.options()).unwrap());
     }
 
     /// The oak opened headless, and the index of a drawn limb that carries another

@@ -124,14 +124,12 @@ pub struct Textures {
 impl Textures {
     /// Generates and encodes all textures of `species` (deterministic).
     pub fn generate(species: Species) -> Result<Self, ExportError> {
-        let h = bark_height(species);
-        Ok(Self {
-            species,
-            bark_color: encode_png(&bark_rgb(&h, species), BARK_SIZE, BARK_SIZE, png::ColorType::Rgb)?,
-            bark_normal: encode_png(&bark_normals(&h), BARK_SIZE, BARK_SIZE, png::ColorType::Rgb)?,
-            bark_orm: encode_png(&bark_orm(&h), BARK_SIZE, BARK_SIZE, png::ColorType::Rgb)?,
-            leaf_color: encode_png(&leaf_rgba(species), LEAF_WIDTH, LEAF_HEIGHT, png::ColorType::Rgba)?,
-        })
+        let mut steps = TextureSteps::new(species);
+        loop {
+            if let Some(t) = steps.step()? {
+                return Ok(t);
+            }
+        }
     }
 
     /// Total encoded size, bytes.
@@ -140,7 +138,72 @@ impl Textures {
     }
 }
 
-/// Encodes 8-bit pixels as PNG.
+/// [`Textures::generate`] in five steps, one texture each (the bark height field, then
+/// each bark map and the leaf atlas, encoded), so a host can make them over several idle
+/// frames instead of in one long call: the app does, so that a click on Export finds
+/// them made. The result is the same bytes as [`Textures::generate`].
+#[derive(Clone, Debug)]
+pub struct TextureSteps {
+    species: Species,
+    height: Vec<f32>,
+    bark_color: Vec<u8>,
+    bark_normal: Vec<u8>,
+    bark_orm: Vec<u8>,
+    done: u8,
+}
+
+impl TextureSteps {
+    /// Nothing made yet, for `species`.
+    pub fn new(species: Species) -> Self {
+        Self {
+            species,
+            height: Vec::new(),
+            bark_color: Vec::new(),
+            bark_normal: Vec::new(),
+            bark_orm: Vec::new(),
+            done: 0,
+        }
+    }
+
+    /// The species these are for.
+    pub fn species(&self) -> Species {
+        self.species
+    }
+
+    /// Makes the next texture; the finished set once the last is made (the steps are
+    /// then spent: a further call starts over).
+    pub fn step(&mut self) -> Result<Option<Textures>, ExportError> {
+        let rgb = png::ColorType::Rgb;
+        match self.done {
+            0 => self.height = bark_height(self.species),
+            1 => {
+                self.bark_color =
+                    encode_png(&bark_rgb(&self.height, self.species), BARK_SIZE, BARK_SIZE, rgb)?
+            }
+            2 => self.bark_normal = encode_png(&bark_normals(&self.height), BARK_SIZE, BARK_SIZE, rgb)?,
+            3 => self.bark_orm = encode_png(&bark_orm(&self.height), BARK_SIZE, BARK_SIZE, rgb)?,
+            _ => {
+                let leaf = leaf_rgba(self.species);
+                let leaf_color = encode_png(&leaf, LEAF_WIDTH, LEAF_HEIGHT, png::ColorType::Rgba)?;
+                self.done = 0;
+                self.height = Vec::new();
+                return Ok(Some(Textures {
+                    species: self.species,
+                    bark_color: std::mem::take(&mut self.bark_color),
+                    bark_normal: std::mem::take(&mut self.bark_normal),
+                    bark_orm: std::mem::take(&mut self.bark_orm),
+                    leaf_color,
+                }));
+            }
+        }
+        self.done += 1;
+        Ok(None)
+    }
+}
+
+/// Encodes 8-bit pixels as PNG, deflated with `fdeflate` ([`png::Compression::Fast`]):
+/// the default zlib level spent most of [`Textures::generate`] in deflate, about three
+/// times as long for 12–22 % fewer bytes (docs/GEOMETRY.md has the figures).
 pub fn encode_png(
     pixels: &[u8],
     width: u32,
@@ -151,6 +214,7 @@ pub fn encode_png(
     let mut enc = png::Encoder::new(&mut out, width, height);
     enc.set_color(color);
     enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
     let mut writer = enc.write_header().map_err(|e| ExportError::Png(e.to_string()))?;
     writer.write_image_data(pixels).map_err(|e| ExportError::Png(e.to_string()))?;
     writer.finish().map_err(|e| ExportError::Png(e.to_string()))?;
