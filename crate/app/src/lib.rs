@@ -859,7 +859,8 @@ impl TreesketchApp {
 
     /// Makes one of the document species' export textures, when the app is idle: a
     /// tree is built and on screen, no build waits to be drawn, no button is held (a
-    /// stroke, an orbit), and the species' textures are not made yet. One texture a
+    /// stroke, an orbit), and the species' textures are not made yet. Not in a viewer
+    /// (a page may show many, most never exported; its export makes them). One texture a
     /// frame (10–40 ms natively each; see `core::texture::TextureSteps`), with a repaint
     /// asked for the next, so a click on Export finds them made and pays for the file
     /// alone. Run at the end of a frame that egui does not discard.
@@ -868,6 +869,7 @@ impl TreesketchApp {
         let idle = self.built.is_some()
             && self.unconfirmed.is_none()
             && !self.safe_mode()
+            && !self.viewer
             && !ctx.input(|i| i.pointer.any_down() || i.any_touches());
         if !idle || self.textures[species as usize].get().is_some() {
             return;
@@ -3538,6 +3540,13 @@ mod tests {
         assert!(rects.contains_key("view"), "{:?}", rects.keys().collect::<Vec<_>>());
         assert!(!rects.contains_key("Export .glb") && !rects.contains_key("tool:draw"));
         drop(rects);
+        // Idle frames make no export textures in a viewer; its export makes them.
+        for _ in 0..8 {
+            frame(&mut a, &ctx);
+        }
+        assert!(a.texture_steps.is_none() && a.textures.iter().all(|t| t.get().is_none()));
+        a.export_glb().unwrap();
+        assert!(a.textures[0].get().is_some());
         // An editor lists its panel's buttons, and takes any tool (the trace tool once a
         // scan is open).
         let mut e = app();

@@ -194,8 +194,10 @@ impl Species {
                 (0.15, 24.0, LeafArrangement::Spiral { angle: 144.0 }, 55.0, 6, d.leaf_orders, 48.0, 0.42)
             }
             // Needles clothe the whole of the outermost shoots (one leafy order), not
-            // their tips.
-            Species::Pine => (0.18, 60.0, LeafArrangement::Spiral { angle: 137.5 }, 35.0, 8, 1, 68.0, 0.36),
+            // their tips. Each card is a shoot of needles, 26 cm long: at 18 cm the
+            // crown read as wisps beside EZ-Tree's pine, the laterals showing bare
+            // between the cards (in the same renderer and light, the same leaf count).
+            Species::Pine => (0.26, 60.0, LeafArrangement::Spiral { angle: 137.5 }, 35.0, 8, 1, 68.0, 0.36),
         };
         let mut s = *settings;
         s.species = self;
