@@ -1755,9 +1755,11 @@ impl TreesketchApp {
                         }
                     }
                 };
-                if stroke.tool == Tool::Branch && gesture::is_scribble(&stroke.points) {
+                // The gestures work on drawn and on trace strokes alike.
+                let gestures = matches!(stroke.tool, Tool::Branch | Tool::Trace);
+                if gestures && gesture::is_scribble(&stroke.points) {
                     self.erase_scribbled(&stroke.points, &camera);
-                } else if stroke.tool == Tool::Branch && self.cut_slashed(&stroke.points, &camera) {
+                } else if gestures && self.cut_slashed(&stroke.points, &camera) {
                     // A slash across a branch cut it.
                 } else {
                     self.add_stroke(stroke);
@@ -2244,14 +2246,12 @@ impl TreesketchApp {
             return None;
         }
         let (a, b) = (*points.first()?, *points.last()?);
-        let built = self.built.as_ref()?;
         let (mut crossings, mut cut) = (0usize, None);
-        for l in &built.lifted {
-            if self.doc.strokes.get(l.stroke).is_none_or(|s| s.tool == Tool::Leaf) {
+        for (stroke, line) in self.stroke_lines() {
+            if self.doc.strokes.get(stroke).is_none_or(|s| s.tool == Tool::Leaf) {
                 continue;
             }
-            let q: Vec<[f32; 2]> = l
-                .points
+            let q: Vec<[f32; 2]> = line
                 .iter()
                 .map(|p| camera.project(*p).map(|v| [v.x, v.y]))
                 .collect::<Option<_>>()
@@ -2266,12 +2266,26 @@ impl TreesketchApp {
                         crossings += 1;
                     }
                     if (gesture::CUT_FROM..=1.0 - gesture::CUT_FROM).contains(&t) {
-                        cut = Some((l.stroke, k, u));
+                        cut = Some((stroke, k, u));
                     }
                 }
             }
         }
         cut.filter(|_| crossings == 1)
+    }
+
+    /// Each stroke's branch in the last build as a 3D polyline: a drawn stroke's lifted
+    /// branch, and a trace stroke's traced branch (a trace document lifts nothing).
+    fn stroke_lines(&self) -> impl Iterator<Item = (usize, &[glam::Vec3])> {
+        use treesketch_core::skeleton::Source;
+        let built = self.built.as_ref();
+        let lifted = built.into_iter().flat_map(|b| &b.lifted).map(|l| (l.stroke, l.points.as_slice()));
+        let traced = built
+            .into_iter()
+            .flat_map(|b| &b.skeleton.branches)
+            .filter(|b| b.source == Source::Traced)
+            .filter_map(|b| Some((b.stroke?, b.points.as_slice())));
+        lifted.chain(traced)
     }
 
     /// Cuts the branch a slash drawn under `camera` crosses (see [`gesture`]):
@@ -2283,21 +2297,24 @@ impl TreesketchApp {
         use treesketch_core::skeleton::{Source, polyline_length};
         let Some((stroke, seg, f)) = self.slashed(points, camera) else { return false };
         let Some(built) = &self.built else { return false };
-        let Some(lifted) = built.lifted.iter().find(|l| l.stroke == stroke) else { return false };
-        let (Some(&p0), Some(&p1)) = (lifted.points.get(seg), lifted.points.get(seg + 1)) else {
+        let Some((_, line)) = self.stroke_lines().find(|(s, _)| *s == stroke) else { return false };
+        let (Some(&p0), Some(&p1)) = (line.get(seg), line.get(seg + 1)) else {
             return false;
         };
         let at = p0.lerp(p1, f);
         // The cut's arc-length parameter on the branch, as children's attachments are given.
-        let total = polyline_length(&lifted.points);
-        let upto = polyline_length(&lifted.points[..=seg]) + p0.distance(at);
+        let total = polyline_length(line);
+        let upto = polyline_length(&line[..=seg]) + p0.distance(at);
         let t_cut = if total > 0.0 { upto / total } else { 0.0 };
-        // Drawn strokes that leave the branch beyond the cut, with their descendants.
+        // Drawn (or traced) strokes that leave the branch beyond the cut, with their
+        // descendants.
         let branches = &built.skeleton.branches;
-        let own = branches.iter().position(|b| b.stroke == Some(stroke) && b.source == Source::Drawn);
+        let stroked =
+            |b: &treesketch_core::skeleton::Branch| matches!(b.source, Source::Drawn | Source::Traced);
+        let own = branches.iter().position(|b| b.stroke == Some(stroke) && stroked(b));
         let beyond: Vec<usize> = branches
             .iter()
-            .filter(|b| own.is_some() && b.parent == own && b.source == Source::Drawn && b.attach.t > t_cut)
+            .filter(|b| own.is_some() && b.parent == own && stroked(b) && b.attach.t > t_cut)
             .filter_map(|b| b.stroke)
             .filter(|&s| s != stroke)
             .collect();

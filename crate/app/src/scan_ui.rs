@@ -309,6 +309,66 @@ mod tests {
     }
 
     #[test]
+    fn a_scribble_erases_a_trace_stroke_and_a_slash_cuts_one() {
+        let mut a = TreesketchApp::headless(Options {
+            document: Some("{\"strokes\":[]}".into()),
+            ..Options::default()
+        });
+        a.open_scan("tree.xyz", tree_xyz().as_bytes()).unwrap();
+        let camera = a.orbit.camera_for(800.0, 600.0);
+        let along = |from: glam::Vec3, to: glam::Vec3| -> Vec<[f32; 2]> {
+            (0..=20).map(|i| camera.project(from.lerp(to, i as f32 / 20.0)).unwrap().to_array()).collect()
+        };
+        let trace = |points: Vec<[f32; 2]>| treesketch_core::Stroke {
+            points,
+            camera: Some(camera),
+            tool: Tool::Trace,
+            ..Default::default()
+        };
+        use glam::Vec3;
+        a.add_stroke(trace(along(Vec3::ZERO, Vec3::new(0.0, 4.0, 0.0))));
+        a.add_stroke(trace(along(Vec3::new(0.05, 2.05, 0.0), Vec3::new(1.5, 3.5, 0.0))));
+        let traced = a.document().clone();
+        assert_eq!(a.scan.as_ref().unwrap().report.as_ref().unwrap().skipped_strokes, Vec::<usize>::new());
+        // A scribble over the limb's middle erases its stroke.
+        let mid = camera.project(Vec3::new(0.75, 2.75, 0.0)).unwrap();
+        let zigzag: Vec<[f32; 2]> = (0..6)
+            .flat_map(|i| {
+                let (x0, x1) = if i % 2 == 0 { (-12.0, 12.0) } else { (12.0, -12.0) };
+                (0..=24).map(move |k| {
+                    let t = k as f32 / 24.0;
+                    [mid.x + x0 + (x1 - x0) * t, mid.y - 6.0 + 2.0 * (i as f32 + t)]
+                })
+            })
+            .collect();
+        assert!(crate::gesture::is_scribble(&zigzag));
+        a.erase_scribbled(&zigzag, &camera);
+        assert_eq!(a.document().strokes, traced.strokes[..1], "{:?}", a.status.as_ref().map(|s| &s.text));
+        a.undo();
+        assert_eq!(a.document(), &traced);
+        // A slash across the trunk a metre up cuts its stroke there, and the limb traced
+        // from beyond the cut goes with it.
+        let at = camera.project(Vec3::new(0.0, 1.0, 0.0)).unwrap();
+        let slash = [[at.x - 30.0, at.y], [at.x + 30.0, at.y]];
+        assert!(crate::gesture::is_slash(&slash));
+        assert!(a.cut_slashed(&slash, &camera), "{:?}", a.status.as_ref().map(|s| &s.text));
+        let cut = a.document();
+        assert_eq!(cut.strokes.len(), 1, "the limb beyond the cut went");
+        let top = |s: &treesketch_core::Stroke| s.points.iter().map(|p| p[1]).fold(f32::MAX, f32::min);
+        let (before, after) = (top(&traced.strokes[0]), top(&cut.strokes[0]));
+        assert!((after - at.y).abs() < 2.0, "the trunk's stroke ends at the cut: {after} for {}", at.y);
+        assert!(after > before + 50.0);
+        // The stroke's branch ends there; the scanned wood above is filled in from the
+        // automatic trace, as for any part no stroke covers.
+        let built = a.built().unwrap();
+        let trunk = built.skeleton.branches.iter().find(|b| b.stroke == Some(0)).unwrap();
+        let top = trunk.points.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+        assert!((0.8..1.3).contains(&top), "the cut stroke's branch reaches {top} m");
+        a.undo();
+        assert_eq!(a.document(), &traced);
+    }
+
+    #[test]
     fn the_up_axis_places_the_scan_again() {
         let mut a = TreesketchApp::headless(Options {
             document: Some("{\"strokes\":[]}".into()),
