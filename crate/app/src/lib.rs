@@ -843,15 +843,11 @@ impl TreesketchApp {
     fn make_textures(&mut self) -> Result<usize, String> {
         let species = self.doc.settings.species;
         if self.textures[species as usize].get().is_none() {
-            let mut steps = match self.texture_steps.take() {
+            let steps = match self.texture_steps.take() {
                 Some(steps) if steps.species() == species => steps,
                 _ => treesketch_core::texture::TextureSteps::new(species),
             };
-            let t = loop {
-                if let Some(t) = steps.step().map_err(|e| e.to_string())? {
-                    break t;
-                }
-            };
+            let t = steps.finish().map_err(|e| e.to_string())?;
             let _ = self.textures[species as usize].set(t);
         }
         Ok(species as usize)
@@ -2986,6 +2982,19 @@ mod tests {
         assert_eq!(a.document(), &before);
     }
 
+    /// A zigzag 24 px wide and six strokes deep around `mid`, as a hand scribbles.
+    pub(crate) fn scribble_at(mid: glam::Vec2) -> Vec<[f32; 2]> {
+        (0..6)
+            .flat_map(|i| {
+                let (x0, x1) = if i % 2 == 0 { (-12.0, 12.0) } else { (12.0, -12.0) };
+                (0..=24).map(move |k| {
+                    let t = k as f32 / 24.0;
+                    [mid.x + x0 + (x1 - x0) * t, mid.y - 6.0 + 2.0 * (i as f32 + t)]
+                })
+            })
+            .collect()
+    }
+
     #[test]
     fn a_scribble_over_a_limb_erases_it_and_one_over_nothing_does_not() {
         let (mut a, limb, _) = oak_with_a_forked_limb();
@@ -2995,15 +3004,7 @@ mod tests {
             a.built().unwrap().skeleton.branches.iter().find(|b| b.stroke == Some(limb)).unwrap().clone();
         let mid = camera.project(branch.points[branch.points.len() / 2]).unwrap();
         // A zigzag 24 px wide across the limb's middle, as a hand scribbles.
-        let zigzag: Vec<[f32; 2]> = (0..6)
-            .flat_map(|i| {
-                let (x0, x1) = if i % 2 == 0 { (-12.0, 12.0) } else { (12.0, -12.0) };
-                (0..=24).map(move |k| {
-                    let t = k as f32 / 24.0;
-                    [mid.x + x0 + (x1 - x0) * t, mid.y - 6.0 + 2.0 * (i as f32 + t)]
-                })
-            })
-            .collect();
+        let zigzag = scribble_at(mid);
         assert!(gesture::is_scribble(&zigzag));
         let expected = a.with_descendants(limb).len();
         a.erase_scribbled(&zigzag, &camera);

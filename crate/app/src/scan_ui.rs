@@ -332,15 +332,7 @@ mod tests {
         assert_eq!(a.scan.as_ref().unwrap().report.as_ref().unwrap().skipped_strokes, Vec::<usize>::new());
         // A scribble over the limb's middle erases its stroke.
         let mid = camera.project(Vec3::new(0.75, 2.75, 0.0)).unwrap();
-        let zigzag: Vec<[f32; 2]> = (0..6)
-            .flat_map(|i| {
-                let (x0, x1) = if i % 2 == 0 { (-12.0, 12.0) } else { (12.0, -12.0) };
-                (0..=24).map(move |k| {
-                    let t = k as f32 / 24.0;
-                    [mid.x + x0 + (x1 - x0) * t, mid.y - 6.0 + 2.0 * (i as f32 + t)]
-                })
-            })
-            .collect();
+        let zigzag = crate::tests::scribble_at(mid);
         assert!(crate::gesture::is_scribble(&zigzag));
         a.erase_scribbled(&zigzag, &camera);
         assert_eq!(a.document().strokes, traced.strokes[..1], "{:?}", a.status.as_ref().map(|s| &s.text));

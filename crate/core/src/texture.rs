@@ -124,12 +124,7 @@ pub struct Textures {
 impl Textures {
     /// Generates and encodes all textures of `species` (deterministic).
     pub fn generate(species: Species) -> Result<Self, ExportError> {
-        let mut steps = TextureSteps::new(species);
-        loop {
-            if let Some(t) = steps.step()? {
-                return Ok(t);
-            }
-        }
+        TextureSteps::new(species).finish()
     }
 
     /// Total encoded size, bytes.
@@ -168,6 +163,15 @@ impl TextureSteps {
     /// The species these are for.
     pub fn species(&self) -> Species {
         self.species
+    }
+
+    /// Makes the textures not made yet, and gives the finished set.
+    pub fn finish(mut self) -> Result<Textures, ExportError> {
+        loop {
+            if let Some(t) = self.step()? {
+                return Ok(t);
+            }
+        }
     }
 
     /// Makes the next texture; the finished set once the last is made (the steps are

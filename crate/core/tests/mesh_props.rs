@@ -321,30 +321,37 @@ fn limbs_swell_into_a_collar_where_they_leave_the_parent() {
     assert!(radii.iter().all(|r| r.1 <= r_limb * 1.001), "a limb as thick as its parent swelled");
 }
 
+/// A straight vertical trunk of six points `step` metres apart and constant radius `r`,
+/// meshed without leaves.
+fn straight_trunk(r: f32, step: f32) -> (Skeleton, Mesh) {
+    let points: Vec<Vec3> = (0..6).map(|i| Vec3::Y * (i as f32 * step)).collect();
+    let mut s = Skeleton {
+        branches: vec![Branch {
+            attach: Attachment { t: 0.0, point: Vec3::ZERO },
+            points,
+            radii: Vec::new(),
+            parent: None,
+            stroke: None,
+            order: 0,
+            source: Source::Drawn,
+        }],
+    };
+    assign_radii(&mut s, RadiusSettings { tip_radius: r, taper: 0.0 });
+    let settings = MeshSettings {
+        leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
+        ..MeshSettings::default()
+    };
+    let m = mesh_skeleton(&s, settings).unwrap();
+    (s, m)
+}
+
 /// The root flare: a trunk widens towards the ground, smoothly, to 1.6 times its radius
 /// there, and is back to the pipe model's radius one and a half base diameters up; the
 /// skeleton keeps its radii; a stem under 1 cm gets none.
 #[test]
 fn trunks_flare_into_the_ground() {
     for (r, flares) in [(0.05f32, true), (0.2, true), (0.008, false)] {
-        let points: Vec<Vec3> = (0..6).map(|i| Vec3::Y * (i as f32 * 0.8)).collect();
-        let mut s = Skeleton {
-            branches: vec![Branch {
-                attach: Attachment { t: 0.0, point: Vec3::ZERO },
-                points,
-                radii: Vec::new(),
-                parent: None,
-                stroke: None,
-                order: 0,
-                source: Source::Drawn,
-            }],
-        };
-        assign_radii(&mut s, RadiusSettings { tip_radius: r, taper: 0.0 });
-        let settings = MeshSettings {
-            leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
-            ..MeshSettings::default()
-        };
-        let m = mesh_skeleton(&s, settings).unwrap();
+        let (s, m) = straight_trunk(r, 0.8);
         assert!(s.branches[0].radii.iter().all(|&x| x == r), "the skeleton's radii changed");
         // Each ring's radius, by height (the side's vertices; the caps sit on the axis).
         let mut rings: Vec<(f32, f32)> = Vec::new();
@@ -390,24 +397,7 @@ fn trunks_flare_into_the_ground() {
 fn bark_texel_density_is_about_constant_across_radii() {
     use treesketch_core::mesh::{BARK_TILE, bark_repeats};
     for r in [0.05f32, 0.08, 0.12, 0.2, 0.35, 0.6] {
-        let points: Vec<Vec3> = (0..6).map(|i| Vec3::Y * (i as f32 * 0.4)).collect();
-        let mut s = Skeleton {
-            branches: vec![Branch {
-                attach: Attachment { t: 0.0, point: Vec3::ZERO },
-                points,
-                radii: Vec::new(),
-                parent: None,
-                stroke: None,
-                order: 0,
-                source: Source::Drawn,
-            }],
-        };
-        assign_radii(&mut s, RadiusSettings { tip_radius: r, taper: 0.0 });
-        let settings = MeshSettings {
-            leaves: LeafSettings { enabled: false, ..LeafSettings::default() },
-            ..MeshSettings::default()
-        };
-        let m = mesh_skeleton(&s, settings).unwrap();
+        let (_, m) = straight_trunk(r, 0.4);
         let circumference = std::f32::consts::TAU * r;
         let k = bark_repeats(r) as f32;
         // Around: the seam column of the base ring holds k.
